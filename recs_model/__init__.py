@@ -1,0 +1,58 @@
+"""RECS Explorer model: regenerative braking of an EV with front and rear motors.
+
+Reproduces Harada & Fujimoto, AMC 2014: the inverter-power model (eqs. 8–14), the optimal
+distribution ratio kopt (19), the three deceleration trajectories (6–7, 21, 24), a
+closed-loop simulation with wheel dynamics and Magic Formula tires (Fig. 6), and the
+comparison of cases A–F (Tables III–IV).
+
+>>> from recs_model import Parameters, compare_cases
+>>> table = compare_cases(Parameters())
+"""
+
+from .cases import CaseResult, CaseTable, compare_cases, plan_cases, reference_energy_j
+from .losses import PinCoefficients, k_opt, pin_coefficients
+from .params import (
+    Controller,
+    Motor,
+    Motors,
+    Parameters,
+    Resistance,
+    Scenario,
+    Simulation,
+    Tire,
+    Vehicle,
+)
+from .simulation import (
+    SimResult,
+    simulate,
+    simulate_final_states,
+    simulate_many,
+    simulate_reference,
+)
+from .trajectories import Trajectory
+
+__all__ = [
+    "CaseResult",
+    "CaseTable",
+    "Controller",
+    "Motor",
+    "Motors",
+    "Parameters",
+    "PinCoefficients",
+    "Resistance",
+    "Scenario",
+    "SimResult",
+    "Simulation",
+    "Tire",
+    "Trajectory",
+    "Vehicle",
+    "compare_cases",
+    "k_opt",
+    "pin_coefficients",
+    "plan_cases",
+    "reference_energy_j",
+    "simulate",
+    "simulate_final_states",
+    "simulate_many",
+    "simulate_reference",
+]

@@ -1,0 +1,113 @@
+"""Fit the winding resistances Rf, Rr (for given torque constants) to target results.
+
+The paper omits R and Kt; only c = R/Kt² matters, so Kt is fixed and R fitted. Two
+target sets are offered, because the paper's tables are not consistent with one set of
+motor constants under this model (see README, "Calibration"):
+
+- ``energy`` (default): the simulated energies of cases A and D (Table IV);
+- ``times``: the braking times of cases C and F (Table III), i.e. the t1 at which
+  trajectory 3 reaches X.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .cases import PAPER_SIM_ENERGY_KWS, PAPER_T1_S, CaseTable, compare_cases
+from .losses import pin_coefficients
+from .params import Parameters
+from .trajectories import free_braking_time_for_distance
+from .units import j_to_kws
+
+
+def with_resistances(params: Parameters, r_front_ohm: float, r_rear_ohm: float) -> Parameters:
+    """A copy of ``params`` with the two winding resistances replaced (re-validated)."""
+    data = params.model_dump()
+    data["motors"]["front"]["resistance_ohm"] = float(r_front_ohm)
+    data["motors"]["rear"]["resistance_ohm"] = float(r_rear_ohm)
+    return Parameters.model_validate(data)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Result of :func:`calibrate`.
+
+    Attributes
+    ----------
+    target : str
+        ``"energy"`` or ``"times"``.
+    targets : dict
+        Case name to target value (kWs for energies, s for times).
+    params : Parameters
+        The fitted parameters.
+    table : CaseTable
+        All six cases with the fitted parameters.
+    residuals : dict
+        Case name to fitted minus target, for the fitted cases.
+    """
+
+    target: str
+    targets: dict[str, float]
+    params: Parameters
+    table: CaseTable
+    residuals: dict[str, float]
+
+
+def _energy_residuals(params: Parameters, targets: dict[str, float]) -> np.ndarray:
+    table = compare_cases(params)
+    return np.array([j_to_kws(table[name].sim.energy_j) - value
+                     for name, value in targets.items()])
+
+
+def _time_residuals(params: Parameters, targets: dict[str, float]) -> np.ndarray:
+    ks = {"C": params.scenario.k_baseline, "F": params.k_opt}
+    return np.array([
+        free_braking_time_for_distance(pin_coefficients(params, ks[name]),
+                                       params.scenario.v0_mps, params.scenario.distance_m)
+        - value for name, value in targets.items()])
+
+
+def calibrate(params: Parameters | None = None, target: str = "energy",
+              targets: dict[str, float] | None = None) -> Calibration:
+    """Fit Rf and Rr by least squares (log-parametrised, so they stay positive).
+
+    Parameters
+    ----------
+    params : Parameters, optional
+        Starting point; its torque constants are kept. Default ``Parameters()``.
+    target : {"energy", "times"}
+        What to match: simulated energies of cases A and D [kWs], or the braking times
+        of cases C and F [s].
+    targets : dict, optional
+        Case name to target value; defaults to the paper's Table IV (A, D) or III (C, F).
+    """
+    params = Parameters() if params is None else params
+    if target == "energy":
+        targets = targets or {"A": PAPER_SIM_ENERGY_KWS["A"], "D": PAPER_SIM_ENERGY_KWS["D"]}
+        residual_of = _energy_residuals
+    elif target == "times":
+        targets = targets or {"C": PAPER_T1_S["C"], "F": PAPER_T1_S["F"]}
+        residual_of = _time_residuals
+    else:
+        raise ValueError(f"target: must be 'energy' or 'times', not {target!r}")
+    allowed = {"energy": set("ABCDEF"), "times": {"C", "F"}}[target]
+    if not targets or set(targets) - allowed:
+        raise ValueError(f"targets: cases must be among {sorted(allowed)} for target {target!r}")
+
+    def fun(log_r):
+        try:
+            candidate = with_resistances(params, *np.exp(log_r))
+        except ValueError:  # an infeasible trial point: push the solver back
+            return np.full(len(targets), 1e3)
+        return residual_of(candidate, targets)
+
+    x0 = np.log([params.motors.front.resistance_ohm, params.motors.rear.resistance_ohm])
+    sol = least_squares(fun, x0, x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                        bounds=(np.log(1e-3), np.log(20.0)))
+    fitted = with_resistances(params, *np.round(np.exp(sol.x), 6))
+    residuals = dict(zip(targets, residual_of(fitted, targets).tolist(), strict=True))
+    return Calibration(target=target, targets=dict(targets), params=fitted,
+                       table=compare_cases(fitted), residuals=residuals)

@@ -1,0 +1,137 @@
+"""Inverter input power and copper loss of the four in-wheel motors (eqs. 8–14, 19).
+
+With slip neglected (ωj = V/r) the total inverter input power is a quadratic form in the
+speed V [m/s] and the acceleration A = dV/dt [m/s²] (eq. 14)::
+
+    Pin(k, V, A) = a20 A² + a11 V A + a10 A + a2 V² + a1 V + a0
+
+Derivation used here (the paper's printed coefficients are partly garbled). Write the
+torque of one motor on axle j as Tj = pj A + qj FDR(V) with FDR = F0 + b V, F0 = μ0 M g,
+pf = Jωf/r + (r/2)(1−k) M, qf = (r/2)(1−k), pr = Jωr/r + (r/2) k M, qr = (r/2) k.
+Then Pc = 2 Σ cj Tj² with cj = Rj/Ktj², and Pout = Meq V A + FDR V with
+Meq = M + 2 (Jωf + Jωr)/r², which gives
+
+    a20 = 2 Σ cj pj²          a11 = Meq + 4 b Σ cj pj qj      a10 = 4 F0 Σ cj pj qj
+    a2  = b + 2 b² Σ cj qj²   a1  = F0 + 4 b F0 Σ cj qj²       a0  = 2 F0² Σ cj qj²
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import Parameters
+from .units import GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class PinCoefficients:
+    """Coefficients of the inverter input power, eq. (14), for one distribution ratio k.
+
+    Units: a20 [W s⁴/m²], a11 [W s³/m²], a10 [W s²/m], a2 [W s²/m²], a1 [W s/m], a0 [W].
+    """
+
+    k: float
+    a20: float
+    a11: float
+    a10: float
+    a2: float
+    a1: float
+    a0: float
+
+    def power_w(self, v_mps, a_mps2):
+        """Inverter input power Pin [W] at speed ``v_mps`` and acceleration ``a_mps2``."""
+        v = np.asarray(v_mps, dtype=float)
+        a = np.asarray(a_mps2, dtype=float)
+        return (self.a20 * a * a + self.a11 * v * a + self.a10 * a
+                + self.a2 * v * v + self.a1 * v + self.a0)
+
+
+def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
+    """Torque of one front and one rear motor [N m] with no slip (eqs. 1–5, 13).
+
+    Parameters
+    ----------
+    params : Parameters
+    k : float
+        Front–rear distribution ratio (0 front only, 1 rear only).
+    v_mps, a_mps2 : array_like
+        Vehicle speed [m/s] and acceleration [m/s²].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Tf, Tr [N m].
+    """
+    veh = params.vehicle
+    v = np.asarray(v_mps, dtype=float)
+    a = np.asarray(a_mps2, dtype=float)
+    f_dr = driving_resistance_n(params, v)
+    f_all = veh.mass_kg * a + f_dr
+    r = veh.wheel_radius_m
+    tf = veh.wheel_inertia_front_kgm2 / r * a + 0.5 * r * (1.0 - k) * f_all
+    tr = veh.wheel_inertia_rear_kgm2 / r * a + 0.5 * r * k * f_all
+    return tf, tr
+
+
+def driving_resistance_n(params: Parameters, v_mps):
+    """Driving resistance FDR(V) = μ0 M g + b V [N] (eq. 13), for V > 0."""
+    res = params.resistance
+    return (res.rolling_coefficient * params.vehicle.mass_kg * GRAVITY_MPS2
+            + res.viscous_n_s_per_m * np.asarray(v_mps, dtype=float))
+
+
+def copper_loss_w(params: Parameters, k: float, v_mps, a_mps2):
+    """Copper loss of the four motors Pc = 2 (cf Tf² + cr Tr²) [W] (eqs. 10–12)."""
+    tf, tr = motor_torques_nm(params, k, v_mps, a_mps2)
+    cf = params.motors.front.loss_coefficient
+    cr = params.motors.rear.loss_coefficient
+    return 2.0 * (cf * tf**2 + cr * tr**2)
+
+
+def output_power_w(params: Parameters, v_mps, a_mps2):
+    """Mechanical output of the four motors Pout [W] (eq. 9)."""
+    veh = params.vehicle
+    v = np.asarray(v_mps, dtype=float)
+    a = np.asarray(a_mps2, dtype=float)
+    m_eq = veh.mass_kg + 2.0 * (veh.wheel_inertia_front_kgm2
+                                + veh.wheel_inertia_rear_kgm2) / veh.wheel_radius_m**2
+    return m_eq * v * a + driving_resistance_n(params, v) * v
+
+
+def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
+    """Coefficients a20 … a0 of Pin (eq. 14) for distribution ratio ``k``."""
+    veh = params.vehicle
+    r = veh.wheel_radius_m
+    m = veh.mass_kg
+    cf = params.motors.front.loss_coefficient
+    cr = params.motors.rear.loss_coefficient
+    b = params.resistance.viscous_n_s_per_m
+    f0 = params.resistance.rolling_coefficient * m * GRAVITY_MPS2
+    pf = veh.wheel_inertia_front_kgm2 / r + 0.5 * r * (1.0 - k) * m
+    pr = veh.wheel_inertia_rear_kgm2 / r + 0.5 * r * k * m
+    qf = 0.5 * r * (1.0 - k)
+    qr = 0.5 * r * k
+    m_eq = m + 2.0 * (veh.wheel_inertia_front_kgm2 + veh.wheel_inertia_rear_kgm2) / r**2
+    spp = cf * pf * pf + cr * pr * pr
+    spq = cf * pf * qf + cr * pr * qr
+    sqq = cf * qf * qf + cr * qr * qr
+    return PinCoefficients(
+        k=k,
+        a20=2.0 * spp,
+        a11=m_eq + 4.0 * b * spq,
+        a10=4.0 * f0 * spq,
+        a2=b + 2.0 * b * b * sqq,
+        a1=f0 + 4.0 * b * f0 * sqq,
+        a0=2.0 * f0 * f0 * sqq,
+    )
+
+
+def k_opt(params: Parameters) -> float:
+    """Optimal distribution ratio kopt = cf / (cf + cr) (eq. 19).
+
+    It minimises the copper loss when the wheel inertia is neglected against the vehicle
+    mass, and depends on the motor constants only.
+    """
+    return params.k_opt

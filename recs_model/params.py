@@ -1,0 +1,349 @@
+"""Parameters of the vehicle, motors, tires, controller and braking scenario.
+
+Every quantity is a field of a frozen pydantic model with bounds, a unit and a
+description; the CLI, the JSON config files, the dashboard widgets and the exports all
+read them from here. Values are SI except where the field name says otherwise
+(``v0_kmh``, the ``*_rpm`` motor ratings).
+
+The defaults are the paper's (Tables I and II, driving resistance of eq. 13). The paper
+omits the winding resistance R and the torque constant Kt of the motors; see
+:class:`Motor` for how the defaults were chosen and calibrated.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+
+from .units import kmh_to_mps
+
+
+def _unit(unit: str, label: str | None = None) -> dict[str, Any]:
+    extra: dict[str, Any] = {"unit": unit}
+    if label is not None:
+        extra["label"] = label
+    return extra
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class Vehicle(_Frozen):
+    """Vehicle body and wheels (Table I, experimental EV "FPEV-2 Kanon")."""
+
+    mass_kg: float = Field(854.0, ge=100.0, le=5000.0, title="Vehicle mass M",
+                           description="Total vehicle mass", json_schema_extra=_unit("kg", "M"))
+    wheelbase_m: float = Field(1.715, ge=0.5, le=6.0, title="Wheelbase l",
+                               description="Distance between the axles",
+                               json_schema_extra=_unit("m", "l"))
+    lf_m: float = Field(1.013, gt=0.0, le=6.0, title="CG to front axle lf",
+                        description="Distance from the centre of gravity to the front axle",
+                        json_schema_extra=_unit("m", "lf"))
+    lr_m: float = Field(0.702, gt=0.0, le=6.0, title="CG to rear axle lr",
+                        description="Distance from the centre of gravity to the rear axle",
+                        json_schema_extra=_unit("m", "lr"))
+    cg_height_m: float = Field(0.51, ge=0.0, le=3.0, title="CG height hg",
+                               description="Height of the centre of gravity (informational: the "
+                               "simulation uses static axle loads)",
+                               json_schema_extra=_unit("m", "hg"))
+    wheel_inertia_front_kgm2: float = Field(1.24, gt=0.0, le=50.0, title="Front wheel inertia Jωf",
+                                            description="Rotational inertia of one front wheel "
+                                            "with its motor rotor",
+                                            json_schema_extra=_unit("kg m²", "Jωf"))
+    wheel_inertia_rear_kgm2: float = Field(1.26, gt=0.0, le=50.0, title="Rear wheel inertia Jωr",
+                                           description="Rotational inertia of one rear wheel "
+                                           "with its motor rotor",
+                                           json_schema_extra=_unit("kg m²", "Jωr"))
+    wheel_radius_m: float = Field(0.302, ge=0.1, le=1.0, title="Wheel radius r",
+                                  description="Effective rolling radius of the wheels",
+                                  json_schema_extra=_unit("m", "r"))
+
+    @model_validator(mode="after")
+    def _axles_add_up(self) -> Vehicle:
+        if abs(self.lf_m + self.lr_m - self.wheelbase_m) > 1e-3:
+            raise ValueError(
+                f"vehicle.lr_m: lf + lr = {self.lf_m + self.lr_m:.4f} m must equal the wheelbase "
+                f"{self.wheelbase_m:.4f} m (within 1 mm)")
+        return self
+
+
+def _kt_from_rated_speed(rated_speed_rpm: float, dc_link_v: float = 320.0) -> float:
+    """Torque constant [N m/A] whose back-EMF reaches Vdc/√3 at the rated speed."""
+    return (dc_link_v / math.sqrt(3.0)) / (rated_speed_rpm * 2.0 * math.pi / 60.0)
+
+
+KT_FRONT_DEFAULT = round(_kt_from_rated_speed(382.0), 3)
+KT_REAR_DEFAULT = round(_kt_from_rated_speed(300.0), 3)
+# Winding resistances calibrated by `recs calibrate` (closed-loop energies of cases A and D
+# matched to Table IV, 18.99 and 21.18 kWs) for the torque constants above.
+R_FRONT_DEFAULT = 0.5772
+R_REAR_DEFAULT = 2.8555
+
+
+class Motor(_Frozen):
+    """One in-wheel motor (Table II), with the two constants the paper leaves out.
+
+    Only ``c = R / Kt**2`` [W/(N m)²] enters the loss model (eq. 12), so R and Kt are not
+    separately identifiable from energies. The default Kt is the value whose back-EMF
+    reaches the inverter's linear-modulation limit Vdc/√3 (Vdc = 320 V) at the motor's rated
+    speed; R was then calibrated so that the simulated energies of cases A and D equal
+    Table IV (see ``recs calibrate``).
+    """
+
+    resistance_ohm: float = Field(..., ge=0.001, le=20.0, title="Winding resistance R",
+                                  description="Armature winding resistance (q-axis copper loss "
+                                  "R·iq², eq. 10)", json_schema_extra=_unit("Ω", "R"))
+    torque_constant_nm_per_a: float = Field(..., ge=0.05, le=50.0, title="Torque constant Kt",
+                                            description="q-axis torque per ampere (eq. 11)",
+                                            json_schema_extra=_unit("N m/A", "Kt"))
+    rated_torque_nm: float = Field(..., gt=0.0, le=5000.0, title="Rated torque",
+                                   json_schema_extra=_unit("N m"))
+    max_torque_nm: float = Field(..., gt=0.0, le=5000.0, title="Maximum torque",
+                                 description="Torque beyond which a case is flagged",
+                                 json_schema_extra=_unit("N m"))
+    rated_power_w: float = Field(..., gt=0.0, le=1e6, title="Rated power",
+                                 json_schema_extra=_unit("W"))
+    max_power_w: float = Field(..., gt=0.0, le=1e6, title="Maximum power",
+                               description="Power beyond which a case is flagged",
+                               json_schema_extra=_unit("W"))
+    rated_speed_rpm: float = Field(..., gt=0.0, le=20000.0, title="Rated speed",
+                                   json_schema_extra=_unit("rpm"))
+    max_speed_rpm: float = Field(..., gt=0.0, le=20000.0, title="Maximum speed",
+                                 json_schema_extra=_unit("rpm"))
+
+    @property
+    def loss_coefficient(self) -> float:
+        """Copper-loss coefficient c = R / Kt² [W/(N m)²]: Pc = c T² per motor."""
+        return self.resistance_ohm / self.torque_constant_nm_per_a**2
+
+
+def _front_motor() -> Motor:
+    return Motor(resistance_ohm=R_FRONT_DEFAULT, torque_constant_nm_per_a=KT_FRONT_DEFAULT,
+                 rated_torque_nm=110.0, max_torque_nm=500.0, rated_power_w=6.0e3,
+                 max_power_w=20.0e3, rated_speed_rpm=382.0, max_speed_rpm=1113.0)
+
+
+def _rear_motor() -> Motor:
+    return Motor(resistance_ohm=R_REAR_DEFAULT, torque_constant_nm_per_a=KT_REAR_DEFAULT,
+                 rated_torque_nm=137.0, max_torque_nm=340.0, rated_power_w=4.3e3,
+                 max_power_w=10.7e3, rated_speed_rpm=300.0, max_speed_rpm=1500.0)
+
+
+class Motors(_Frozen):
+    """The two front and the two rear in-wheel motors (two identical motors per axle)."""
+
+    front: Motor = Field(default_factory=_front_motor)
+    rear: Motor = Field(default_factory=_rear_motor)
+
+
+class Resistance(_Frozen):
+    """Driving resistance FDR(V) = μ0 M g + b V (eq. 13), measured on the paper's vehicle."""
+
+    rolling_coefficient: float = Field(8.36e-3, ge=0.0, le=0.1, title="Rolling resistance μ0",
+                                       description="Rolling friction coefficient",
+                                       json_schema_extra=_unit("–", "μ0"))
+    viscous_n_s_per_m: float = Field(10.7, ge=0.0, le=200.0, title="Viscous resistance b",
+                                     description="Speed-proportional resistance coefficient",
+                                     json_schema_extra=_unit("N s/m", "b"))
+
+
+TirePreset = Literal["dry", "wet", "snow", "ice"]
+
+TIRE_PRESETS: dict[str, dict[str, float]] = {
+    "dry": {"b_stiffness": 10.0, "c_shape": 1.9, "d_peak": 1.0, "e_curvature": 0.97},
+    "wet": {"b_stiffness": 12.0, "c_shape": 2.3, "d_peak": 0.82, "e_curvature": 1.0},
+    "snow": {"b_stiffness": 5.0, "c_shape": 2.0, "d_peak": 0.3, "e_curvature": 1.0},
+    "ice": {"b_stiffness": 4.0, "c_shape": 2.0, "d_peak": 0.1, "e_curvature": 1.0},
+}
+"""Commonly used longitudinal Magic Formula coefficients (assumed; the paper gives none)."""
+
+
+class Tire(_Frozen):
+    """Longitudinal Magic Formula F = N D sin(C atan(B s − E (B s − atan(B s)))).
+
+    The paper does not give its coefficients; the default is the usual dry-tarmac set
+    (an assumption). ``s`` is the slip ratio, ``N`` the static wheel load.
+    """
+
+    b_stiffness: float = Field(10.0, ge=1.0, le=30.0, title="Magic Formula B",
+                               description="Stiffness factor", json_schema_extra=_unit("–", "B"))
+    c_shape: float = Field(1.9, ge=1.0, le=2.5, title="Magic Formula C",
+                           description="Shape factor", json_schema_extra=_unit("–", "C"))
+    d_peak: float = Field(1.0, ge=0.05, le=1.5, title="Magic Formula D",
+                          description="Peak friction coefficient",
+                          json_schema_extra=_unit("–", "D"))
+    e_curvature: float = Field(0.97, ge=-2.0, le=1.0, title="Magic Formula E",
+                               description="Curvature factor", json_schema_extra=_unit("–", "E"))
+
+    @classmethod
+    def preset(cls, name: TirePreset) -> Tire:
+        """Return one of :data:`TIRE_PRESETS` (``dry``, ``wet``, ``snow``, ``ice``)."""
+        if name not in TIRE_PRESETS:
+            raise ValueError(f"tire preset: unknown name {name!r}; choose from "
+                             f"{', '.join(TIRE_PRESETS)}")
+        return cls(**TIRE_PRESETS[name])
+
+
+class Controller(_Frozen):
+    """Speed controller of Fig. 6: feedforward plus PI feedback, poles placed at −p."""
+
+    pole_rad_s: float = Field(5.0, ge=0.5, le=50.0, title="Closed-loop pole p",
+                              description="The PI is placed so that both closed-loop poles of "
+                              "V/Fall = 1/(M s) sit at −p",
+                              json_schema_extra=_unit("rad/s", "p"))
+    nominal_slip: float = Field(0.05, ge=0.0, le=0.3, title="Nominal slip |λ*|",
+                                description="Nominal slip ratio of the torque reference (26): "
+                                "+λ* accelerating, −λ* decelerating, 0 cruising",
+                                json_schema_extra=_unit("–", "λ*"))
+    resistance_feedforward: bool = Field(True, title="Driving-resistance feedforward",
+                                         description="Add FDR(V*) to the feedforward force")
+
+    def pi_gains(self, mass_kg: float) -> tuple[float, float]:
+        """PI gains (Kp [N s/m], Ki [N/m]) placing both poles of M s² + Kp s + Ki at −p."""
+        return 2.0 * self.pole_rad_s * mass_kg, self.pole_rad_s**2 * mass_kg
+
+
+class Scenario(_Frozen):
+    """The braking manoeuvre: from V0 to standstill within distance X (paper: t0 = 0)."""
+
+    v0_kmh: float = Field(30.0, ge=5.0, le=120.0, title="Initial speed V0",
+                          description="Speed at the start of braking",
+                          json_schema_extra=_unit("km/h", "V0"))
+    distance_m: float = Field(27.38, ge=1.0, le=500.0, title="Braking distance X",
+                              description="Distance to the stop line",
+                              json_schema_extra=_unit("m", "X"))
+    k_baseline: float = Field(0.5, ge=0.0, le=1.0, title="Baseline distribution k",
+                              description="Front-rear distribution ratio of cases A–C "
+                              "(0 front only, 1 rear only; eqs. 4–5)",
+                              json_schema_extra=_unit("–", "k"))
+    t1_trajectory2_s: float | None = Field(None, gt=0.0, le=120.0,
+                                           title="Braking time t1, trajectory 2",
+                                           description="None: 2X/V0, as trajectory 1 (paper)",
+                                           json_schema_extra=_unit("s", "t1 (2)"))
+    t1_trajectory3_s: float | None = Field(None, gt=0.0, le=120.0,
+                                           title="Braking time t1, trajectory 3",
+                                           description="None: the t1 whose distance equals X",
+                                           json_schema_extra=_unit("s", "t1 (3)"))
+
+    @property
+    def v0_mps(self) -> float:
+        """Initial speed [m/s]."""
+        return kmh_to_mps(self.v0_kmh)
+
+
+class Simulation(_Frozen):
+    """Numerical settings of the closed-loop simulation."""
+
+    dt_s: float = Field(0.005, ge=1e-4, le=0.02, title="Time step",
+                        description="Largest step of the fixed-step integrator",
+                        json_schema_extra=_unit("s", "dt"))
+    hold_s: float = Field(2.0, ge=0.0, le=30.0, title="Standstill time",
+                          description="Simulated time after the reference has stopped at t1",
+                          json_schema_extra=_unit("s"))
+    slip_speed_floor_mps: float = Field(0.1, ge=0.01, le=2.0, title="Slip speed floor",
+                                        description="Smallest denominator of the slip ratio "
+                                        "(keeps the slip finite at standstill)",
+                                        json_schema_extra=_unit("m/s"))
+    rolling_smoothing_mps: float = Field(0.01, ge=1e-4, le=1.0,
+                                         title="Rolling-resistance smoothing",
+                                         description="Rolling resistance is μ0 M g tanh(V/v) "
+                                         "so that it vanishes at standstill",
+                                         json_schema_extra=_unit("m/s"))
+
+
+class Parameters(_Frozen):
+    """Every parameter of a run. ``Parameters()`` is the paper's set-up.
+
+    Validation also checks the scenario against the model: each trajectory must stay at
+    non-negative speed until t1, trajectory 3 must reach X, and the deceleration must be
+    one the tires can transmit at the case's distribution ratio.
+    """
+
+    vehicle: Vehicle = Field(default_factory=Vehicle)
+    motors: Motors = Field(default_factory=Motors)
+    resistance: Resistance = Field(default_factory=Resistance)
+    tire: Tire = Field(default_factory=Tire)
+    controller: Controller = Field(default_factory=Controller)
+    scenario: Scenario = Field(default_factory=Scenario)
+    simulation: Simulation = Field(default_factory=Simulation)
+
+    _plan: Any = PrivateAttr(default=None)
+
+    @model_validator(mode="after")
+    def _scenario_is_feasible(self) -> Parameters:
+        from .cases import plan_cases  # cases needs the parameter classes above
+
+        self._plan = plan_cases(self)
+        return self
+
+    @property
+    def k_opt(self) -> float:
+        """Optimal distribution ratio kopt = cf / (cf + cr) (eq. 19)."""
+        cf = self.motors.front.loss_coefficient
+        cr = self.motors.rear.loss_coefficient
+        return cf / (cf + cr)
+
+
+def describe_validation_error(err: Exception) -> str:
+    """One readable line per problem, each naming the field: ``field: reason (got value)``.
+
+    Accepts a pydantic ``ValidationError`` or a plain ``ValueError``.
+    """
+    errors = getattr(err, "errors", None)
+    if errors is None:
+        return str(err)
+    parts = []
+    for item in errors():
+        loc = ".".join(str(x) for x in item.get("loc", ()))
+        msg = item.get("msg", "")
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        if ":" in msg.split(" ", 1)[0]:  # the message names its own field already
+            parts.append(msg)
+            continue
+        text = f"{loc}: {msg}" if loc else msg
+        if "input" in item and item.get("type") not in ("missing",) and not isinstance(
+                item["input"], dict):
+            got = repr(item["input"])
+            text += f" (got {got[:40]})"
+        parts.append(text)
+    return "; ".join(parts)
+
+
+def load_parameters(path) -> Parameters:
+    """Read a JSON config file (fields left out take their defaults; unknown ones fail).
+
+    Raises
+    ------
+    ValueError
+        With a readable message if the file is missing, not JSON, or not valid.
+    """
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ValueError(f"{p}: cannot read ({err.strerror})") from None
+    return parameters_from_json(text, source=str(p))
+
+
+def parameters_from_json(text: str | bytes, source: str = "config") -> Parameters:
+    """Parse and validate parameters from JSON text (see :func:`load_parameters`)."""
+    import json
+
+    from pydantic import ValidationError
+
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(f"{source}: not valid JSON ({err})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: the top level must be a JSON object of parameter groups")
+    try:
+        return Parameters.model_validate(data)
+    except ValidationError as err:
+        raise ValueError(describe_validation_error(err)) from None

@@ -1,0 +1,323 @@
+"""Closed-loop braking simulation of Fig. 6, with wheel dynamics and Magic Formula tires.
+
+The speed controller is feedforward (M a*, plus FDR(V*)) and a PI on the speed error,
+its gains placing both closed-loop poles of V/Fall = 1/(M s) at −p (eq. 27). The force
+command is split front/rear by k (eqs. 4–5) and turned into a torque reference with the
+nominal slip (eq. 26), which the motors are assumed to track exactly. Each axle's two
+wheels follow Jω ω' = T − r F(s) (eq. 1) with static axle loads; the body follows
+M V' = 2 (Ff + Fr) − FDR(V) (eqs. 2–3, 13).
+
+Two integrators of the same equations are provided: :func:`simulate`, the compiled
+fixed-step ROS2 path used everywhere, and :func:`simulate_reference`, scipy's Radau at
+tight tolerance, the accuracy oracle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _kernel as kern
+from .params import Parameters
+from .trajectories import Trajectory
+from .units import GRAVITY_MPS2
+
+
+def parameter_vector(params: Parameters, k: float) -> np.ndarray:
+    """Pack the parameters and distribution ratio ``k`` in the kernel's layout."""
+    veh = params.vehicle
+    g_load = veh.mass_kg * GRAVITY_MPS2
+    kp, ki = params.controller.pi_gains(veh.mass_kg)
+    tire = params.tire
+    p = np.empty(kern.N_PARAMS)
+    p[kern.P_M] = veh.mass_kg
+    p[kern.P_R] = veh.wheel_radius_m
+    p[kern.P_JF] = veh.wheel_inertia_front_kgm2
+    p[kern.P_JR] = veh.wheel_inertia_rear_kgm2
+    p[kern.P_NF] = 0.5 * g_load * veh.lr_m / veh.wheelbase_m
+    p[kern.P_NR] = 0.5 * g_load * veh.lf_m / veh.wheelbase_m
+    p[kern.P_CF] = params.motors.front.loss_coefficient
+    p[kern.P_CR] = params.motors.rear.loss_coefficient
+    p[kern.P_F0] = params.resistance.rolling_coefficient * g_load
+    p[kern.P_B] = params.resistance.viscous_n_s_per_m
+    p[kern.P_MFB] = tire.b_stiffness
+    p[kern.P_MFC] = tire.c_shape
+    p[kern.P_MFD] = tire.d_peak
+    p[kern.P_MFE] = tire.e_curvature
+    p[kern.P_KP] = kp
+    p[kern.P_KI] = ki
+    p[kern.P_SLIP] = params.controller.nominal_slip
+    p[kern.P_FF] = 1.0 if params.controller.resistance_feedforward else 0.0
+    p[kern.P_K] = k
+    p[kern.P_VFLOOR] = params.simulation.slip_speed_floor_mps
+    p[kern.P_VSMOOTH] = params.simulation.rolling_smoothing_mps
+    return p
+
+
+def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
+    """Cruising at V0 with freely rolling wheels, controller integrator at zero."""
+    y0 = np.zeros(kern.N_STATES)
+    y0[0] = traj.v0_mps
+    y0[1] = y0[2] = traj.v0_mps / params.vehicle.wheel_radius_m
+    return y0
+
+
+def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
+    """Steps on [0, t1] and on the standstill period, each no longer than ``dt_s``."""
+    dt = params.simulation.dt_s
+    n1 = max(1, math.ceil(traj.t1_s / dt - 1e-9))
+    n2 = math.ceil(params.simulation.hold_s / dt - 1e-9)
+    return n1, n2
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Time series of one closed-loop run (SI units; forces and torques per wheel).
+
+    Attributes
+    ----------
+    k : float
+        Distribution ratio used.
+    trajectory : Trajectory
+        The reference followed.
+    time_s : ndarray
+        Sample times [s] (every integrator step).
+    states : ndarray, shape (n, 9)
+        The state vector of :mod:`recs_model._kernel` at each sample.
+    outputs : ndarray, shape (n, 12)
+        The algebraic outputs (reference, slips, forces, torques, powers) at each sample.
+    """
+
+    k: float
+    trajectory: Trajectory
+    time_s: np.ndarray
+    states: np.ndarray
+    outputs: np.ndarray
+    wheel_inertia_kgm2: tuple[float, float] = field(default=(0.0, 0.0))
+    mass_kg: float = 0.0
+
+    @property
+    def v_mps(self) -> np.ndarray:
+        """Vehicle speed [m/s]."""
+        return self.states[:, 0]
+
+    @property
+    def v_ref_mps(self) -> np.ndarray:
+        """Reference speed [m/s]."""
+        return self.outputs[:, kern.A_VREF]
+
+    @property
+    def a_ref_mps2(self) -> np.ndarray:
+        """Reference acceleration [m/s²]."""
+        return self.outputs[:, kern.A_AREF]
+
+    @property
+    def position_m(self) -> np.ndarray:
+        """Distance travelled [m]."""
+        return self.states[:, 4]
+
+    @property
+    def omega_front_rad_s(self) -> np.ndarray:
+        """Front wheel speed [rad/s]."""
+        return self.states[:, 1]
+
+    @property
+    def omega_rear_rad_s(self) -> np.ndarray:
+        """Rear wheel speed [rad/s]."""
+        return self.states[:, 2]
+
+    @property
+    def slip_front(self) -> np.ndarray:
+        """Front slip ratio (rω − V)/V [–] (regularised near standstill)."""
+        return self.outputs[:, kern.A_SLIP_F]
+
+    @property
+    def slip_rear(self) -> np.ndarray:
+        """Rear slip ratio [–]."""
+        return self.outputs[:, kern.A_SLIP_R]
+
+    @property
+    def force_front_n(self) -> np.ndarray:
+        """Tire force of one front wheel [N] (negative when braking)."""
+        return self.outputs[:, kern.A_FX_F]
+
+    @property
+    def force_rear_n(self) -> np.ndarray:
+        """Tire force of one rear wheel [N]."""
+        return self.outputs[:, kern.A_FX_R]
+
+    @property
+    def torque_front_nm(self) -> np.ndarray:
+        """Torque of one front motor [N m]."""
+        return self.outputs[:, kern.A_T_F]
+
+    @property
+    def torque_rear_nm(self) -> np.ndarray:
+        """Torque of one rear motor [N m]."""
+        return self.outputs[:, kern.A_T_R]
+
+    @property
+    def power_front_w(self) -> np.ndarray:
+        """Input power of the two front inverters [W] (negative when regenerating)."""
+        return self.outputs[:, kern.A_P_F]
+
+    @property
+    def power_rear_w(self) -> np.ndarray:
+        """Input power of the two rear inverters [W]."""
+        return self.outputs[:, kern.A_P_R]
+
+    @property
+    def power_w(self) -> np.ndarray:
+        """Total inverter input power Pin [W]."""
+        return self.power_front_w + self.power_rear_w
+
+    @property
+    def energy_curve_j(self) -> np.ndarray:
+        """Cumulative regenerated energy −∫Pin dt [J]."""
+        return self.states[:, 5]
+
+    @property
+    def energy_j(self) -> float:
+        """Regenerated energy W over the whole run [J] (eq. 15)."""
+        return float(self.states[-1, 5])
+
+    @property
+    def distance_m(self) -> float:
+        """Distance travelled until the end of the run [m]."""
+        return float(self.states[-1, 4])
+
+    @property
+    def copper_loss_j(self) -> float:
+        """Copper loss of the four motors [J]."""
+        return float(self.states[-1, 6])
+
+    @property
+    def slip_loss_j(self) -> float:
+        """Energy dissipated in tire slip [J]."""
+        return float(self.states[-1, 7])
+
+    @property
+    def resistance_loss_j(self) -> float:
+        """Energy dissipated by the driving resistance [J]."""
+        return float(self.states[-1, 8])
+
+    def kinetic_energy_j(self) -> np.ndarray:
+        """Kinetic energy of body and four wheels at each sample [J]."""
+        jf, jr = self.wheel_inertia_kgm2
+        return (0.5 * self.mass_kg * self.v_mps**2
+                + jf * self.omega_front_rad_s**2 + jr * self.omega_rear_rad_s**2)
+
+
+def _result(params, traj, k, t, y, alg) -> SimResult:
+    veh = params.vehicle
+    return SimResult(k=k, trajectory=traj, time_s=t, states=y, outputs=alg,
+                     wheel_inertia_kgm2=(veh.wheel_inertia_front_kgm2,
+                                         veh.wheel_inertia_rear_kgm2),
+                     mass_kg=veh.mass_kg)
+
+
+def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
+    """Simulate the closed loop following ``traj`` with distribution ratio ``k``.
+
+    Parameters
+    ----------
+    params : Parameters
+    traj : Trajectory
+        Reference velocity; the run lasts t1 + ``params.simulation.hold_s``.
+    k : float
+        Front–rear distribution ratio in [0, 1].
+
+    Returns
+    -------
+    SimResult
+        Every step of the run.
+    """
+    n1, n2 = step_counts(params, traj)
+    n = n1 + n2 + 1
+    t = np.empty(n)
+    y = np.empty((n, kern.N_STATES))
+    alg = np.empty((n, kern.N_ALG))
+    kern.integrate(parameter_vector(params, k), traj.as_array(), initial_state(params, traj),
+                   n1, n2, params.simulation.hold_s, t, y, alg, True)
+    return _result(params, traj, k, t, y, alg)
+
+
+def _pack(runs):
+    n_runs = len(runs)
+    p = np.empty((n_runs, kern.N_PARAMS))
+    tr = np.empty((n_runs, 7))
+    y0 = np.empty((n_runs, kern.N_STATES))
+    n1 = np.empty(n_runs, dtype=np.int64)
+    n2 = np.empty(n_runs, dtype=np.int64)
+    hold = np.empty(n_runs)
+    for i, (params, traj, k) in enumerate(runs):
+        p[i] = parameter_vector(params, k)
+        tr[i] = traj.as_array()
+        y0[i] = initial_state(params, traj)
+        n1[i], n2[i] = step_counts(params, traj)
+        hold[i] = params.simulation.hold_s
+    return p, tr, y0, n1, n2, hold
+
+
+def simulate_many(runs: list[tuple[Parameters, Trajectory, float]]) -> list[SimResult]:
+    """Simulate several runs ``(params, trajectory, k)`` in parallel, fully recorded."""
+    p, tr, y0, n1, n2, hold = _pack(runs)
+    offsets = np.concatenate([[0], np.cumsum(n1 + n2 + 1)])
+    t = np.empty(offsets[-1])
+    y = np.empty((offsets[-1], kern.N_STATES))
+    alg = np.empty((offsets[-1], kern.N_ALG))
+    kern.integrate_many_recorded(p, tr, y0, n1, n2, hold, offsets, t, y, alg)
+    return [_result(params, traj, k, t[a:b], y[a:b], alg[a:b])
+            for (params, traj, k), a, b in zip(runs, offsets[:-1], offsets[1:], strict=True)]
+
+
+def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> np.ndarray:
+    """Final states (n_runs, 9) of many runs at once, computed in parallel.
+
+    Each run is ``(params, trajectory, k)``; column 5 is the regenerated energy [J] and
+    column 4 the distance [m]. Nothing but the end state is kept, which makes this the
+    entry point for parameter sweeps.
+    """
+    return kern.integrate_many(*_pack(runs))
+
+
+def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: float = 1e-9,
+                       atol: float = 1e-9, samples_per_s: int = 100) -> SimResult:
+    """The same closed loop with scipy's Radau at tight tolerance (accuracy oracle).
+
+    The two segments [0, t1] and [t1, t1 + hold] are integrated separately so that the
+    jump of the reference acceleration at t1 falls on an integration boundary.
+    """
+    from scipy.integrate import solve_ivp
+
+    p = parameter_vector(params, k)
+    tr = traj.as_array()
+    dy = np.empty(kern.N_STATES)
+    alg = np.empty(kern.N_ALG)
+    jac = np.empty((kern.N_STIFF, kern.N_STIFF))
+    dfdt = np.empty(kern.N_STIFF)
+    y = initial_state(params, traj)
+    times, states, outputs = [], [], []
+    bounds = [(0.0, traj.t1_s), (traj.t1_s, traj.t1_s + params.simulation.hold_s)]
+    for segment, (ta, tb) in enumerate(bounds):
+        if tb <= ta:
+            continue
+
+        def rhs(t, yy, segment=segment):
+            kern.evaluate(t, yy, p, tr, segment, dy, alg, jac, dfdt, False)
+            return dy.copy()
+
+        n_eval = max(2, int((tb - ta) * samples_per_s) + 1)
+        sol = solve_ivp(rhs, (ta, tb), y, method="Radau", rtol=rtol, atol=atol,
+                        t_eval=np.linspace(ta, tb, n_eval))
+        if not sol.success:
+            raise RuntimeError(f"reference integration failed: {sol.message}")
+        for ti, yi in zip(sol.t, sol.y.T, strict=True):
+            kern.evaluate(ti, yi, p, tr, segment, dy, alg, jac, dfdt, False)
+            times.append(ti)
+            states.append(yi.copy())
+            outputs.append(alg.copy())
+        y = sol.y[:, -1].copy()
+    return _result(params, traj, k, np.array(times), np.array(states), np.array(outputs))
