@@ -232,20 +232,60 @@ def _lu_solve(a, piv, b):
         b[i] /= a[i, i]
 
 
+# The first step of each segment is split geometrically: the torque command jumps at
+# t = 0 and at t1, and the wheel-slip transient it starts lasts well under a millisecond
+# at low speed.
+FIRST_STEP_FRACTIONS = np.array([1 / 32, 1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 2])
+
+
+def rows_needed(n1, n2):
+    """Recorded samples of a run with n1 + n2 steps (see :func:`integrate`)."""
+    extra = len(FIRST_STEP_FRACTIONS) - 1
+    return int(n1) + int(n2) + 1 + extra * (int(n1 > 0) + int(n2 > 0))
+
+
+@njit(cache=True)
+def _ros2_step(t, h, y, p, tr, segment, work, alg, jac, dfdt, w, piv):
+    """One ROS2 step of size h from (t, y), in place; ``alg`` holds the outputs at t."""
+    f1 = work[0]
+    f2 = work[1]
+    k1 = work[2]
+    k2 = work[3]
+    y2 = work[4]
+    evaluate(t, y, p, tr, segment, f1, alg, jac, dfdt, True)
+    for a in range(N_STIFF):
+        for b in range(N_STIFF):
+            w[a, b] = -GAMMA * h * jac[a, b]
+        w[a, a] += 1.0
+    _lu_factor(w, piv)
+    k1[:] = f1
+    for j in range(N_STIFF):
+        k1[j] += GAMMA * h * dfdt[j]
+    _lu_solve(w, piv, k1[:N_STIFF])
+    for j in range(N_STATES):
+        y2[j] = y[j] + h * k1[j]
+    alg2 = work[5, :N_ALG]
+    evaluate(t + h, y2, p, tr, segment, f2, alg2, jac, dfdt, False)
+    for j in range(N_STATES):
+        k2[j] = f2[j] - 2.0 * k1[j]
+    for j in range(N_STIFF):
+        k2[j] -= GAMMA * h * dfdt[j]
+    _lu_solve(w, piv, k2[:N_STIFF])
+    for j in range(N_STATES):
+        y[j] += h * (1.5 * k1[j] + 0.5 * k2[j])
+
+
 @njit(cache=True)
 def integrate(p, tr, y0, n1, n2, hold_s, t_out, y_out, alg_out, record):
     """Integrate from t = 0 to t1 + hold in n1 + n2 ROS2 steps; return the final state.
 
-    The step boundary falls on t1, where the reference acceleration jumps to zero. With
-    ``record`` the state and algebraic outputs at every step boundary are written to
-    ``t_out`` (n1+n2+1), ``y_out`` (…, 9) and ``alg_out`` (…, 12).
+    A step boundary falls on t1, where the reference acceleration jumps to zero, and the
+    first step of each segment is split (:data:`FIRST_STEP_FRACTIONS`). With ``record``
+    the state and algebraic outputs at every step boundary are written to ``t_out``,
+    ``y_out`` (…, 9) and ``alg_out`` (…, 12), :func:`rows_needed` rows.
     """
     y = y0.copy()
-    f1 = np.empty(N_STATES)
-    f2 = np.empty(N_STATES)
-    k1 = np.empty(N_STATES)
-    k2 = np.empty(N_STATES)
-    y2 = np.empty(N_STATES)
+    work = np.empty((6, max(N_STATES, N_ALG)))
     alg = np.empty(N_ALG)
     jac = np.empty((N_STIFF, N_STIFF))
     dfdt = np.empty(N_STIFF)
@@ -260,35 +300,22 @@ def integrate(p, tr, y0, n1, n2, hold_s, t_out, y_out, alg_out, record):
         t_start = 0.0 if segment == 0 else t1
         h = (t1 if segment == 0 else hold_s) / n
         for i in range(n):
+            n_sub = FIRST_STEP_FRACTIONS.shape[0] if i == 0 else 1
             t = t_start + i * h
-            evaluate(t, y, p, tr, segment, f1, alg, jac, dfdt, True)
-            if record:
-                t_out[row] = t
-                y_out[row, :] = y
-                alg_out[row, :] = alg
-                row += 1
-            for a in range(N_STIFF):
-                for b in range(N_STIFF):
-                    w[a, b] = -GAMMA * h * jac[a, b]
-                w[a, a] += 1.0
-            _lu_factor(w, piv)
-            k1[:] = f1
-            for j in range(N_STIFF):
-                k1[j] += GAMMA * h * dfdt[j]
-            _lu_solve(w, piv, k1[:N_STIFF])
-            for j in range(N_STATES):
-                y2[j] = y[j] + h * k1[j]
-            evaluate(t + h, y2, p, tr, segment, f2, alg, jac, dfdt, False)
-            for j in range(N_STATES):
-                k2[j] = f2[j] - 2.0 * k1[j]
-            for j in range(N_STIFF):
-                k2[j] -= GAMMA * h * dfdt[j]
-            _lu_solve(w, piv, k2[:N_STIFF])
-            for j in range(N_STATES):
-                y[j] += h * (1.5 * k1[j] + 0.5 * k2[j])
+            for s in range(n_sub):
+                hs = h * FIRST_STEP_FRACTIONS[s] if i == 0 else h
+                if record:
+                    t_out[row] = t
+                    y_out[row, :] = y
+                _ros2_step(t, hs, y, p, tr, segment, work, alg, jac, dfdt, w, piv)
+                if record:
+                    alg_out[row, :] = alg  # outputs at t, from the step's first stage
+                    row += 1
+                t += hs
     if record:
+        last = 1 if n2 > 0 else 0
         t_end = t1 + hold_s if n2 > 0 else t1
-        evaluate(t_end, y, p, tr, 1 if n2 > 0 else 0, f1, alg, jac, dfdt, False)
+        evaluate(t_end, y, p, tr, last, work[0], alg, jac, dfdt, False)
         t_out[row] = t_end
         y_out[row, :] = y
         alg_out[row, :] = alg

@@ -25,10 +25,8 @@ from .units import j_to_kws
 
 def with_resistances(params: Parameters, r_front_ohm: float, r_rear_ohm: float) -> Parameters:
     """A copy of ``params`` with the two winding resistances replaced (re-validated)."""
-    data = params.model_dump()
-    data["motors"]["front"]["resistance_ohm"] = float(r_front_ohm)
-    data["motors"]["rear"]["resistance_ohm"] = float(r_rear_ohm)
-    return Parameters.model_validate(data)
+    return params.updated({"motors.front.resistance_ohm": float(r_front_ohm),
+                           "motors.rear.resistance_ohm": float(r_rear_ohm)})
 
 
 @dataclass(frozen=True)
@@ -74,6 +72,9 @@ def calibrate(params: Parameters | None = None, target: str = "energy",
               targets: dict[str, float] | None = None) -> Calibration:
     """Fit Rf and Rr by least squares (log-parametrised, so they stay positive).
 
+    With energy targets the fit has a mirror solution (cf and cr swapped); the one with
+    cf < cr, the front motor the more efficient as in the paper's Fig. 2, is returned.
+
     Parameters
     ----------
     params : Parameters, optional
@@ -104,10 +105,22 @@ def calibrate(params: Parameters | None = None, target: str = "energy",
             return np.full(len(targets), 1e3)
         return residual_of(candidate, targets)
 
+    def solve(x0):
+        return least_squares(fun, x0, xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                             bounds=(np.log(1e-3), np.log(20.0))).x
+
+    kt2 = np.array([params.motors.front.torque_constant_nm_per_a,
+                    params.motors.rear.torque_constant_nm_per_a]) ** 2
     x0 = np.log([params.motors.front.resistance_ohm, params.motors.rear.resistance_ohm])
-    sol = least_squares(fun, x0, x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12,
-                        bounds=(np.log(1e-3), np.log(20.0)))
-    fitted = with_resistances(params, *np.round(np.exp(sol.x), 6))
+    x = solve(x0)
+    c = np.exp(x) / kt2
+    if target == "energy" and c[0] > c[1]:
+        # Energies at k = 0.5 and kopt fix cf + cr and cf cr / (cf + cr) (nearly: the wheel
+        # inertia breaks the symmetry only slightly), so a mirror solution with cf and cr
+        # swapped fits as well. Keep the one with the front motor the more efficient,
+        # as in the paper's efficiency maps (Fig. 2: 90 % front, 85 % rear).
+        x = solve(np.log(c[::-1] * kt2))
+    fitted = with_resistances(params, *np.round(np.exp(x), 6))
     residuals = dict(zip(targets, residual_of(fitted, targets).tolist(), strict=True))
     return Calibration(target=target, targets=dict(targets), params=fitted,
                        table=compare_cases(fitted), residuals=residuals)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .losses import pin_coefficients
 from .params import Parameters
-from .simulation import SimResult, simulate_many
+from .simulation import SimResult, simulate_many, simulate_reference
 from .trajectories import (
     InfeasibleTrajectoryError,
     Trajectory,
@@ -232,13 +232,15 @@ def _motor_warnings(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     return tuple(found)
 
 
-def compare_cases(params: Parameters | None = None) -> CaseTable:
+def compare_cases(params: Parameters | None = None, reference: bool = False) -> CaseTable:
     """Simulate cases A–F and tabulate their energies (Tables III–IV).
 
     Parameters
     ----------
     params : Parameters, optional
         Defaults to the paper's set-up, ``Parameters()``.
+    reference : bool
+        Simulate with the slow Radau oracle instead of the compiled path (for checks).
 
     Returns
     -------
@@ -253,7 +255,8 @@ def compare_cases(params: Parameters | None = None) -> CaseTable:
     """
     params = Parameters() if params is None else params
     planned = params._plan if params._plan is not None else plan_cases(params)
-    sims = simulate_many([(params, pc.trajectory, pc.k) for pc in planned])
+    runs = [(params, pc.trajectory, pc.k) for pc in planned]
+    sims = [simulate_reference(*run) for run in runs] if reference else simulate_many(runs)
     base = sims[0].energy_j
     cases = tuple(
         CaseResult(name=pc.name, k=pc.k, trajectory=pc.trajectory,

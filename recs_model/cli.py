@@ -96,14 +96,12 @@ def cmd_calibrate(args) -> int:
     from .calibrate import calibrate
 
     params = _params(args)
-    if args.kt_front is not None or args.kt_rear is not None:
-        data = params.model_dump()
-        if args.kt_front is not None:
-            data["motors"]["front"]["torque_constant_nm_per_a"] = args.kt_front
-        if args.kt_rear is not None:
-            data["motors"]["rear"]["torque_constant_nm_per_a"] = args.kt_rear
+    kt = {f"motors.{axle}.torque_constant_nm_per_a": value
+          for axle, value in (("front", args.kt_front), ("rear", args.kt_rear))
+          if value is not None}
+    if kt:
         try:
-            params = Parameters.model_validate(data)
+            params = params.updated(kt)
         except ValueError as err:
             from .params import describe_validation_error
 

@@ -212,7 +212,7 @@ class Scenario(_Frozen):
     v0_kmh: float = Field(30.0, ge=5.0, le=120.0, title="Initial speed V0",
                           description="Speed at the start of braking",
                           json_schema_extra=_unit("km/h", "V0"))
-    distance_m: float = Field(27.38, ge=1.0, le=500.0, title="Braking distance X",
+    distance_m: float = Field(27.38, ge=1.0, le=1000.0, title="Braking distance X",
                               description="Distance to the stop line",
                               json_schema_extra=_unit("m", "X"))
     k_baseline: float = Field(0.5, ge=0.0, le=1.0, title="Baseline distribution k",
@@ -240,6 +240,10 @@ class Simulation(_Frozen):
     dt_s: float = Field(0.005, ge=1e-4, le=0.02, title="Time step",
                         description="Largest step of the fixed-step integrator",
                         json_schema_extra=_unit("s", "dt"))
+    min_braking_steps: int = Field(1000, ge=10, le=100000, title="Steps while braking",
+                                   description="Smallest number of steps on [0, t1]; short "
+                                   "stops get steps finer than dt",
+                                   json_schema_extra=_unit("–"))
     hold_s: float = Field(2.0, ge=0.0, le=30.0, title="Standstill time",
                           description="Simulated time after the reference has stopped at t1",
                           json_schema_extra=_unit("s"))
@@ -278,6 +282,25 @@ class Parameters(_Frozen):
 
         self._plan = plan_cases(self)
         return self
+
+    def updated(self, changes: dict[str, Any]) -> Parameters:
+        """A validated copy with fields replaced, by dotted path.
+
+        Examples
+        --------
+        >>> Parameters().updated({"scenario.v0_kmh": 40.0}).scenario.v0_kmh
+        40.0
+        """
+        data = self.model_dump()
+        for path, value in changes.items():
+            node = data
+            *groups, name = path.split(".")
+            for group in groups:
+                if not isinstance(node.get(group), dict):
+                    raise ValueError(f"{path}: no such parameter group {group!r}")
+                node = node[group]
+            node[name] = value
+        return Parameters.model_validate(data)
 
     @property
     def k_opt(self) -> float:

@@ -65,9 +65,13 @@ def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
 
 
 def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
-    """Steps on [0, t1] and on the standstill period, each no longer than ``dt_s``."""
+    """Steps on [0, t1] and on the standstill period, each no longer than ``dt_s``.
+
+    The braking gets at least ``min_braking_steps`` steps, so that a short stop from a
+    low speed is resolved as finely as the paper's.
+    """
     dt = params.simulation.dt_s
-    n1 = max(1, math.ceil(traj.t1_s / dt - 1e-9))
+    n1 = max(params.simulation.min_braking_steps, math.ceil(traj.t1_s / dt - 1e-9))
     n2 = math.ceil(params.simulation.hold_s / dt - 1e-9)
     return n1, n2
 
@@ -235,7 +239,7 @@ def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
         Every step of the run.
     """
     n1, n2 = step_counts(params, traj)
-    n = n1 + n2 + 1
+    n = kern.rows_needed(n1, n2)
     t = np.empty(n)
     y = np.empty((n, kern.N_STATES))
     alg = np.empty((n, kern.N_ALG))
@@ -264,7 +268,8 @@ def _pack(runs):
 def simulate_many(runs: list[tuple[Parameters, Trajectory, float]]) -> list[SimResult]:
     """Simulate several runs ``(params, trajectory, k)`` in parallel, fully recorded."""
     p, tr, y0, n1, n2, hold = _pack(runs)
-    offsets = np.concatenate([[0], np.cumsum(n1 + n2 + 1)])
+    offsets = np.concatenate(
+        [[0], np.cumsum([kern.rows_needed(a, b) for a, b in zip(n1, n2, strict=True)])])
     t = np.empty(offsets[-1])
     y = np.empty((offsets[-1], kern.N_STATES))
     alg = np.empty((offsets[-1], kern.N_ALG))

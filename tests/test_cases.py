@@ -1,0 +1,82 @@
+"""Cases A-F against the paper's Tables III-IV, and the calibration."""
+
+import pytest
+
+from recs_model import Parameters, compare_cases
+from recs_model.calibrate import calibrate
+from recs_model.cases import PAPER_SIM_ENERGY_KWS, PAPER_T1_S
+from recs_model.units import j_to_kws
+
+TABLE = compare_cases(Parameters())
+
+
+@pytest.mark.parametrize("name", list("ABCDEF"))
+def test_simulated_energy_within_2_percent_of_table_iv(name):
+    # the issue's acceptance bound; A and D are calibration targets, B, C, E, F predictions
+    assert j_to_kws(TABLE[name].sim.energy_j) == pytest.approx(PAPER_SIM_ENERGY_KWS[name],
+                                                               rel=0.02)
+
+
+def test_gains_of_the_proposed_methods():
+    # paper: proposed 1 (E) about 12 %, proposed 2 (F) about 16 % over A; bound ±2 points
+    assert TABLE["E"].gain_percent == pytest.approx(12.0, abs=2.0)
+    assert TABLE["F"].gain_percent == pytest.approx(16.0, abs=2.0)
+    # the paper's ordering: trajectory optimisation alone at fixed t1 is worth little,
+    # kopt about 10 %, the longer trajectory 3 a few percent more
+    assert 0 < TABLE["B"].gain_percent < 0.5
+    assert 0 < TABLE["E"].gain_percent - TABLE["D"].gain_percent < 0.5
+    assert 2 < TABLE["C"].gain_percent < 6
+    assert 8 < TABLE["D"].gain_percent < 13
+
+
+def test_braking_times_and_distances():
+    for name in "ABDE":
+        assert TABLE[name].t1_s == pytest.approx(PAPER_T1_S[name], abs=0.005)
+    for case in TABLE.cases:
+        assert case.distance_m == pytest.approx(27.38, rel=1e-9)
+        assert case.sim.distance_m == pytest.approx(27.38, abs=0.05)
+    # trajectory 3's t1 under this model (see README, "Calibration"): about 7.1 and 7.3 s,
+    # not the paper's 7.87 and 10.0
+    assert TABLE["C"].t1_s == pytest.approx(7.1, abs=0.1)
+    assert TABLE["F"].t1_s == pytest.approx(7.34, abs=0.1)
+
+
+def test_slip_and_tracking_cost_about_one_percent():
+    # PAPER.md: the closed loop with tire slip recovers about 1 % less than the reference
+    for case in TABLE.cases:
+        loss = 1 - case.sim.energy_j / case.energy_j
+        assert 0.002 < loss < 0.02
+
+
+def test_to_dict_has_the_fixed_keys():
+    d = TABLE.to_dict()
+    assert d["k_opt"] == pytest.approx(Parameters().k_opt)
+    keys = {"case", "k", "trajectory", "t1_s", "distance_m", "energy_kws", "sim_energy_kws",
+            "sim_distance_m", "gain_percent"}
+    assert [c["case"] for c in d["cases"]] == list("ABCDEF")
+    for c in d["cases"]:
+        assert keys <= set(c)
+    assert [c["trajectory"] for c in d["cases"]] == [1, 2, 3, 1, 2, 3]
+
+
+@pytest.mark.slow
+def test_calibration_recovers_the_defaults():
+    result = calibrate(Parameters().updated({"motors.front.resistance_ohm": 1.0,
+                                             "motors.rear.resistance_ohm": 1.0}))
+    assert all(abs(r) < 1e-3 for r in result.residuals.values())
+    fitted = result.params.motors
+    defaults = Parameters().motors
+    # the defaults are this fit, rounded to 4 significant digits
+    assert fitted.front.resistance_ohm == pytest.approx(defaults.front.resistance_ohm, rel=1e-3)
+    assert fitted.rear.resistance_ohm == pytest.approx(defaults.rear.resistance_ohm, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_calibration_to_braking_times():
+    result = calibrate(target="times")
+    assert result.table["C"].t1_s == pytest.approx(7.87, abs=1e-3)
+    assert result.table["F"].t1_s == pytest.approx(10.0, abs=1e-3)
+    # PAPER.md: then cf ≈ 0.012, cr ≈ 0.045, and the energies come out ~20 % high
+    assert result.params.motors.front.loss_coefficient == pytest.approx(0.012, abs=0.002)
+    assert result.params.motors.rear.loss_coefficient == pytest.approx(0.045, abs=0.005)
+    assert j_to_kws(result.table["A"].sim.energy_j) > 1.15 * PAPER_SIM_ENERGY_KWS["A"]

@@ -1,0 +1,89 @@
+"""The `recs` command, run as a user would (a subprocess), on real files."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+RECS = [sys.executable, "-m", "recs_model.cli"]
+
+
+def run(*args, check=True):
+    proc = subprocess.run([*RECS, *args], capture_output=True, text=True, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_cases_json_has_the_fixed_keys():
+    data = json.loads(run("cases", "--format", "json").stdout)
+    assert set(data) >= {"k_opt", "cases"}
+    keys = {"case", "k", "trajectory", "t1_s", "distance_m", "energy_kws", "sim_energy_kws",
+            "sim_distance_m", "gain_percent"}
+    assert [c["case"] for c in data["cases"]] == list("ABCDEF")
+    assert all(keys <= set(c) for c in data["cases"])
+
+
+def test_table_format_shows_the_paper_beside_the_model():
+    out = run("cases").stdout
+    assert "kopt" in out and "paper t1" in out and "18.99" in out
+
+
+@pytest.mark.parametrize("config, field", [
+    ({"scenario": {"k_baseline": 1.3}}, "scenario.k_baseline"),
+    ({"scenario": {"v0_kmh": 0}}, "scenario.v0_kmh"),
+    ({"scenario": {"distance_m": -1}}, "scenario.distance_m"),
+    ({"scenario": {"t1_trajectory3_s": 30}}, "scenario.t1_trajectory3_s"),
+    ({"motors": {"front": {"colour": "red"}}}, "motors.front.colour"),
+])
+def test_bad_config_is_one_line_exit_2(tmp_path, config, field):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(config))
+    proc = run("cases", "--config", str(path), check=False)
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_missing_and_malformed_config(tmp_path):
+    proc = run("cases", "--config", str(tmp_path / "nope.json"), check=False)
+    assert proc.returncode == 2 and "cannot read" in proc.stderr
+    bad = tmp_path / "bad.json"
+    bad.write_text("{oops")
+    proc = run("cases", "--config", str(bad), check=False)
+    assert proc.returncode == 2 and "not valid JSON" in proc.stderr
+
+
+def test_export_reproduces_itself_from_its_parameters(tmp_path):
+    config = tmp_path / "in.json"
+    config.write_text(json.dumps({"scenario": {"v0_kmh": 40, "distance_m": 50}}))
+    out1, out2 = tmp_path / "one", tmp_path / "two"
+    run("export", "--config", str(config), "--out", str(out1))
+    names = sorted(p.name for p in out1.iterdir())
+    assert names == sorted([f"case_{c}.csv" for c in "ABCDEF"]
+                           + ["summary.csv", "parameters.json", "plots.html"])
+    run("export", "--config", str(out1 / "parameters.json"), "--out", str(out2))
+    for name in names:
+        if name != "plots.html":  # plotly gives each plot div a random id
+            assert (out1 / name).read_bytes() == (out2 / name).read_bytes(), name
+    header = (out1 / "case_A.csv").read_text().splitlines()[0].split(",")
+    for col in ["time_s", "v_ref_mps", "v_mps", "position_m", "f_front_n", "f_rear_n",
+                "p_in_w", "energy_j"]:
+        assert col in header
+    html = (out1 / "plots.html").read_text()
+    assert '<script src="http' not in html and "plotly" in html.lower()
+    assert len(html) > 1_000_000  # plotly.js is embedded, not linked
+
+
+@pytest.mark.slow
+def test_calibrate_prints_fit_and_residuals(tmp_path):
+    out = tmp_path / "fit.json"
+    proc = run("calibrate", "--set", "A=18.99", "D=21.18", "--write", str(out))
+    assert "residuals" in proc.stdout and "R = " in proc.stdout
+    fitted = json.loads(out.read_text())
+    assert fitted["motors"]["front"]["resistance_ohm"] == pytest.approx(0.5772, rel=2e-3)
+    proc = run("calibrate", "--set", "A=oops", check=False)
+    assert proc.returncode == 2 and "--set" in proc.stderr

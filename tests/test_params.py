@@ -1,0 +1,96 @@
+"""Parameter validation: bounds, cross-field checks, config files; messages name fields."""
+
+import json
+import math
+
+import pytest
+from pydantic import ValidationError
+
+from recs_model import Parameters, Tire
+from recs_model.params import describe_validation_error, parameters_from_json
+
+
+def _error(config: dict) -> str:
+    with pytest.raises(ValidationError) as info:
+        Parameters.model_validate(config)
+    return describe_validation_error(info.value)
+
+
+@pytest.mark.parametrize("config, field, reason", [
+    ({"scenario": {"k_baseline": 1.3}}, "scenario.k_baseline", "less than or equal to 1"),
+    ({"scenario": {"v0_kmh": 0}}, "scenario.v0_kmh", "greater than or equal to 5"),
+    ({"scenario": {"distance_m": -5}}, "scenario.distance_m", "greater than or equal to 1"),
+    ({"scenario": {"v0_kmh": math.nan}}, "scenario.v0_kmh", "finite"),
+    ({"scenario": {"v0_kmh": math.inf}}, "scenario.v0_kmh", "finite"),
+    ({"scenario": {"v0_kmh": "fast"}}, "scenario.v0_kmh", "valid number"),
+    ({"scenario": {"unknown": 1}}, "scenario.unknown", "Extra inputs are not permitted"),
+    ({"warp": {}}, "warp", "Extra inputs are not permitted"),
+    ({"motors": {"front": {"resistance_ohm": 0}}}, "motors.front.resistance_ohm",
+     "greater than or equal to"),
+    ({"vehicle": {"lf_m": 1.2}}, "vehicle.lr_m", "must equal the wheelbase"),
+    # unreachable t1: trajectory 3 with a braking time so long it would have to back up
+    ({"scenario": {"t1_trajectory3_s": 30}}, "scenario.t1_trajectory3_s", "go negative"),
+    ({"scenario": {"t1_trajectory2_s": 40}}, "scenario.t1_trajectory2_s", "go negative"),
+    # no t1 lets trajectory 3 (λ = 0) coast as far as X
+    ({"scenario": {"distance_m": 200}}, "scenario.distance_m", "no braking time t1"),
+    # a deceleration beyond the tires' peak force
+    ({"scenario": {"distance_m": 3}}, "scenario.distance_m", "tires can transmit"),
+    ({"tire": {"d_peak": 0.1}}, "scenario.distance_m", "tires can transmit"),
+])
+def test_bad_input_is_rejected_naming_the_field(config, field, reason):
+    message = _error(config)
+    assert message.startswith(field + ":") or f"{field}:" in message
+    assert reason in message
+
+
+def test_frozen_and_defaults_are_the_papers():
+    p = Parameters()
+    with pytest.raises(ValidationError):
+        p.scenario.v0_kmh = 50
+    assert (p.vehicle.mass_kg, p.vehicle.wheel_radius_m) == (854.0, 0.302)
+    assert (p.scenario.v0_kmh, p.scenario.distance_m, p.scenario.k_baseline) == (30, 27.38, 0.5)
+    assert (p.resistance.rolling_coefficient, p.resistance.viscous_n_s_per_m) == (8.36e-3, 10.7)
+
+
+def test_config_round_trip_and_partial_config():
+    p = Parameters().updated({"scenario.v0_kmh": 40.0, "motors.rear.resistance_ohm": 1.0})
+    again = parameters_from_json(p.model_dump_json())
+    assert again == p
+    partial = parameters_from_json(json.dumps({"scenario": {"v0_kmh": 40}}))
+    assert partial.scenario.v0_kmh == 40 and partial.motors == Parameters().motors
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("{not json", "not valid JSON"),
+    ("[1, 2]", "JSON object"),
+    ('{"scenario": {"k_baseline": -1}}', "scenario.k_baseline"),
+])
+def test_bad_config_text(text, reason):
+    with pytest.raises(ValueError, match=reason):
+        parameters_from_json(text)
+
+
+def test_every_field_has_bounds_unit_and_title():
+    def walk(model_cls, prefix=""):
+        for name, info in model_cls.model_fields.items():
+            ann = info.annotation
+            if isinstance(ann, type) and issubclass(ann, Parameters.__mro__[1]):
+                yield from walk(ann, prefix + name + ".")
+            else:
+                yield prefix + name, info
+
+    for path, info in walk(Parameters):
+        if info.annotation is bool:
+            continue
+        assert info.title, path
+        assert (info.json_schema_extra or {}).get("unit"), path
+        bounds = [m for m in info.metadata if hasattr(m, "ge") or hasattr(m, "gt")
+                  or hasattr(m, "le") or hasattr(m, "lt")]
+        assert bounds, path
+
+
+def test_tire_presets():
+    assert Tire.preset("dry") == Tire()
+    assert Tire.preset("snow").d_peak == 0.3
+    with pytest.raises(ValueError, match="tire preset"):
+        Tire.preset("sand")

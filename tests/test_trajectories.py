@@ -1,0 +1,138 @@
+"""Trajectories 1-3: boundary conditions, distance, Euler-Lagrange optimality."""
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from recs_model import Parameters, pin_coefficients
+from recs_model.cases import reference_energy_j
+from recs_model.trajectories import (
+    constant_deceleration,
+    free_braking_time_for_distance,
+    free_distance_m,
+    longest_free_braking_time,
+    optimal_fixed_distance,
+    optimal_free_distance,
+    reverses_before_stop,
+)
+
+PARAMS = Parameters()
+SPEEDS = [10 / 3.6, 30 / 3.6, 80 / 3.6]
+KS = [0.0, 0.25, 0.5, 1.0]
+
+
+def _traj_set(v0, k):
+    coeffs = pin_coefficients(PARAMS, k)
+    # the paper's 1.27 m/s²; at 80 km/h trajectory 3 cannot coast that far, so brake harder
+    decel = 1.27 if v0 < 20 else 2.5
+    x = v0**2 / (2 * decel)
+    t1 = 2 * x / v0
+    return coeffs, x, [constant_deceleration(v0, x),
+                       optimal_fixed_distance(coeffs, v0, x, t1),
+                       optimal_free_distance(coeffs, v0, free_braking_time_for_distance(
+                           coeffs, v0, x))]
+
+
+@pytest.mark.parametrize("v0, k", list(itertools.product(SPEEDS, KS)))
+def test_boundary_conditions_and_distance(v0, k):
+    _, x, trajs = _traj_set(v0, k)
+    for traj in trajs:
+        assert traj.velocity(0.0) == pytest.approx(v0, rel=1e-12)
+        assert traj.velocity(traj.t1_s) == pytest.approx(0.0, abs=1e-10 * v0)
+        assert traj.distance() == pytest.approx(x, rel=1e-10)
+        # position is the integral of velocity (independent quadrature)
+        assert quad(traj.velocity, 0, traj.t1_s, epsabs=1e-12)[0] == pytest.approx(
+            traj.distance(), rel=1e-9)
+        assert not reverses_before_stop(traj)
+        assert traj.velocity(traj.t1_s + 1.0) == 0.0
+
+
+@pytest.mark.parametrize("v0, k", list(itertools.product(SPEEDS, KS)))
+def test_euler_lagrange_residual_is_zero(v0, k):
+    # 2 a20 V'' - 2 a2 V = a1 + λ (eq. 20), V'' by central differences of velocity()
+    coeffs, _, trajs = _traj_set(v0, k)
+    for traj in trajs[1:]:
+        h = 1e-3 * traj.t1_s
+        t = np.linspace(0.1, 0.9, 9) * traj.t1_s
+        vdd = (traj.velocity(t + h) - 2 * traj.velocity(t) + traj.velocity(t - h)) / h**2
+        residual = 2 * coeffs.a20 * vdd - 2 * coeffs.a2 * traj.velocity(t) - (
+            coeffs.a1 + traj.multiplier)
+        # finite-difference error ~ h² V'''' / 12 scaled by 2 a20; compare with the a1 scale
+        assert np.max(np.abs(residual)) < 1e-5 * (coeffs.a1 + 2 * coeffs.a2 * v0)
+        assert np.allclose(traj.jerk(t), vdd, rtol=1e-5, atol=1e-8)
+
+
+def test_trajectory_3_has_no_multiplier_and_trajectory_2_at_its_t1_agrees():
+    coeffs, x, trajs = _traj_set(30 / 3.6, 0.25)
+    free = trajs[2]
+    assert free.multiplier == 0.0
+    # trajectory 2 asked for the same t1 and the distance trajectory 3 covers is the same curve
+    fixed = optimal_fixed_distance(coeffs, free.v0_mps, x, free.t1_s)
+    t = np.linspace(0, free.t1_s, 50)
+    assert np.allclose(fixed.velocity(t), free.velocity(t), atol=1e-9)
+    assert abs(fixed.multiplier) < 1e-6 * coeffs.a1
+
+
+def test_free_distance_closed_form_and_longest_time():
+    coeffs = pin_coefficients(PARAMS, 0.5)
+    v0 = 30 / 3.6
+    for t1 in [1.0, 5.0, 12.0]:
+        assert free_distance_m(coeffs, v0, t1) == pytest.approx(
+            optimal_free_distance(coeffs, v0, t1).distance(), rel=1e-12)
+    t_max = longest_free_braking_time(coeffs, v0)
+    assert optimal_free_distance(coeffs, v0, t_max).acceleration(t_max) == pytest.approx(
+        0.0, abs=1e-9)
+    assert not reverses_before_stop(optimal_free_distance(coeffs, v0, 0.999 * t_max))
+    assert reverses_before_stop(optimal_free_distance(coeffs, v0, 1.01 * t_max))
+
+
+def _discrete_optimum(coeffs, v0, t1, n, distance=None):
+    """Minimum of Σ h Pin(V_mid, ΔV/h) over V_1..V_{n-1} (V_0 = V0, V_n = 0), optionally
+    with Σ h V_mid = X: an equality-constrained quadratic program, solved through its KKT
+    system. Returns the regenerated energy of the discrete optimum [J]."""
+    h = t1 / n
+    m = n + 1
+    mid = np.zeros((n, m))
+    dif = np.zeros((n, m))
+    for i in range(n):
+        mid[i, i] = mid[i, i + 1] = 0.5
+        dif[i, i], dif[i, i + 1] = -1 / h, 1 / h
+    # cost = h Σ [a20 a² + a11 v a + a10 a + a2 v² + a1 v + a0]
+    q = h * (coeffs.a20 * dif.T @ dif + coeffs.a11 * 0.5 * (mid.T @ dif + dif.T @ mid)
+             + coeffs.a2 * mid.T @ mid)
+    c = h * (coeffs.a10 * dif.sum(0) + coeffs.a1 * mid.sum(0))
+    rows = [np.eye(m)[0], np.eye(m)[-1]]
+    rhs = [v0, 0.0]
+    if distance is not None:
+        rows.append(h * mid.sum(0))
+        rhs.append(distance)
+    a_eq = np.array(rows)
+    kkt = np.block([[2 * q, a_eq.T], [a_eq, np.zeros((len(rows), len(rows)))]])
+    sol = np.linalg.solve(kkt, np.concatenate([-c, rhs]))
+    v = sol[:m]
+    return -(v @ q @ v + c @ v + h * n * coeffs.a0)
+
+
+@pytest.mark.parametrize("k", [0.5, PARAMS.k_opt])
+def test_direct_optimisation_does_not_beat_the_closed_form(k):
+    coeffs, x, trajs = _traj_set(30 / 3.6, k)
+    for traj, distance in [(trajs[1], x), (trajs[2], None)]:
+        closed = reference_energy_j(PARAMS, k, traj)
+        w1 = _discrete_optimum(coeffs, traj.v0_mps, traj.t1_s, 200, distance)
+        w2 = _discrete_optimum(coeffs, traj.v0_mps, traj.t1_s, 400, distance)
+        # midpoint discretisation converges as h²: the error of w2 is about |w2 - w1| / 3
+        err = abs(w2 - w1) / 3
+        assert w2 <= closed + 3 * err + 1e-9 * abs(closed)
+        assert w2 == pytest.approx(closed, abs=3 * err + 1e-6 * abs(closed))
+        # and the closed form beats constant deceleration (a feasible competitor)
+        assert closed >= reference_energy_j(PARAMS, k, trajs[0]) - 1e-9 * abs(closed)
+
+
+def test_kopt_maximises_reference_energy_of_trajectory_1():
+    traj = constant_deceleration(30 / 3.6, 27.38)
+    ks = np.linspace(0, 1, 401)
+    energy = [reference_energy_j(PARAMS, k, traj) for k in ks]
+    # wheel inertia shifts the optimum slightly from eq. (19); see test_losses
+    assert abs(ks[int(np.argmax(energy))] - PARAMS.k_opt) < 0.02
