@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 # parameter vector layout
 P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B = range(10)
@@ -95,10 +95,13 @@ def _slip(v, w, r, vfloor):
 
 
 @njit(cache=True)
-def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt, want_jac):
-    """Time derivative ``dy`` of the state, the algebraic outputs ``alg`` and, if
-    ``want_jac``, the Jacobian ``jac`` (4×4) and the time derivative ``dfdt`` (4) of the
-    stiff part."""
+def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
+    """Time derivative ``dy`` of the state, the algebraic outputs ``alg``, the Jacobian
+    ``jac`` (4×4) and the time derivative ``dfdt`` (4) of the stiff part.
+
+    The Jacobian costs no transcendental function beyond the derivative itself, so it is
+    always computed (one compiled signature instead of two keeps the cold start short).
+    """
     m = p[P_M]
     r = p[P_R]
     k = p[P_K]
@@ -156,39 +159,38 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt, want_jac):
     alg[A_FALL_REF] = f_all
     alg[A_FDR] = f_dr
 
-    if want_jac:
-        dfxf_dv = p[P_NF] * dmuf * dsf_dv
-        dfxf_dw = p[P_NF] * dmuf * dsf_dw
-        dfxr_dv = p[P_NR] * dmur * dsr_dv
-        dfxr_dw = p[P_NR] * dmur * dsr_dw
-        dfdr_dv = p[P_F0] * (1.0 - th * th) / p[P_VSMOOTH] + p[P_B]
-        dtf_dv = -r * 0.5 * (1.0 - k) * p[P_KP]
-        dtr_dv = -r * 0.5 * k * p[P_KP]
-        dtf_dz = r * 0.5 * (1.0 - k) * p[P_KI]
-        dtr_dz = r * 0.5 * k * p[P_KI]
-        jac[0, 0] = (2.0 * (dfxf_dv + dfxr_dv) - dfdr_dv) / m
-        jac[0, 1] = 2.0 * dfxf_dw / m
-        jac[0, 2] = 2.0 * dfxr_dw / m
-        jac[0, 3] = 0.0
-        jac[1, 0] = (dtf_dv - r * dfxf_dv) / p[P_JF]
-        jac[1, 1] = -r * dfxf_dw / p[P_JF]
-        jac[1, 2] = 0.0
-        jac[1, 3] = dtf_dz / p[P_JF]
-        jac[2, 0] = (dtr_dv - r * dfxr_dv) / p[P_JR]
-        jac[2, 1] = 0.0
-        jac[2, 2] = -r * dfxr_dw / p[P_JR]
-        jac[2, 3] = dtr_dz / p[P_JR]
-        jac[3, 0] = -1.0
-        jac[3, 1] = 0.0
-        jac[3, 2] = 0.0
-        jac[3, 3] = 0.0
-        dfall_dt = m * j_ref + p[P_KP] * a_ref
-        if p[P_FF] > 0.0:
-            dfall_dt += (p[P_F0] * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]) * a_ref
-        dfdt[0] = 0.0
-        dfdt[1] = (r * 0.5 * (1.0 - k) * dfall_dt + p[P_JF] * j_ref * (1.0 + lam) / r) / p[P_JF]
-        dfdt[2] = (r * 0.5 * k * dfall_dt + p[P_JR] * j_ref * (1.0 + lam) / r) / p[P_JR]
-        dfdt[3] = a_ref
+    dfxf_dv = p[P_NF] * dmuf * dsf_dv
+    dfxf_dw = p[P_NF] * dmuf * dsf_dw
+    dfxr_dv = p[P_NR] * dmur * dsr_dv
+    dfxr_dw = p[P_NR] * dmur * dsr_dw
+    dfdr_dv = p[P_F0] * (1.0 - th * th) / p[P_VSMOOTH] + p[P_B]
+    dtf_dv = -r * 0.5 * (1.0 - k) * p[P_KP]
+    dtr_dv = -r * 0.5 * k * p[P_KP]
+    dtf_dz = r * 0.5 * (1.0 - k) * p[P_KI]
+    dtr_dz = r * 0.5 * k * p[P_KI]
+    jac[0, 0] = (2.0 * (dfxf_dv + dfxr_dv) - dfdr_dv) / m
+    jac[0, 1] = 2.0 * dfxf_dw / m
+    jac[0, 2] = 2.0 * dfxr_dw / m
+    jac[0, 3] = 0.0
+    jac[1, 0] = (dtf_dv - r * dfxf_dv) / p[P_JF]
+    jac[1, 1] = -r * dfxf_dw / p[P_JF]
+    jac[1, 2] = 0.0
+    jac[1, 3] = dtf_dz / p[P_JF]
+    jac[2, 0] = (dtr_dv - r * dfxr_dv) / p[P_JR]
+    jac[2, 1] = 0.0
+    jac[2, 2] = -r * dfxr_dw / p[P_JR]
+    jac[2, 3] = dtr_dz / p[P_JR]
+    jac[3, 0] = -1.0
+    jac[3, 1] = 0.0
+    jac[3, 2] = 0.0
+    jac[3, 3] = 0.0
+    dfall_dt = m * j_ref + p[P_KP] * a_ref
+    if p[P_FF] > 0.0:
+        dfall_dt += (p[P_F0] * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]) * a_ref
+    dfdt[0] = 0.0
+    dfdt[1] = (r * 0.5 * (1.0 - k) * dfall_dt + p[P_JF] * j_ref * (1.0 + lam) / r) / p[P_JF]
+    dfdt[2] = (r * 0.5 * k * dfall_dt + p[P_JR] * j_ref * (1.0 + lam) / r) / p[P_JR]
+    dfdt[3] = a_ref
 
 
 @njit(cache=True)
@@ -215,7 +217,7 @@ def _lu_factor(a, piv):
 
 @njit(cache=True)
 def _lu_solve(a, piv, b):
-    """Solve in place with the factors of :func:`_lu_factor` (first n entries of b)."""
+    """Solve in place for the first n entries of ``b`` with the factors of :func:`_lu_factor`."""
     n = a.shape[0]
     for i in range(n):
         j = piv[i]
@@ -236,6 +238,7 @@ def _lu_solve(a, piv, b):
 # t = 0 and at t1, and the wheel-slip transient it starts lasts well under a millisecond
 # at low speed.
 FIRST_STEP_FRACTIONS = np.array([1 / 32, 1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 2])
+FIRST_STEP_CUMULATIVE = np.concatenate(([0.0], np.cumsum(FIRST_STEP_FRACTIONS)[:-1]))
 
 
 def rows_needed(n1, n2):
@@ -244,104 +247,96 @@ def rows_needed(n1, n2):
     return int(n1) + int(n2) + 1 + extra * (int(n1 > 0) + int(n2 > 0))
 
 
-@njit(cache=True)
-def _ros2_step(t, h, y, p, tr, segment, work, alg, jac, dfdt, w, piv):
-    """One ROS2 step of size h from (t, y), in place; ``alg`` holds the outputs at t."""
-    f1 = work[0]
-    f2 = work[1]
-    k1 = work[2]
-    k2 = work[3]
-    y2 = work[4]
-    evaluate(t, y, p, tr, segment, f1, alg, jac, dfdt, True)
-    for a in range(N_STIFF):
-        for b in range(N_STIFF):
-            w[a, b] = -GAMMA * h * jac[a, b]
-        w[a, a] += 1.0
-    _lu_factor(w, piv)
-    k1[:] = f1
-    for j in range(N_STIFF):
-        k1[j] += GAMMA * h * dfdt[j]
-    _lu_solve(w, piv, k1[:N_STIFF])
-    for j in range(N_STATES):
-        y2[j] = y[j] + h * k1[j]
-    alg2 = work[5, :N_ALG]
-    evaluate(t + h, y2, p, tr, segment, f2, alg2, jac, dfdt, False)
-    for j in range(N_STATES):
-        k2[j] = f2[j] - 2.0 * k1[j]
-    for j in range(N_STIFF):
-        k2[j] -= GAMMA * h * dfdt[j]
-    _lu_solve(w, piv, k2[:N_STIFF])
-    for j in range(N_STATES):
-        y[j] += h * (1.5 * k1[j] + 0.5 * k2[j])
-
-
-@njit(cache=True)
-def integrate(p, tr, y0, n1, n2, hold_s, t_out, y_out, alg_out, record):
-    """Integrate from t = 0 to t1 + hold in n1 + n2 ROS2 steps; return the final state.
+@njit(cache=True, nogil=True)
+def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch, offsets,
+                    t_out, y_out, alg_out, record, final_out):
+    """Integrate each run from t = 0 to t1 + hold in n1 + n2 ROS2 steps.
 
     A step boundary falls on t1, where the reference acceleration jumps to zero, and the
-    first step of each segment is split (:data:`FIRST_STEP_FRACTIONS`). With ``record``
-    the state and algebraic outputs at every step boundary are written to ``t_out``,
-    ``y_out`` (…, 9) and ``alg_out`` (…, 12), :func:`rows_needed` rows.
+    first step of each segment is split (:data:`FIRST_STEP_FRACTIONS`). The final states
+    go to ``final_out``; with ``record`` run i writes the time, state and algebraic
+    outputs at every step boundary from row offsets[i] on into the flat arrays ``t_out``,
+    ``y_out`` (9 per row) and ``alg_out`` (12 per row), :func:`rows_needed` rows. Releases
+    the GIL, so that threads can share the runs out. (One function rather than a loop
+    around a per-run one: numba compiles each function separately, and the cold start
+    is what a user waits for.)
     """
-    y = y0.copy()
-    work = np.empty((6, max(N_STATES, N_ALG)))
+    f1 = np.empty(N_STATES)
+    f2 = np.empty(N_STATES)
+    k1 = np.empty(N_STATES)
+    k2 = np.empty(N_STATES)
+    y2 = np.empty(N_STATES)
     alg = np.empty(N_ALG)
+    alg2 = np.empty(N_ALG)
     jac = np.empty((N_STIFF, N_STIFF))
     dfdt = np.empty(N_STIFF)
+    jac2 = np.empty((N_STIFF, N_STIFF))  # stage 2 must not overwrite jac, dfdt
+    dfdt2 = np.empty(N_STIFF)
     w = np.empty((N_STIFF, N_STIFF))
     piv = np.empty(N_STIFF, dtype=np.int64)
-    t1 = tr[T_T1]
-    row = 0
-    for segment in range(2):
-        n = n1 if segment == 0 else n2
-        if n == 0:
-            continue
-        t_start = 0.0 if segment == 0 else t1
-        h = (t1 if segment == 0 else hold_s) / n
-        for i in range(n):
-            n_sub = FIRST_STEP_FRACTIONS.shape[0] if i == 0 else 1
-            t = t_start + i * h
-            for s in range(n_sub):
-                hs = h * FIRST_STEP_FRACTIONS[s] if i == 0 else h
+    n_first = FIRST_STEP_FRACTIONS.shape[0]
+    for run in range(p_batch.shape[0]):
+        y = np.empty(N_STATES)
+        for j in range(N_STATES):
+            y[j] = y0_batch[run, j]
+        p = p_batch[run]
+        tr = tr_batch[run]
+        n1 = n1_batch[run]
+        n2 = n2_batch[run]
+        hold_s = hold_batch[run]
+        t1 = tr[T_T1]
+        row = offsets[run]
+        for segment in range(2):
+            n = n1 if segment == 0 else n2
+            if n == 0:
+                continue
+            t_start = 0.0 if segment == 0 else t1
+            h_seg = (t1 if segment == 0 else hold_s) / n
+            for i in range(n + n_first - 1):
+                # the first n_first steps together make up the segment's first step
+                if i < n_first:
+                    h = h_seg * FIRST_STEP_FRACTIONS[i]
+                    t = t_start + h_seg * (FIRST_STEP_CUMULATIVE[i])
+                else:
+                    h = h_seg
+                    t = t_start + (i - n_first + 1) * h_seg
+                evaluate(t, y, p, tr, segment, f1, alg, jac, dfdt)
                 if record:
                     t_out[row] = t
-                    y_out[row, :] = y
-                _ros2_step(t, hs, y, p, tr, segment, work, alg, jac, dfdt, w, piv)
-                if record:
-                    alg_out[row, :] = alg  # outputs at t, from the step's first stage
+                    for j in range(N_STATES):
+                        y_out[row * N_STATES + j] = y[j]
+                    for j in range(N_ALG):
+                        alg_out[row * N_ALG + j] = alg[j]
                     row += 1
-                t += hs
-    if record:
-        last = 1 if n2 > 0 else 0
-        t_end = t1 + hold_s if n2 > 0 else t1
-        evaluate(t_end, y, p, tr, last, work[0], alg, jac, dfdt, False)
-        t_out[row] = t_end
-        y_out[row, :] = y
-        alg_out[row, :] = alg
-    return y
-
-
-@njit(cache=True, parallel=True)
-def integrate_many(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch):
-    """Final states of many runs at once (no recording), in parallel over the rows."""
-    n_runs = p_batch.shape[0]
-    out = np.empty((n_runs, N_STATES))
-    dummy_t = np.empty(0)
-    dummy_y = np.empty((0, N_STATES))
-    dummy_a = np.empty((0, N_ALG))
-    for i in prange(n_runs):
-        out[i, :] = integrate(p_batch[i], tr_batch[i], y0_batch[i], n1_batch[i], n2_batch[i],
-                              hold_batch[i], dummy_t, dummy_y, dummy_a, False)
-    return out
-
-
-@njit(cache=True, parallel=True)
-def integrate_many_recorded(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
-                            offsets, t_out, y_out, alg_out):
-    """Several recorded runs in parallel; run i writes rows offsets[i]:offsets[i+1]."""
-    for i in prange(p_batch.shape[0]):
-        a = offsets[i]
-        b = offsets[i + 1]
-        integrate(p_batch[i], tr_batch[i], y0_batch[i], n1_batch[i], n2_batch[i],
-                  hold_batch[i], t_out[a:b], y_out[a:b], alg_out[a:b], True)
+                # ROS2: (I − γhJ) k1 = f + γh ft;  (I − γhJ) k2 = f(t+h, y+h k1) − 2 k1 − γh ft
+                for a in range(N_STIFF):
+                    for b in range(N_STIFF):
+                        w[a, b] = -GAMMA * h * jac[a, b]
+                    w[a, a] += 1.0
+                _lu_factor(w, piv)
+                for j in range(N_STATES):
+                    k1[j] = f1[j]
+                for j in range(N_STIFF):
+                    k1[j] += GAMMA * h * dfdt[j]
+                _lu_solve(w, piv, k1)
+                for j in range(N_STATES):
+                    y2[j] = y[j] + h * k1[j]
+                evaluate(t + h, y2, p, tr, segment, f2, alg2, jac2, dfdt2)
+                for j in range(N_STATES):
+                    k2[j] = f2[j] - 2.0 * k1[j]
+                for j in range(N_STIFF):
+                    k2[j] -= GAMMA * h * dfdt[j]
+                _lu_solve(w, piv, k2)
+                for j in range(N_STATES):
+                    y[j] += h * (1.5 * k1[j] + 0.5 * k2[j])
+        if record:
+            last = 1 if n2 > 0 else 0
+            t_end = t1 + hold_s if n2 > 0 else t1
+            evaluate(t_end, y, p, tr, last, f1, alg, jac, dfdt)
+            t_out[row] = t_end
+            for j in range(N_STATES):
+                y_out[row * N_STATES + j] = y[j]
+            for j in range(N_ALG):
+                alg_out[row * N_ALG + j] = alg[j]
+        for j in range(N_STATES):
+            final_out[run, j] = y[j]

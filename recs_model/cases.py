@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernel as kern
 from .losses import pin_coefficients
 from .params import Parameters
 from .simulation import SimResult, simulate_many, simulate_reference
@@ -211,21 +212,19 @@ class CaseTable:
 
 
 def _motor_warnings(params: Parameters, sim: SimResult) -> tuple[str, ...]:
+    peaks = np.max(np.abs(sim.outputs[:, [kern.A_T_F, kern.A_T_R, kern.A_P_F, kern.A_P_R]]),
+                   axis=0)
+    omega = np.max(np.abs(sim.states[:, 1:3]), axis=0)
     found = []
-    for axle, motor, torque, power, omega in (
-            ("front", params.motors.front, sim.torque_front_nm, sim.power_front_w / 2.0,
-             sim.omega_front_rad_s),
-            ("rear", params.motors.rear, sim.torque_rear_nm, sim.power_rear_w / 2.0,
-             sim.omega_rear_rad_s)):
-        t_peak = float(np.max(np.abs(torque)))
+    for i, (axle, motor) in enumerate((("front", params.motors.front),
+                                       ("rear", params.motors.rear))):
+        t_peak, p_peak, w_peak = peaks[i], peaks[2 + i] / 2.0, omega[i]  # power per motor
         if t_peak > motor.max_torque_nm:
             found.append(f"{axle} motor torque {t_peak:.0f} N m exceeds its maximum "
                          f"{motor.max_torque_nm:.0f} N m")
-        p_peak = float(np.max(np.abs(power)))
         if p_peak > motor.max_power_w:
             found.append(f"{axle} motor power {p_peak / 1e3:.1f} kW exceeds its maximum "
                          f"{motor.max_power_w / 1e3:.1f} kW")
-        w_peak = float(np.max(np.abs(omega)))
         if w_peak > rpm_to_rad_s(motor.max_speed_rpm):
             found.append(f"{axle} wheel speed {w_peak * 60 / (2 * np.pi):.0f} rpm exceeds the "
                          f"motor's maximum {motor.max_speed_rpm:.0f} rpm")

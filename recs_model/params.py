@@ -247,6 +247,10 @@ class Simulation(_Frozen):
     hold_s: float = Field(2.0, ge=0.0, le=30.0, title="Standstill time",
                           description="Simulated time after the reference has stopped at t1",
                           json_schema_extra=_unit("s"))
+    hold_dt_s: float = Field(0.02, ge=1e-4, le=0.1, title="Time step at standstill",
+                             description="Largest step after t1, where only the decay of "
+                             "the last slip and controller transients remains",
+                             json_schema_extra=_unit("s"))
     slip_speed_floor_mps: float = Field(0.1, ge=0.01, le=2.0, title="Slip speed floor",
                                         description="Smallest denominator of the slip ratio "
                                         "(keeps the slip finite at standstill)",

@@ -14,7 +14,10 @@ tight tolerance, the accuracy oracle.
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,14 +68,14 @@ def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
 
 
 def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
-    """Steps on [0, t1] and on the standstill period, each no longer than ``dt_s``.
+    """Steps on [0, t1] (at most ``dt_s``) and after it (at most ``hold_dt_s``).
 
     The braking gets at least ``min_braking_steps`` steps, so that a short stop from a
     low speed is resolved as finely as the paper's.
     """
     dt = params.simulation.dt_s
     n1 = max(params.simulation.min_braking_steps, math.ceil(traj.t1_s / dt - 1e-9))
-    n2 = math.ceil(params.simulation.hold_s / dt - 1e-9)
+    n2 = math.ceil(params.simulation.hold_s / params.simulation.hold_dt_s - 1e-9)
     return n1, n2
 
 
@@ -238,14 +241,7 @@ def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
     SimResult
         Every step of the run.
     """
-    n1, n2 = step_counts(params, traj)
-    n = kern.rows_needed(n1, n2)
-    t = np.empty(n)
-    y = np.empty((n, kern.N_STATES))
-    alg = np.empty((n, kern.N_ALG))
-    kern.integrate(parameter_vector(params, k), traj.as_array(), initial_state(params, traj),
-                   n1, n2, params.simulation.hold_s, t, y, alg, True)
-    return _result(params, traj, k, t, y, alg)
+    return simulate_many([(params, traj, k)])[0]
 
 
 def _pack(runs):
@@ -265,15 +261,41 @@ def _pack(runs):
     return p, tr, y0, n1, n2, hold
 
 
+_POOL = ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, 8)),
+                           thread_name_prefix="recs-sim")
+
+
+def _run(packed, record: bool):
+    """Run packed runs, shared out over the pool's threads (the kernel drops the GIL)."""
+    p, tr, y0, n1, n2, hold = packed
+    n_runs = len(p)
+    rows = np.array([kern.rows_needed(a, b) for a, b in zip(n1, n2, strict=True)])
+    offsets = np.concatenate([[0], np.cumsum(rows)]).astype(np.int64)
+    total = int(offsets[-1]) if record else 0
+    t = np.empty(total)
+    y = np.empty(total * kern.N_STATES)
+    alg = np.empty(total * kern.N_ALG)
+    final = np.empty((n_runs, kern.N_STATES))
+    # balance the chunks by step count, not by run count
+    n_chunks = min(n_runs, _POOL._max_workers)
+    bounds = np.searchsorted(np.cumsum(rows), np.linspace(0, rows.sum(), n_chunks + 1)[1:-1])
+    edges = [0, *sorted({int(b) + 1 for b in bounds if 0 <= b < n_runs - 1}), n_runs]
+
+    def chunk(a, b):
+        kern.integrate_batch(p[a:b], tr[a:b], y0[a:b], n1[a:b], n2[a:b], hold[a:b],
+                             offsets[a:b], t, y, alg, record, final[a:b])
+
+    if len(edges) == 2:
+        chunk(0, n_runs)
+    else:
+        for future in [_POOL.submit(chunk, a, b) for a, b in itertools.pairwise(edges)]:
+            future.result()
+    return offsets, t, y.reshape(total, kern.N_STATES), alg.reshape(total, kern.N_ALG), final
+
+
 def simulate_many(runs: list[tuple[Parameters, Trajectory, float]]) -> list[SimResult]:
     """Simulate several runs ``(params, trajectory, k)`` in parallel, fully recorded."""
-    p, tr, y0, n1, n2, hold = _pack(runs)
-    offsets = np.concatenate(
-        [[0], np.cumsum([kern.rows_needed(a, b) for a, b in zip(n1, n2, strict=True)])])
-    t = np.empty(offsets[-1])
-    y = np.empty((offsets[-1], kern.N_STATES))
-    alg = np.empty((offsets[-1], kern.N_ALG))
-    kern.integrate_many_recorded(p, tr, y0, n1, n2, hold, offsets, t, y, alg)
+    offsets, t, y, alg, _ = _run(_pack(runs), record=True)
     return [_result(params, traj, k, t[a:b], y[a:b], alg[a:b])
             for (params, traj, k), a, b in zip(runs, offsets[:-1], offsets[1:], strict=True)]
 
@@ -285,7 +307,7 @@ def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> n
     column 4 the distance [m]. Nothing but the end state is kept, which makes this the
     entry point for parameter sweeps.
     """
-    return kern.integrate_many(*_pack(runs))
+    return _run(_pack(runs), record=False)[4]
 
 
 def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: float = 1e-9,
@@ -311,7 +333,7 @@ def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: flo
             continue
 
         def rhs(t, yy, segment=segment):
-            kern.evaluate(t, yy, p, tr, segment, dy, alg, jac, dfdt, False)
+            kern.evaluate(t, yy, p, tr, segment, dy, alg, jac, dfdt)
             return dy.copy()
 
         n_eval = max(2, int((tb - ta) * samples_per_s) + 1)
@@ -320,7 +342,7 @@ def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: flo
         if not sol.success:
             raise RuntimeError(f"reference integration failed: {sol.message}")
         for ti, yi in zip(sol.t, sol.y.T, strict=True):
-            kern.evaluate(ti, yi, p, tr, segment, dy, alg, jac, dfdt, False)
+            kern.evaluate(ti, yi, p, tr, segment, dy, alg, jac, dfdt)
             times.append(ti)
             states.append(yi.copy())
             outputs.append(alg.copy())
