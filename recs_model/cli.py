@@ -8,6 +8,7 @@ Examples
     recs export --out results/ && recs cases --config results/parameters.json
     recs calibrate --target energy
     recs serve --port 8080
+    recs health --port 8080
 """
 
 from __future__ import annotations
@@ -145,6 +146,24 @@ def cmd_serve(args) -> int:
     return serve(host=args.host, port=args.port)
 
 
+def cmd_health(args) -> int:
+    """Exit 0 if a dashboard answers on the port (the Docker HEALTHCHECK)."""
+    import urllib.error
+    import urllib.request
+
+    url = f"http://{args.host}:{args.port}/"
+    try:
+        with urllib.request.urlopen(url, timeout=args.timeout) as response:
+            body = response.read(4096).decode("utf-8", "replace")
+            ok = response.status == 200 and "<html" in body.lower()
+    except (urllib.error.URLError, OSError) as err:
+        raise UsageError(f"health: {url} does not answer ({err})") from None
+    if not ok:
+        raise UsageError(f"health: {url} answered, but not with the dashboard page")
+    print(f"ok {url}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="recs", description="Regenerative braking of a front/rear-motor EV "
@@ -179,6 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("health", help="check that a dashboard answers (exit 0) or not (2)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--timeout", type=float, default=4.0, help="seconds")
+    p.set_defaults(func=cmd_health)
     return parser
 
 
