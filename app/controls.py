@@ -1,0 +1,346 @@
+"""Parameter widgets built from the pydantic field metadata, and their values as a dict.
+
+Every label, unit, bound and hint comes from the ``Field`` definitions in
+:mod:`recs_model.params` (one source of truth): :func:`field_spec` reads them, and
+:class:`Controls` turns them into viser widgets. :meth:`Controls.overrides` gives the
+widget values back as a nested dict in the layout of ``Parameters.model_dump()``; the
+session merges it into its base parameters and lets pydantic validate the result.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import annotated_types as at
+from pydantic import BaseModel
+
+from recs_model import Parameters
+from recs_model.figures import CASE_LABELS
+from recs_model.params import TIRE_PRESETS
+
+CASE_NAMES = tuple(CASE_LABELS)
+CUSTOM_PRESET = "custom"
+T1_PATHS = {2: ("scenario", "t1_trajectory2_s"), 3: ("scenario", "t1_trajectory3_s")}
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """What a widget needs to know about one parameter field.
+
+    Attributes
+    ----------
+    path : tuple of str
+        Location in ``Parameters``, e.g. ``("scenario", "v0_kmh")``.
+    title, description, unit, symbol : str
+        From the field's ``title``, ``description`` and ``json_schema_extra``.
+    lower, upper : float
+        Bounds from the field's ``ge``/``gt`` and ``le``/``lt`` constraints.
+    lower_open, upper_open : bool
+        True where the bound itself is excluded (``gt``/``lt``).
+    optional : bool
+        The field accepts ``None`` (an "auto" value).
+    """
+
+    path: tuple[str, ...]
+    title: str
+    description: str
+    unit: str
+    symbol: str
+    lower: float
+    upper: float
+    lower_open: bool
+    upper_open: bool
+    optional: bool
+
+    @property
+    def label(self) -> str:
+        """Short widget label with the unit, e.g. ``"V0 [km/h]"``."""
+        return f"{self.symbol} [{self.unit}]"
+
+    @property
+    def hint(self) -> str:
+        """Hover text: title, description and the accepted range."""
+        left = "(" if self.lower_open else "["
+        right = ")" if self.upper_open else "]"
+        text = self.title
+        if self.description:
+            text += f": {self.description}"
+        return f"{text}. Range {left}{self.lower:g}, {self.upper:g}{right} {self.unit}."
+
+    def step(self, default: float) -> float:
+        """A widget step about 1/100 of the range, fine enough to hold ``default``."""
+        step = 10.0 ** math.floor(math.log10((self.upper - self.lower) / 100.0))
+        while step > 1e-6 and abs(round(default / step) * step - default) > 1e-9 * max(
+                1.0, abs(default)):
+            step /= 10.0
+        return step
+
+    def widget_bounds(self, step: float) -> tuple[float, float]:
+        """Closed bounds for a widget: an open bound moves in by one step."""
+        lower = self.lower + step if self.lower_open else self.lower
+        upper = self.upper - step if self.upper_open else self.upper
+        return lower, upper
+
+
+def _model_at(path: Iterable[str]) -> type[BaseModel]:
+    model: type[BaseModel] = Parameters
+    for name in path:
+        model = model.model_fields[name].annotation  # type: ignore[assignment]
+    return model
+
+
+def field_spec(path: tuple[str, ...]) -> FieldSpec:
+    """Read the metadata of the field at ``path`` of :class:`~recs_model.Parameters`.
+
+    Examples
+    --------
+    >>> field_spec(("scenario", "v0_kmh")).label
+    'V0 [km/h]'
+    """
+    info = _model_at(path[:-1]).model_fields[path[-1]]
+    lower = upper = None
+    lower_open = upper_open = False
+    for item in info.metadata:
+        if isinstance(item, at.Ge):
+            lower = float(item.ge)
+        elif isinstance(item, at.Gt):
+            lower, lower_open = float(item.gt), True
+        elif isinstance(item, at.Le):
+            upper = float(item.le)
+        elif isinstance(item, at.Lt):
+            upper, upper_open = float(item.lt), True
+    if lower is None or upper is None:
+        raise ValueError(f"{'.'.join(path)}: a widget needs both bounds in the field")
+    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+    title = info.title or path[-1]
+    return FieldSpec(
+        path=path, title=title, description=info.description or "",
+        unit=str(extra.get("unit", "–")), symbol=str(extra.get("label", title)),
+        lower=lower, upper=upper, lower_open=lower_open, upper_open=upper_open,
+        optional=type(None) in getattr(info.annotation, "__args__", ()))
+
+
+def get_path(data: Mapping[str, Any], path: tuple[str, ...]) -> Any:
+    """``data[path[0]][path[1]]…``."""
+    for name in path:
+        data = data[name]
+    return data
+
+
+def set_path(data: dict[str, Any], path: tuple[str, ...], value: Any) -> None:
+    """Set ``data[path[0]]…[path[-1]] = value``, creating the groups on the way."""
+    for name in path[:-1]:
+        data = data.setdefault(name, {})
+    data[path[-1]] = value
+
+
+def merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Deep copy of ``base`` with the leaves of ``overrides`` put in."""
+    out = {key: merge(value, {}) if isinstance(value, Mapping) else value
+           for key, value in base.items()}
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def matching_preset(values: Mapping[str, float]) -> str:
+    """Name of the tire preset with exactly these coefficients, else ``"custom"``."""
+    for name, preset in TIRE_PRESETS.items():
+        if all(math.isclose(values[key], preset[key], abs_tol=1e-9) for key in preset):
+            return name
+    return CUSTOM_PRESET
+
+
+@dataclass(frozen=True)
+class ControlState:
+    """A snapshot of every widget: parameter overrides and the visible cases."""
+
+    overrides: dict[str, Any]
+    visible: tuple[str, ...]
+
+
+SLIDER_FIELDS = (("scenario", "v0_kmh"), ("scenario", "distance_m"),
+                 ("scenario", "k_baseline"))
+MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a")
+TIRE_FIELDS = ("b_stiffness", "c_shape", "d_peak", "e_curvature")
+CONTROLLER_FIELDS = ("pole_rad_s", "nominal_slip")
+
+
+class Controls:
+    """The parameter widgets of one session (in the current viser GUI container).
+
+    Parameters
+    ----------
+    gui : viser.GuiApi
+        The client's GUI (``client.gui``), so that widgets are per session.
+    defaults : Parameters
+        Initial values.
+    on_change : callable
+        Called with no argument after the *user* changed anything. Programmatic value
+        changes (reset, import, presets) do not call it; the caller submits once.
+
+    Notes
+    -----
+    viser calls widget callbacks synchronously (``event.client is None``) when the
+    server sets ``.value``; those events are ignored here, so setting many widgets
+    at once does not trigger a recompute per widget.
+    """
+
+    def __init__(self, gui, defaults: Parameters, on_change: Callable[[], None],
+                 auto_t1_s: tuple[float, float]) -> None:
+        self._gui = gui
+        self._on_change = on_change
+        self._numbers: dict[tuple[str, ...], Any] = {}
+        self._auto: dict[int, Any] = {}
+        self._auto_t1_s = {2: auto_t1_s[0], 3: auto_t1_s[1]}
+        values = defaults.model_dump()
+
+        with gui.add_folder("Scenario"):
+            for path in SLIDER_FIELDS:
+                self._numbers[path] = self._add_input(path, values, slider=True)
+            for number, path in T1_PATHS.items():
+                spec = field_spec(path)
+                current = get_path(values, path)
+                hint = f"{spec.title}: automatic. {spec.description}."
+                if number == 3:
+                    hint += (" Automatic, cases C and F each get their own t1 (see the "
+                             "table); the box shows case C's.")
+                box = gui.add_checkbox(f"t1 ({number}) auto", current is None, hint=hint)
+                box.on_update(self._auto_handler(number))
+                self._auto[number] = box
+                self._numbers[path] = self._add_input(
+                    path, values, default=round(self._auto_t1_s[number], 2),
+                    disabled=current is None)
+
+        with gui.add_folder("Motors"):
+            for axle in ("front", "rear"):
+                with gui.add_folder(f"{axle.capitalize()} motors"):
+                    for name in MOTOR_FIELDS:
+                        path = ("motors", axle, name)
+                        self._numbers[path] = self._add_input(path, values)
+            self.k_opt_text = gui.add_markdown("")
+        self.show_k_opt(defaults.k_opt)
+
+        with gui.add_folder("Advanced", expand_by_default=False):
+            with gui.add_folder("Tire (Magic Formula)"):
+                tire = {name: values["tire"][name] for name in TIRE_FIELDS}
+                self.preset = gui.add_dropdown(
+                    "Preset", (*TIRE_PRESETS, CUSTOM_PRESET),
+                    initial_value=matching_preset(tire),
+                    hint="Sets B, C, D and E to a common set for that road surface")
+                self.preset.on_update(self._preset_changed)
+                for name in TIRE_FIELDS:
+                    path = ("tire", name)
+                    self._numbers[path] = self._add_input(path, values, tire=True)
+            with gui.add_folder("Controller"):
+                for name in CONTROLLER_FIELDS:
+                    path = ("controller", name)
+                    self._numbers[path] = self._add_input(path, values)
+
+        with gui.add_folder("Cases shown"):
+            self._visible = {}
+            for name in CASE_NAMES:
+                box = gui.add_checkbox(name, True, hint=CASE_LABELS[name])
+                box.on_update(self._user_event)
+                self._visible[name] = box
+
+    # -- building ------------------------------------------------------------------
+    def _add_input(self, path, values, *, slider=False, default=None, disabled=False,
+                   tire=False):
+        spec = field_spec(path)
+        current = get_path(values, path)
+        value = float(default if current is None else current)
+        step = spec.step(value)
+        lower, upper = spec.widget_bounds(step)
+        if slider:
+            handle = self._gui.add_slider(spec.label, min=lower, max=upper, step=step,
+                                          initial_value=value, hint=spec.hint)
+        else:
+            handle = self._gui.add_number(spec.label, value, min=lower, max=upper,
+                                          step=step, hint=spec.hint, disabled=disabled)
+        handle.on_update(self._tire_edited if tire else self._user_event)
+        return handle
+
+    # -- callbacks (viser thread pool) ---------------------------------------------
+    def _user_event(self, event) -> None:
+        if event.client is not None:
+            self._on_change()
+
+    def _auto_handler(self, number: int):
+        def handler(event) -> None:
+            if event.client is None:
+                return
+            auto = self._auto[number].value
+            box = self._numbers[T1_PATHS[number]]
+            if not auto:
+                # Start a fixed t1 from the automatic one, so unticking changes nothing.
+                box.value = round(self._auto_t1_s[number], 2)
+            box.disabled = auto
+            self._on_change()
+        return handler
+
+    def _preset_changed(self, event) -> None:
+        if event.client is None or self.preset.value == CUSTOM_PRESET:
+            return
+        for name, value in TIRE_PRESETS[self.preset.value].items():
+            self._numbers[("tire", name)].value = value
+        self._on_change()
+
+    def _tire_edited(self, event) -> None:
+        if event.client is None:
+            return
+        self.preset.value = matching_preset(
+            {name: self._numbers[("tire", name)].value for name in TIRE_FIELDS})
+        self._on_change()
+
+    # -- state -------------------------------------------------------------------------
+    def overrides(self) -> dict[str, Any]:
+        """The widget values as a nested dict (``None`` for an automatic t1)."""
+        out: dict[str, Any] = {}
+        for path, handle in self._numbers.items():
+            set_path(out, path, float(handle.value))
+        for number, box in self._auto.items():
+            if box.value:
+                set_path(out, T1_PATHS[number], None)
+        return out
+
+    def visible(self) -> tuple[str, ...]:
+        """Names of the cases ticked in "Cases shown"."""
+        return tuple(name for name, box in self._visible.items() if box.value)
+
+    def snapshot(self) -> ControlState:
+        """Everything the worker needs from the widgets, read at once."""
+        return ControlState(overrides=self.overrides(), visible=self.visible())
+
+    def set_values(self, params: Parameters) -> None:
+        """Show ``params`` in the widgets (without calling ``on_change``)."""
+        values = params.model_dump()
+        for path, handle in self._numbers.items():
+            value = get_path(values, path)
+            if path in T1_PATHS.values():
+                number = 2 if path == T1_PATHS[2] else 3
+                self._auto[number].value = value is None
+                handle.disabled = value is None
+                if value is None:
+                    continue
+            handle.value = float(value)
+        self.preset.value = matching_preset(values["tire"])
+
+    def note_auto_t1(self, t1_trajectory2_s: float, t1_trajectory3_s: float) -> None:
+        """Show the automatic braking times [s] in the boxes of the automatic t1s; they
+        are also where a fixed t1 starts when "auto" is unticked."""
+        self._auto_t1_s = {2: t1_trajectory2_s, 3: t1_trajectory3_s}
+        for number, box in self._auto.items():
+            if box.value:
+                self._numbers[T1_PATHS[number]].value = round(self._auto_t1_s[number], 2)
+
+    def show_k_opt(self, k_opt: float) -> None:
+        """Display kopt (eq. 19) of the motor constants in force."""
+        self.k_opt_text.content = (f"**kopt = {k_opt:.4f}**  \noptimal front/rear ratio "
+                                   "of the copper loss (eq. 19)")

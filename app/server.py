@@ -1,0 +1,224 @@
+"""The dashboard server: ``recs serve`` and ``python -m app``.
+
+:func:`serve` checks the configuration and the port, warms up the compiled simulation,
+starts viser, gives every browser session its own :class:`~app.session.Session` (up to
+``RECS_MAX_SESSIONS``), and runs until SIGINT or SIGTERM, then stops cleanly.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import io
+import logging
+import signal
+import socket
+import sys
+import threading
+import time
+
+from .config import Config, ConfigError, load_config
+
+logger = logging.getLogger("recs.serve")
+
+EXIT_OK = 0
+EXIT_PORT_IN_USE = 1
+EXIT_CONFIG = 2
+
+FULL_MESSAGE = ("### The demo is full\n\nAll {n} sessions of this RECS Explorer are in use. "
+                "Please try again in a few minutes.")
+
+
+class PortError(OSError):
+    """The requested host/port cannot be bound."""
+
+
+def check_port(host: str, port: int) -> None:
+    """Raise :class:`PortError` if ``host:port`` cannot be bound right now.
+
+    viser would silently move to the next free port; a server that answers somewhere
+    else than asked is worse than one that refuses to start. The probe binds the way
+    asyncio's server does (``SO_REUSEADDR``), so a port left in TIME_WAIT still counts
+    as free, and a listening one does not.
+    """
+    if port == 0:
+        return
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM,
+                                   flags=socket.AI_PASSIVE)
+    except socket.gaierror as err:
+        raise PortError(f"cannot resolve host {host!r}: {err.strerror}") from None
+    for family, kind, proto, _, address in infos:
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                probe.bind(address)
+            except OSError as err:
+                if err.errno == errno.EADDRINUSE:
+                    raise PortError(f"port {port} on {host} is already in use; stop the "
+                                    "other server or pick another --port") from None
+                raise PortError(f"cannot listen on {host}:{port}: {err.strerror}") from None
+
+
+def display_url(host: str, port: int) -> str:
+    """The URL to print for a server bound to ``host:port``."""
+    if host in ("0.0.0.0", "::", ""):
+        return f"http://localhost:{port} (listening on all interfaces)"
+    if ":" in host:
+        return f"http://[{host}]:{port}"
+    return f"http://{host}:{port}"
+
+
+class Sessions:
+    """The sessions of a server: at most ``config.max_sessions`` dashboards.
+
+    Connect and disconnect callbacks run on viser's thread pool, possibly at the same
+    time for different clients (and even a disconnect while the same client's session
+    is still being built), so the registry is guarded by a lock and a session built for
+    a client that has already gone is closed at once.
+    """
+
+    def __init__(self, config: Config) -> None:
+        self._config = config
+        self._lock = threading.Lock()
+        self._sessions: dict[int, object] = {}
+        self._closing = False
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._sessions)
+
+    def connect(self, client) -> None:
+        """viser ``on_client_connect``: build a dashboard, or say the demo is full."""
+        from .session import Session
+
+        with self._lock:
+            if self._closing:
+                return
+            full = len(self._sessions) >= self._config.max_sessions
+            if not full:
+                self._sessions[client.client_id] = None  # reserve the slot
+            active = len(self._sessions)
+        if full:
+            logger.info("client %d turned away: %d sessions is the limit", client.client_id,
+                        self._config.max_sessions)
+            client.gui.add_markdown(FULL_MESSAGE.format(n=self._config.max_sessions))
+            return
+        started = time.perf_counter()
+        try:
+            session = Session(client, self._config)
+        except Exception:
+            logger.exception("client %d: building the dashboard failed", client.client_id)
+            with self._lock:
+                self._sessions.pop(client.client_id, None)
+            return
+        with self._lock:
+            if client.client_id in self._sessions and not self._closing:
+                self._sessions[client.client_id] = session
+                session = None
+        if session is not None:  # the client left (or the server stops) meanwhile
+            session.close()
+            return
+        logger.info("session %d opened in %.0f ms (%d active)", client.client_id,
+                    1e3 * (time.perf_counter() - started), active)
+
+    def disconnect(self, client) -> None:
+        """viser ``on_client_disconnect``: free the session's state and threads."""
+        with self._lock:
+            if client.client_id not in self._sessions:
+                return
+            session = self._sessions.pop(client.client_id)
+            active = len(self._sessions)
+        if session is not None:
+            session.close()
+        logger.info("session %d closed (%d active)", client.client_id, active)
+
+    def close_all(self) -> None:
+        """Stop every session (server shutdown)."""
+        with self._lock:
+            self._closing = True
+            sessions = [s for s in self._sessions.values() if s is not None]
+            self._sessions.clear()
+        for session in sessions:
+            session.close()
+
+
+def _warm_up() -> None:
+    """Compile the simulation, load plotly and build the first results of a session."""
+    from .session import default_start
+
+    started = time.perf_counter()
+    default_start()
+    logger.info("model warmed up in %.1f s", time.perf_counter() - started)
+
+
+def _configure_logging() -> None:
+    root = logging.getLogger()
+    if not root.handlers:
+        logging.basicConfig(level=logging.INFO, stream=sys.stderr,
+                            format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+        # One line per browser connection is noise next to our session lines.
+        logging.getLogger("websockets").setLevel(logging.WARNING)
+
+
+def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
+    """Run the dashboard until SIGINT or SIGTERM.
+
+    Parameters
+    ----------
+    host, port : str, int
+        Where to listen. ``0.0.0.0`` serves every interface (the Docker demo).
+
+    Returns
+    -------
+    int
+        Exit status: 0 after a clean stop, 1 if the port is taken, 2 for a bad
+        ``RECS_*`` environment variable.
+    """
+    _configure_logging()
+    stop = threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda *_: stop.set())
+    try:
+        config = load_config()
+        check_port(host, port)
+    except ConfigError as err:
+        print(f"recs serve: configuration error: {err}", file=sys.stderr)
+        return EXIT_CONFIG
+    except PortError as err:
+        print(f"recs serve: {err}", file=sys.stderr)
+        return EXIT_PORT_IN_USE
+
+    _warm_up()
+    if stop.is_set():
+        return EXIT_OK
+
+    import viser
+
+    # viser prints its own banner (with a localhost URL even for 0.0.0.0); the one
+    # "ready" line below replaces it.
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port != 0 and server.get_port() != port:
+        server.stop()
+        print(f"recs serve: port {port} on {host} was taken while starting; stop the other "
+              "server or pick another --port", file=sys.stderr)
+        return EXIT_PORT_IN_USE
+    server.gui.configure_theme(show_share_button=False, show_logo=False,
+                               control_width="large", brand_color=(41, 82, 163))
+    sessions = Sessions(config)
+    server.on_client_connect(sessions.connect)
+    server.on_client_disconnect(sessions.disconnect)
+    logger.info("RECS Explorer ready at %s (max %d sessions)",
+                display_url(host, server.get_port()), config.max_sessions)
+
+    # Poll rather than wait forever, so the signal handler's flag is seen promptly.
+    while not stop.wait(0.25):
+        pass
+    logger.info("stopping")
+    sessions.close_all()
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+    logger.info("stopped")
+    return EXIT_OK

@@ -1,0 +1,442 @@
+"""One browser session: its widgets, results, 3D scene and playback.
+
+Threads
+-------
+viser callbacks (thread pool)
+    Only read the widgets into a :class:`~app.controls.ControlState` and submit it to
+    the session's :class:`~app.worker.LatestWins` worker; playback buttons talk to the
+    :class:`~app.playback.Player`. They never compute.
+worker thread (one per session)
+    Validates the newest widget state into :class:`~recs_model.Parameters`, runs
+    :func:`~recs_model.compare_cases`, and draws the table, the plots and the road.
+    An invalid state shows its message and leaves the last valid results on screen.
+player thread (one per session)
+    Moves the vehicles at ~25 fps while playing, sleeps while paused.
+
+Everything the threads share (the last valid table, the revision counter) is guarded by
+``Session._lock``; the widgets, scene nodes and player are thread-safe themselves.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import ValidationError
+
+from recs_model import CaseTable, Parameters, compare_cases
+from recs_model.export import (
+    export_zip_bytes,
+    parameters_json_text,
+    plots_html_text,
+    summary_csv_text,
+)
+from recs_model.params import describe_validation_error, parameters_from_json
+
+from .config import Config
+from .controls import Controls, ControlState, merge
+from .playback import SPEEDS, Player
+from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
+from .views import ResultViews, build_figures, status_html
+from .worker import LatestWins
+
+logger = logging.getLogger(__name__)
+
+SPEED_LABELS = {f"×{speed:g}": speed for speed in SPEEDS}
+CURSOR_EVERY_FRAMES = 3  # plot cursor and time slider at ~8 Hz, the vehicles at 25 fps
+REFIT_RATIO = 1.5  # refit the camera when X changes by more than this factor
+STAGE_DELAY_S = 0.4  # a new session: between the controls + table and the rest
+
+
+def _guarded(callback):
+    """Wrap a widget callback: an unexpected error becomes a status message and one log
+    entry, instead of a traceback from viser's thread pool."""
+
+    @functools.wraps(callback)
+    def wrapper(self, event) -> None:
+        try:
+            callback(self, event)
+        except Exception as err:
+            logger.exception("session %s: %s failed", self.client.client_id,
+                             callback.__name__.strip("_"))
+            self._show_status(f"Something went wrong ({type(err).__name__}: {err}); "
+                              "the results shown are the last valid ones.", "error")
+
+    return wrapper
+
+
+@functools.cache
+def default_start() -> tuple[CaseTable, dict[str, Kinematics], dict]:
+    """Results, kinematics and figures of ``Parameters()``: every session starts there.
+
+    Computed once per process (at server warm-up) and shared: all three are never
+    mutated after they are built.
+    """
+    table = compare_cases(Parameters())
+    kinematics = {case.name: Kinematics.from_sim(case.sim) for case in table.cases}
+    return table, kinematics, build_figures(table, CASE_NAMES, rev=1)
+
+
+@dataclass(frozen=True)
+class CameraFit:
+    """The last automatic camera placement: for which X, view shape and position."""
+
+    distance_m: float
+    aspect: float
+    position: tuple[float, float, float]
+
+
+def _camera_shape(camera) -> tuple[float, float]:
+    """(vertical fov [rad], aspect) of a client camera, with defaults before it reports."""
+    try:
+        fov_rad, aspect = float(camera.fov), float(camera.aspect)
+    except (AssertionError, AttributeError, ZeroDivisionError):
+        return math.radians(75.0), 1.0
+    if not (0.1 < fov_rad < 3.0 and 0.1 < aspect < 10.0):
+        return math.radians(75.0), 1.0
+    return fov_rad, aspect
+
+
+@dataclass(frozen=True)
+class Shown:
+    """What the browser currently shows: which table, for which cases."""
+
+    table: CaseTable
+    visible: tuple[str, ...]
+
+
+class Session:
+    """The dashboard of one client.
+
+    Parameters
+    ----------
+    client : viser.ClientHandle
+        The browser session; all widgets and scene nodes are created on
+        ``client.gui`` / ``client.scene``, so sessions never see each other's state.
+    config : Config
+        Hosting limits (recompute spacing, upload size).
+    """
+
+    def __init__(self, client, config: Config) -> None:
+        self.client = client
+        self._config = config
+        self._lock = threading.Lock()
+        self._closed = False
+        self._base = Parameters().model_dump()
+        self._data: dict | None = None  # parameter dict of the last valid table
+        self._table: CaseTable | None = None
+        self._shown: Shown | None = None
+        self._kinematics: dict[str, Kinematics] = {}
+        self._rev = 0
+        self._frame = 0
+        self._cursor_s = 0.0  # playback time last shown by the plots' cursor
+        self._camera_fit: CameraFit | None = None
+        self._play_label = "Play"
+        self._ready = False
+        # Threads first, so that an early click finds them; the worker ignores states
+        # until the session is built, and gets a fresh snapshot then.
+        self.player = Player(self._render, name=f"recs-player-{client.client_id}")
+        self.worker = LatestWins(self._process,
+                                 min_interval_s=config.min_recompute_interval_s,
+                                 name=f"recs-worker-{client.client_id}")
+
+        # The first results are the paper's defaults, computed once per process; the
+        # controls and the table go out first (flush), then the 3D scene and the plots.
+        table, kinematics, figures = default_start()
+        gui = client.gui
+        gui.set_panel_label("RECS Explorer")
+        gui.main_panel.dock_left()
+        gui.main_panel.set_width(330)
+        self.status = gui.add_html(status_html(self._ok_message(table, None), "ok"))
+        self._build_playback(gui)
+        self.controls = Controls(gui, Parameters(), self._controls_changed,
+                                 auto_t1_s=(table["B"].t1_s, table["C"].t1_s))
+        self._build_files(gui)
+        state = self.controls.snapshot()
+        with self._lock:
+            self._data = merge(self._base, state.overrides)
+            self._table, self._kinematics, self._rev = table, kinematics, 1
+        panel = gui.add_panel()
+        tab = panel.add_tab("Results")
+        panel.dock_right()
+        panel.set_width(530)
+        self.views = ResultViews(gui, tab, table, state.visible, rev=1)
+        client.flush()
+        # Give the browser a moment to lay out the controls and the table before the
+        # heavy part arrives (plotly.js, meshes, shaders), so they show up first.
+        time.sleep(STAGE_DELAY_S)
+        self.scene = RoadScene(client.scene)
+        self.views.add_plots(figures)
+        self._publish(table, state.visible, draw_views=False)
+        self.fit_camera(table.params.scenario.distance_m)
+        client.camera.on_update(self._camera_changed)
+        self._ready = True
+        self._controls_changed()  # anything changed while the session was being built
+        # Start paused at t = 0: a session costs nothing until someone presses Play.
+        self.player.seek(0.0)
+
+    # -- widgets ---------------------------------------------------------------------------
+    def _build_playback(self, gui) -> None:
+        with gui.add_folder("Playback"):
+            self.play_button = gui.add_button("Play", hint="Play or pause the braking")
+            self.play_button.on_click(self._play_clicked)
+            self.time_slider = gui.add_slider("t [s]", min=0.0, max=10.0, step=0.01,
+                                              initial_value=0.0,
+                                              hint="Playback time (scrub to seek)")
+            self.time_slider.on_update(self._scrubbed)
+            self.speed = gui.add_dropdown("Speed", tuple(SPEED_LABELS), initial_value="×1",
+                                          hint="Simulated seconds per second")
+            self.speed.on_update(self._speed_changed)
+            self.loop = gui.add_checkbox("Loop", False, hint="Start again at the end")
+            self.loop.on_update(self._loop_changed)
+
+    def _build_files(self, gui) -> None:
+        with gui.add_folder("Files"):
+            for label, handler in (("Export CSV (zip)", self._export_zip),
+                                   ("Export summary CSV", self._export_summary),
+                                   ("Export plots (HTML)", self._export_html),
+                                   ("Export parameters (JSON)", self._export_json)):
+                gui.add_button(label).on_click(handler)
+            self.upload = gui.add_upload_button(
+                "Import parameters (JSON)", mime_type="application/json,.json",
+                hint=f"A parameters file as written by the JSON export or `recs export` "
+                f"(at most {self._config.max_upload_bytes} bytes)")
+            self.upload.on_upload(self._imported)
+            gui.add_button("Reset to paper defaults", color="gray").on_click(self._reset)
+            gui.add_button("Reset view", color="gray").on_click(self._reset_view)
+
+    # -- callbacks (viser thread pool): store, signal, return ---------------------------------
+    def _controls_changed(self) -> None:
+        if not self._closed:
+            self.worker.submit(self.controls.snapshot())
+
+    @_guarded
+    def _play_clicked(self, _event) -> None:
+        playing = self.player.toggle()
+        self._set_play_label(playing)
+
+    @_guarded
+    def _scrubbed(self, event) -> None:
+        if event.client is None:  # our own update from the player thread
+            return
+        self.player.pause()
+        self.player.seek(self.time_slider.value)
+        self._set_play_label(False)
+
+    @_guarded
+    def _speed_changed(self, _event) -> None:
+        self.player.set_speed(SPEED_LABELS[self.speed.value])
+
+    @_guarded
+    def _loop_changed(self, _event) -> None:
+        self.player.set_loop(self.loop.value)
+
+    @_guarded
+    def _reset(self, _event) -> None:
+        defaults = Parameters()
+        with self._lock:
+            self._base = defaults.model_dump()
+        self.controls.set_values(defaults)
+        self._controls_changed()
+
+    @_guarded
+    def _reset_view(self, _event) -> None:
+        table = self.table
+        if table is not None:
+            self.fit_camera(table.params.scenario.distance_m)
+
+    @_guarded
+    def _imported(self, event) -> None:
+        upload = event.target.value
+        limit = self._config.max_upload_bytes
+        if len(upload.content) > limit:
+            self._show_status(f"Import of {upload.name}: the file has {len(upload.content)} "
+                              f"bytes, more than the limit of {limit}; nothing changed.",
+                              "error")
+            return
+        try:
+            params = parameters_from_json(upload.content, source=upload.name or "upload")
+        except ValueError as err:
+            self._show_status(f"Import failed, nothing changed: {err}", "error")
+            return
+        with self._lock:
+            self._base = params.model_dump()
+        self.controls.set_values(params)
+        self._show_status(f"Imported {upload.name}; computing …", "busy")
+        self._controls_changed()
+
+    def _send(self, filename: str, content: bytes) -> None:
+        self.client.send_file_download(filename, content, save_immediately=True)
+
+    @_guarded
+    def _export_zip(self, _event) -> None:
+        if (table := self.table) is not None:
+            self._send("recs_export.zip", export_zip_bytes(table))
+
+    @_guarded
+    def _export_summary(self, _event) -> None:
+        if (table := self.table) is not None:
+            self._send("summary.csv", summary_csv_text(table).encode("utf-8"))
+
+    @_guarded
+    def _export_html(self, _event) -> None:
+        if (table := self.table) is not None:
+            self._send("plots.html", plots_html_text(table).encode("utf-8"))
+
+    @_guarded
+    def _export_json(self, _event) -> None:
+        if (table := self.table) is not None:
+            self._send("parameters.json", parameters_json_text(table.params).encode("utf-8"))
+
+    # -- worker thread ---------------------------------------------------------------------
+    @property
+    def table(self) -> CaseTable | None:
+        """The last valid results (what the table, plots and exports show)."""
+        with self._lock:
+            return self._table
+
+    def _compute(self, state: ControlState) -> tuple[CaseTable | None, str, str]:
+        """Validate and simulate ``state``.
+
+        Returns the table (None if ``state`` is invalid) and the status message and
+        kind to show with it. Nothing is sent to the browser here: the status goes out
+        together with the table and plots, as one update.
+        """
+        with self._lock:
+            data = merge(self._base, state.overrides)
+            if data == self._data and self._table is not None:
+                return self._table, self._ok_message(self._table, None), "ok"
+        try:
+            params = Parameters.model_validate(data)
+        except ValidationError as err:
+            return None, (f"{describe_validation_error(err)} — the results shown are the "
+                          "last valid ones."), "error"
+        started = time.perf_counter()
+        table = compare_cases(params)
+        elapsed_s = time.perf_counter() - started
+        kinematics = {case.name: Kinematics.from_sim(case.sim) for case in table.cases}
+        with self._lock:
+            self._data, self._table, self._kinematics = data, table, kinematics
+        return table, self._ok_message(table, elapsed_s), "ok"
+
+    @staticmethod
+    def _ok_message(table: CaseTable, elapsed_s: float | None) -> str:
+        timing = f" in {elapsed_s * 1e3:.0f} ms" if elapsed_s is not None else ""
+        warned = sum(1 for case in table.cases if case.warnings)
+        note = f"; {warned} case(s) exceed a motor rating" if warned else ""
+        return (f"Cases A–F simulated{timing}: V0 = {table.params.scenario.v0_kmh:g} km/h, "
+                f"X = {table.params.scenario.distance_m:g} m, kopt = {table.k_opt:.3f}{note}.")
+
+    def _process(self, state: ControlState) -> None:
+        """Worker: bring the screen up to date with ``state`` (the newest one)."""
+        if self._closed or not self._ready:
+            return
+        table, message, kind = self._compute(state)
+        if table is None:
+            table = self.table
+        shown = self._shown
+        if table is None or (shown is not None and shown.table is table
+                             and shown.visible == state.visible):
+            self._show_status(message, kind)
+            return
+        self._publish(table, state.visible, status=(message, kind))
+
+    def _publish(self, table: CaseTable, visible: tuple[str, ...], *,
+                 status: tuple[str, str] | None = None, draw_views: bool = True) -> None:
+        with self._lock:
+            if draw_views:
+                self._rev += 1
+            rev = self._rev
+            kinematics = self._kinematics
+        new_table = self._shown is None or self._shown.table is not table
+        distance_m = table.params.scenario.distance_m
+        # Build first, then send everything of this update in one atomic batch: every
+        # separate batch costs the browser a layout and paint of its own.
+        prepared = (self.views.prepare(table, visible, rev, self.player.time_s)
+                    if draw_views else None)
+        with self.client.atomic():
+            if status is not None:
+                self._show_status(*status)
+            if prepared is not None:
+                self.views.apply(prepared)
+            if new_table:
+                self.scene.build_road(distance_m)
+                self.scene.set_results(kinematics)
+                self.controls.show_k_opt(table.k_opt)
+                self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)
+            self.scene.set_visible(visible)
+            duration_s = self.scene.duration_s
+            slider_max = max(0.01, round(duration_s + 0.005, 2))
+            if self.time_slider.max != slider_max:
+                self.time_slider.max = slider_max
+        self.player.set_duration(duration_s)
+        self._shown = Shown(table=table, visible=visible)
+        fit = self._camera_fit
+        if fit is not None and abs(math.log(distance_m / fit.distance_m)) > math.log(
+                REFIT_RATIO):
+            self.fit_camera(distance_m)
+
+    def _show_status(self, message: str, kind: str) -> None:
+        content = status_html(message, kind)
+        if content != self.status.content:
+            self.status.content = content
+
+    # -- player thread -----------------------------------------------------------------------
+    def _render(self, time_s: float, playing: bool) -> None:
+        if not self._ready:
+            return
+        self.scene.draw(time_s, self.client.atomic)
+        self._frame += 1
+        # The cursor script makes the browser render a 3D frame too: skip it (and the
+        # slider) when the time has not moved, e.g. when new results arrive paused.
+        if (not playing or self._frame % CURSOR_EVERY_FRAMES == 0) and \
+                time_s != self._cursor_s:
+            self._cursor_s = time_s
+            self.time_slider.value = round(min(time_s, self.time_slider.max), 2)
+            self.views.move_cursor(time_s)
+        if not playing:
+            self._set_play_label(False)
+
+    def _set_play_label(self, playing: bool) -> None:
+        label = "Pause" if playing else "Play"
+        if label != self._play_label:
+            self._play_label = label
+            self.play_button.label = label
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def fit_camera(self, distance_m: float) -> None:
+        """Point this client's camera at all lanes and the road up to the stop line."""
+        camera = self.client.camera
+        fov_rad, aspect = _camera_shape(camera)
+        pose = overview_camera(distance_m, fov_rad, aspect, lanes=len(CASE_NAMES))
+        with self.client.atomic():
+            camera.up_direction = pose.up
+            camera.position = pose.position
+            camera.look_at = pose.look_at  # after the position, which moves look_at too
+        self._camera_fit = CameraFit(distance_m=distance_m, aspect=aspect,
+                                     position=pose.position)
+
+    def _camera_changed(self, camera) -> None:
+        """Refit when the view's shape changed under a camera nobody has moved.
+
+        The browser reports its canvas before the side panels are docked, so the first
+        fit sees a wider view than the one that ends up on screen.
+        """
+        fit = self._camera_fit
+        if fit is None or self._closed:
+            return
+        _, aspect = _camera_shape(camera)
+        untouched = np.allclose(camera.position, fit.position, atol=0.05)
+        if untouched and abs(aspect / fit.aspect - 1.0) > 0.05:
+            self.fit_camera(fit.distance_m)
+
+    def close(self) -> None:
+        """Stop the session's threads (client gone or server stopping)."""
+        self._closed = True
+        self.worker.stop()
+        self.player.stop()

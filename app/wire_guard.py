@@ -1,0 +1,89 @@
+"""Guards against malformed input that viser itself would choke on.
+
+Two places in viser 1.1 raise on what a hostile or broken client sends, before any
+callback of ours runs:
+
+- a ``GuiUpdateMessage`` whose value cannot be cast to the widget's type (a string or
+  a list for a slider) raises inside viser's handler task: the user sees nothing and
+  the server log gets "Task exception was never retrieved";
+- a frame that is not msgpack raises in the connection's consumer: that connection
+  dies with "connection handler failed" and a traceback in the log.
+
+:func:`install` wraps both: the first is turned into a callback (so the session can show
+"V0 [km/h]: expected a number, got 'fast'" and keep its results), the second closes just
+that connection with status 1003 and one warning line. The wrappers call viser's own
+code for every well-formed message, so nothing else changes. Pinned to viser 1.1.x
+(pyproject), whose private names they touch.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+logger = logging.getLogger("recs.wire")
+
+RejectCallback = Callable[[int, str, dict[str, Any], Exception], None]
+
+_on_reject: RejectCallback | None = None
+_installed = False
+
+
+def _label_of(gui_api, uuid: str) -> str:
+    handle = gui_api._gui_input_handle_from_uuid.get(uuid)
+    return getattr(handle, "label", None) or uuid
+
+
+def install(on_reject: RejectCallback) -> None:
+    """Wrap viser's update handler and frame consumer (idempotent).
+
+    Parameters
+    ----------
+    on_reject : callable
+        ``on_reject(client_id, widget_label, updates, error)``, called from the event
+        loop for every rejected widget update; it must not block.
+    """
+    global _on_reject, _installed
+    _on_reject = on_reject
+    if _installed:
+        return
+    import msgspec
+    from viser import _gui_api
+    from viser.infra import _infra
+
+    original_update = _gui_api.GuiApi._handle_gui_updates
+
+    async def guarded_update(self, client_id, message):
+        try:
+            await original_update(self, client_id, message)
+        except (TypeError, ValueError, OverflowError, AssertionError) as err:
+            label = _label_of(self, message.uuid)
+            logger.info("client %s: rejected update of %r: %s", client_id, label, err)
+            if _on_reject is not None:
+                _on_reject(client_id, label, dict(message.updates), err)
+
+    _gui_api.GuiApi._handle_gui_updates = guarded_update
+
+    original_consumer = _infra._message_consumer
+
+    async def guarded_consumer(websocket, handle_message, message_class):
+        try:
+            await original_consumer(websocket, handle_message, message_class)
+        except (msgspec.DecodeError, msgspec.ValidationError, KeyError, TypeError,
+                AttributeError, ValueError) as err:
+            logger.warning("closing a connection that sent a malformed frame: %s", err)
+            await websocket.close(1003, "malformed message")
+
+    _infra._message_consumer = guarded_consumer
+    _installed = True
+
+
+def describe_rejection(label: str, updates: dict[str, Any], error: Exception) -> str:
+    """The one line shown to the user for a rejected update."""
+    if "value" in updates:
+        got = repr(updates["value"])
+        if len(got) > 40:
+            got = got[:37] + "..."
+        return f"{label}: expected a number, got {got}; ignored"
+    return f"{label}: rejected a malformed update ({type(error).__name__}); ignored"

@@ -1,0 +1,220 @@
+"""Latency of the dashboard as a person sees it, in headless chromium.
+
+Measures, on the real page:
+
+* first load: from navigation to the controls and table shown ("interactive"), and to
+  the table, all six plots and the 3D view drawn ("complete");
+* update latency: from a key press on the V0 slider (one step, 1 km/h) to the frame in
+  which the new table *and* all six plots are drawn, over ``--changes`` changes
+  (median and 95th percentile);
+* data per update: websocket bytes the browser received for one change.
+
+All times are taken inside the page (``performance.now()``): the key press by a
+capturing ``keydown`` listener, the result by a ``requestAnimationFrame`` loop that
+checks the revision stamped into the table (``data-rev``) and into every plot
+(``layout.meta.rev``). Nothing in the dashboard exists for the benchmark except those
+revision stamps.
+
+Usage::
+
+    python benchmarks/latency.py                # starts its own server
+    python benchmarks/latency.py --url http://127.0.0.1:8080 --changes 40
+    python benchmarks/latency.py --playing      # with the playback running meanwhile
+
+It is not a test: it prints the figures against the targets and exits 0 unless the page
+failed to load (use ``--strict`` to exit 1 when a target is missed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader", "--disable-background-networking"]
+TARGETS = {"p95_ms": 150.0, "median_ms": 80.0, "load_s": 3.0, "update_kb": 300.0}
+
+# Installed before the page's own scripts. Marks the first time each stage is in the DOM
+# and, every animation frame, whether the table and all plots show the same revision.
+INSTRUMENT_JS = """
+(() => {
+  const marks = window.__recs = {keydown: null, drawn: {}, first: {}};
+  const state = () => {
+    const table = document.querySelector('.recs-table');
+    const plots = [...document.querySelectorAll('.js-plotly-plot')]
+        .filter(e => e._fullLayout && e._fullLayout.meta && e._fullLayout.meta.recs);
+    return {rev: table ? Number(table.dataset.rev) : -1,
+            plots: plots.map(e => e._fullLayout.meta.rev),
+            canvas: !!document.querySelector('canvas'),
+            slider: [...document.querySelectorAll('label')].some(
+                l => l.textContent.trim() === 'V0 [km/h]')};
+  };
+  document.addEventListener('keydown', () => { marks.keydown = performance.now(); }, true);
+  const frame = (now) => {
+    const s = state();
+    if (s.rev >= 1 && s.slider && marks.first.interactive === undefined)
+      marks.first.interactive = now;
+    const complete = s.rev >= 1 && s.plots.length === 6 && s.plots.every(r => r === s.rev);
+    if (complete && s.canvas && marks.first.complete === undefined) marks.first.complete = now;
+    if (complete && marks.drawn[s.rev] === undefined) marks.drawn[s.rev] = now;
+    marks.rev = s.rev;
+    requestAnimationFrame(frame);
+  };
+  requestAnimationFrame(frame);
+})();
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def start_server() -> tuple[subprocess.Popen, str, Path]:
+    """``python -m app`` on a free port; returns once it logged its ready line."""
+    port = _free_port()
+    log_path = Path(tempfile.mkdtemp(prefix="recs-bench-")) / "server.log"
+    with open(log_path, "w", encoding="utf-8") as log:
+        process = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)],
+                                   cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
+                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    deadline = time.monotonic() + 120.0
+    while "ready at" not in log_path.read_text(encoding="utf-8"):
+        if process.poll() is not None or time.monotonic() > deadline:
+            raise SystemExit(f"server did not start:\n{log_path.read_text()}")
+        time.sleep(0.1)
+    return process, f"http://127.0.0.1:{port}", log_path
+
+
+def percentile(values: list[float], q: float) -> float:
+    """The ``q`` quantile (0–1) by linear interpolation."""
+    ordered = sorted(values)
+    position = q * (len(ordered) - 1)
+    low = int(position)
+    high = min(low + 1, len(ordered) - 1)
+    return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
+
+
+def run(url: str, changes: int, playing: bool, chromium: str) -> dict:
+    """Drive the page and return the measurements."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1600, "height": 1000})
+        page.add_init_script(INSTRUMENT_JS)
+        frames: list[tuple[float, int]] = []
+        page.on("websocket", lambda ws: ws.on(
+            "framereceived", lambda payload: frames.append((time.perf_counter(), len(payload)))))
+        console_errors: list[str] = []
+        page.on("console", lambda m: console_errors.append(m.text) if m.type == "error" else None)
+
+        page.goto(url)
+        page.wait_for_function("window.__recs && window.__recs.first.complete !== undefined",
+                               timeout=120_000)
+        first = page.evaluate("window.__recs.first")
+        load_bytes = sum(n for _, n in frames)
+        page.wait_for_timeout(1500)  # let the first 3D frames and plot layouts settle
+
+        if playing:
+            page.get_by_role("button", name="Play").click()
+            page.get_by_role("checkbox", name="Loop").check()
+        uid = page.locator("label").filter(has_text="V0 [km/h]").first.get_attribute("for")
+        thumb = page.locator(f'[id="{uid}"] [role="slider"]')
+        thumb.focus()
+
+        latencies, sizes, turnarounds = [], [], []
+        for i in range(changes):
+            key = "ArrowRight" if (i // 15) % 2 == 0 else "ArrowLeft"
+            rev = page.evaluate("window.__recs.rev")
+            sent = time.perf_counter()
+            thumb.press(key)
+            page.wait_for_function(f"window.__recs.drawn[{rev + 1}] !== undefined",
+                                   timeout=30_000)
+            done = time.perf_counter()
+            marks = page.evaluate("window.__recs")
+            latencies.append(marks["drawn"][str(rev + 1)] - marks["keydown"])
+            received = [(t, n) for t, n in frames if sent <= t <= done]
+            sizes.append(sum(n for _, n in received))
+            if received:  # the update itself is by far the biggest frame
+                arrival = max(received, key=lambda item: item[1])[0]
+                turnarounds.append(1e3 * (arrival - sent))
+            page.wait_for_timeout(150)  # a person between two key presses
+        browser.close()
+    return {"interactive_s": first["interactive"] / 1e3, "complete_s": first["complete"] / 1e3,
+            "load_bytes": load_bytes, "latencies_ms": latencies, "sizes": sizes,
+            "turnaround_ms": turnarounds,
+            "console_errors": console_errors}
+
+
+def report(result: dict, playing: bool) -> bool:
+    """Print the figures against the targets; True if all are met."""
+    lat = result["latencies_ms"]
+    kb = [s / 1024 for s in result["sizes"]]
+    median, p95 = statistics.median(lat), percentile(lat, 0.95)
+    rows = [
+        ("first load, navigation to interactive (controls + table)",
+         f"{result['interactive_s']:.2f} s", result["interactive_s"] <= TARGETS["load_s"],
+         f"≤ {TARGETS['load_s']:g} s"),
+        ("first load, navigation to complete (+ 6 plots, 3D view)",
+         f"{result['complete_s']:.2f} s", None, ""),
+        ("first load, websocket data", f"{result['load_bytes'] / 1024 / 1024:.2f} MiB", None,
+         ""),
+        (f"update latency, median of {len(lat)} V0 changes", f"{median:.0f} ms",
+         median <= TARGETS["median_ms"], f"≤ {TARGETS['median_ms']:g} ms"),
+        ("update latency, 95th percentile", f"{p95:.0f} ms", p95 <= TARGETS["p95_ms"],
+         f"≤ {TARGETS['p95_ms']:g} ms"),
+        ("update latency, min / max", f"{min(lat):.0f} / {max(lat):.0f} ms", None, ""),
+        ("  key press to update frame seen by Playwright (median)",
+         f"{statistics.median(result['turnaround_ms']):.0f} ms", None, ""),
+        ("data per update, median / max", f"{statistics.median(kb):.0f} / {max(kb):.0f} kB",
+         max(kb) <= TARGETS["update_kb"], f"≤ {TARGETS['update_kb']:g} kB"),
+    ]
+    print(f"RECS Explorer latency benchmark (playback {'running' if playing else 'paused'}, "
+          "headless chromium, software WebGL)")
+    ok = True
+    for name, value, passed, target in rows:
+        verdict = "" if passed is None else ("PASS" if passed else "MISS")
+        ok = ok and passed is not False
+        print(f"  {name:<58} {value:>14}  {target:<10} {verdict}")
+    if result["console_errors"]:
+        print(f"  console errors: {result['console_errors']}")
+    return ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark (see the module docstring)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--url", help="a running dashboard (default: start one)")
+    parser.add_argument("--changes", type=int, default=40, help="V0 changes to time (≥ 30)")
+    parser.add_argument("--playing", action="store_true", help="keep the playback running")
+    parser.add_argument("--chromium", default="/usr/bin/chromium")
+    parser.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
+    args = parser.parse_args(argv)
+    process = None
+    if args.url is None:
+        process, url, _ = start_server()
+    else:
+        url = args.url
+    try:
+        result = run(url, max(args.changes, 1), args.playing, args.chromium)
+    finally:
+        if process is not None:
+            process.send_signal(signal.SIGTERM)
+            process.wait(15)
+    ok = report(result, args.playing)
+    return 1 if args.strict and not ok else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

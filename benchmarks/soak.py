@@ -1,0 +1,332 @@
+"""Soak and abuse test of the dashboard server (not part of the test suite).
+
+``python benchmarks/soak.py [--sessions 20] [--minutes 3] [--cycles 500]`` starts a real
+server (``python -m app``) on a free loopback port and drives it with headless websocket
+sessions (:mod:`viser_ws`, no browser):
+
+1. ``--sessions`` concurrent sessions change V0, X and k for ``--minutes``; after every
+   change the session's own table must show the energies the model computes for its own
+   parameters (or, for an infeasible combination, an error message and the old table).
+   Reported: latency from the last change sent to the matching table received (an upper
+   bound on the server's recompute-to-send time), and errors in the server log.
+2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard): server RSS at
+   the start (after a few warm-up cycles) and at the end.
+3. Bad input over the wire: out-of-range, NaN, ±inf, huge and wrongly typed values,
+   oversized and malformed uploads, garbage frames; each must produce a clear message
+   (or, for a garbage frame, only that connection dropped), the session must stay usable,
+   the server must live, and a bystander session must be unaffected.
+
+Traffic goes to 127.0.0.1 only; every loop is bounded in count and time. Exit status 0
+when every check passed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import html
+import json
+import math
+import os
+import random
+import re
+import socket
+import statistics
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from viser_ws import ViserClient
+
+from recs_model import Parameters, compare_cases
+from recs_model.units import j_to_kws
+
+ROW = re.compile(r"<tr data-case='([A-F])'>(.*?)</tr>", re.S)
+CELL = re.compile(r"<td[^>]*>(.*?)</td>", re.S)
+TAG = re.compile(r"<[^>]+>")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def rss_kib(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    raise RuntimeError("no VmRSS")
+
+
+def table_energies(client: ViserClient) -> dict[str, str] | None:
+    """Case -> simulated energy as shown (the 'W sim' column), from the results table."""
+    for _, content in client.texts():
+        if "recs-table" not in content:
+            continue
+        header = [TAG.sub("", h) for h in re.findall(r"<th>(.*?)</th>", content)]
+        col = header.index("W sim [kWs]")
+        out = {}
+        for case, row in ROW.findall(content):
+            cells = [html.unescape(TAG.sub("", c)).strip() for c in CELL.findall(row)]
+            out[case] = cells[col]
+        return out
+    return None
+
+
+def status_text(client: ViserClient) -> str:
+    for _, content in client.texts():
+        if "recs-status" in content:
+            return html.unescape(TAG.sub("", content))
+    return ""
+
+
+def status_is_error(client: ViserClient) -> bool:
+    return any("recs-status-error" in c for _, c in client.texts())
+
+
+def expected(v0: float, x: float, k: float) -> dict[str, str] | str:
+    """What the table must show for these parameters, or the error message."""
+    try:
+        params = Parameters().updated({"scenario.v0_kmh": v0, "scenario.distance_m": x,
+                                       "scenario.k_baseline": k})
+    except ValueError as err:
+        return str(err)
+    table = compare_cases(params)
+    return {c.name: f"{j_to_kws(c.sim.energy_j):.2f}" for c in table.cases}
+
+
+class Server:
+    def __init__(self, env_extra: dict[str, str]):
+        self.port = free_port()
+        self.log_path = Path(f"/tmp/recs-soak-{self.port}.log")
+        env = dict(os.environ, **env_extra)
+        self.log = self.log_path.open("w")
+        self.proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(self.port)],
+                                     stdout=self.log, stderr=subprocess.STDOUT, env=env)
+        deadline = time.monotonic() + 60
+        while "ready at" not in self.log_path.read_text():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("server did not start:\n" + self.log_path.read_text())
+            time.sleep(0.2)
+        self.url = f"ws://127.0.0.1:{self.port}"
+
+    def errors(self) -> list[str]:
+        return [line for line in self.log_path.read_text().splitlines()
+                if "Traceback" in line or " ERROR " in line or "Exception" in line]
+
+    def stop(self) -> int:
+        self.proc.terminate()
+        code = self.proc.wait(timeout=15)
+        self.log.close()
+        return code
+
+
+async def open_session(url: str) -> ViserClient:
+    client = ViserClient(url)
+    await client.__aenter__()
+    ok = await client.wait_for(lambda: table_energies(client) is not None, 30)
+    if not ok:
+        raise RuntimeError("dashboard never arrived")
+    return client
+
+
+async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list):
+    rng = random.Random(seed)
+    client = await open_session(url)
+    v0s, xs, ks = client.find("V0 ["), client.find("X ["), client.find("k [")
+    state = {"v0": 30.0, "x": 27.38, "k": 0.5}
+    end = time.monotonic() + seconds
+    try:
+        while time.monotonic() < end:
+            state["v0"] = float(rng.randint(15, 60))
+            decel = rng.uniform(0.9, 2.2)
+            state["x"] = round(max(1.0, (state["v0"] / 3.6) ** 2 / (2 * decel)), 1)
+            state["k"] = round(rng.uniform(0, 1), 2)
+            want = expected(state["v0"], state["x"], state["k"])
+            before = table_energies(client)
+            sent = time.monotonic()
+            await client.set_value(v0s, state["v0"])
+            await client.set_value(xs, state["x"])
+            await client.set_value(ks, state["k"])
+            if isinstance(want, dict):
+                ok = await client.wait_for(lambda w=want: table_energies(client) == w, 10)
+                if ok:
+                    latencies.append(time.monotonic() - sent)
+                else:
+                    failures.append(f"session {seed}: table {table_energies(client)} != "
+                                    f"model {want} for {state}")
+            else:
+                ok = await client.wait_for(lambda: status_is_error(client), 10)
+                if not ok or table_energies(client) != before:
+                    failures.append(f"session {seed}: no error shown (or table changed) for "
+                                    f"infeasible {state}: {want}")
+            await asyncio.sleep(rng.uniform(0.2, 0.8))
+    finally:
+        await client.__aexit__(None, None, None)
+
+
+async def phase_concurrent(url: str, sessions: int, seconds: float) -> dict:
+    latencies: list[float] = []
+    failures: list[str] = []
+    await asyncio.gather(*(drive_session(url, seconds, i, latencies, failures)
+                           for i in range(sessions)))
+    latencies.sort()
+    return {"updates": len(latencies), "failures": failures,
+            "median_ms": 1e3 * statistics.median(latencies) if latencies else math.nan,
+            "p95_ms": 1e3 * latencies[int(0.95 * (len(latencies) - 1))] if latencies
+            else math.nan}
+
+
+async def phase_cycles(server: Server, cycles: int, parallel: int = 4) -> dict:
+    async def one():
+        client = await open_session(server.url)
+        await client.__aexit__(None, None, None)
+
+    async def run(n):
+        for start in range(0, n, parallel):
+            await asyncio.gather(*(one() for _ in range(min(parallel, n - start))))
+
+    await run(20)  # warm-up: allocator pools, first figures, imports
+    await asyncio.sleep(2)
+    start = rss_kib(server.proc.pid)
+    t = time.monotonic()
+    await run(cycles)
+    elapsed = time.monotonic() - t
+    await asyncio.sleep(3)  # let disconnect callbacks finish
+    end = rss_kib(server.proc.pid)
+    return {"cycles": cycles, "rss_start_mib": start / 1024, "rss_end_mib": end / 1024,
+            "growth_percent": 100 * (end / start - 1), "seconds": elapsed}
+
+
+async def upload(client: ViserClient, button, name: str, payload: bytes, parts: int = 1):
+    transfer = str(uuid.uuid4())
+    await client.send({"type": "FileTransferStartUpload", "source_component_uuid": button.uuid,
+                       "transfer_uuid": transfer, "filename": name,
+                       "mime_type": "application/json", "part_count": parts,
+                       "size_bytes": len(payload)})
+    size = math.ceil(len(payload) / parts) if parts else 0
+    for i in range(parts):
+        await client.send({"type": "FileTransferPart", "source_component_uuid": button.uuid,
+                           "transfer_uuid": transfer, "part_index": i,
+                           "content": payload[i * size:(i + 1) * size]})
+
+
+async def phase_bad_input(server: Server) -> dict:
+    victim = await open_session(server.url)
+    bystander = await open_session(server.url)
+    bystander_table = table_energies(bystander)
+    results: list[tuple[str, bool, str]] = []
+
+    async def expect_error(label: str, action, widget=None, valid=None) -> None:
+        """Do ``action``; an error must be shown and the table kept. Then put ``widget``
+        back to ``valid`` (or change V0) and check that the session computes again."""
+        base = table_energies(victim)
+        await action()
+        shown = await victim.wait_for(lambda: status_is_error(victim), 5)
+        kept = table_energies(victim) == base
+        results.append((label, shown and kept, status_text(victim)[:140]))
+        value = random.choice([31.0, 32.0, 33.0])
+        if widget is not None:
+            await victim.set_value(widget, valid)
+        await victim.set_value(victim.find("V0 ["), value)
+        want = expected(value, 27.38, 0.5)
+        if not await victim.wait_for(lambda: table_energies(victim) == want
+                                     and not status_is_error(victim), 10):
+            results.append((label + " (session usable afterwards)", False,
+                            status_text(victim)[:140]))
+
+    v0 = victim.find("V0 [")
+    r_front = victim.find("R [")
+    bad_values = [("V0 = 500 (out of range)", 500.0), ("V0 = -3", -3.0), ("V0 = NaN", math.nan),
+                  ("V0 = +inf", math.inf), ("V0 = -inf", -math.inf), ("V0 = 1e308", 1e308),
+                  ("V0 = 'fast' (str)", "fast"), ("V0 = None", None), ("V0 = [1, 2]", [1, 2]),
+                  ("V0 = {} (dict)", {"a": 1}), ("V0 = true (bool)", True)]
+    for label, value in bad_values:
+        await expect_error(label, lambda value=value: victim.set_value(v0, value), v0, 30.0)
+    for label, value in [("R = 0", 0.0), ("R = NaN", math.nan), ("R = -1e300", -1e300),
+                         ("R = 'x'", "x")]:
+        await expect_error(label, lambda value=value: victim.set_value(r_front, value),
+                           r_front, 0.5772)
+    button = victim.find("Import parameters")
+    too_big = json.dumps({"scenario": {"v0_kmh": 30}, "pad": "x" * 300_000}).encode()
+    for label, payload in [("upload 300 kB (over the limit)", too_big),
+                           ("upload malformed JSON", b"{not json"),
+                           ("upload unknown field", b'{"scenario": {"warp": 9}}'),
+                           ("upload k = 1.3", b'{"scenario": {"k_baseline": 1.3}}'),
+                           ("upload binary garbage", os.urandom(2000)),
+                           ("upload JSON list", b"[1, 2, 3]")]:
+        await expect_error(label, lambda payload=payload: upload(victim, button, "p.json",
+                                                                   payload, parts=2))
+    # updates for components that do not exist are ignored without harm
+    await victim.send({"type": "GuiUpdateMessage", "uuid": "no-such-widget",
+                       "updates": {"value": 1}})
+    # a garbage frame: viser drops that one connection; nothing else may notice
+    rogue = await open_session(server.url)
+    await rogue.send_raw(b"\xc1\x00garbage" * 10)
+    await rogue.wait_for(lambda: rogue.closed_reason is not None, 5)
+    results.append(("garbage frame closes only that connection",
+                    rogue.closed_reason is not None and server.proc.poll() is None,
+                    str(rogue.closed_reason)[:140]))
+    await rogue.__aexit__(None, None, None)
+    # the victim still works, and the bystander never saw any of it
+    want = expected(40.0, 27.38, 0.5)
+    await victim.set_value(victim.find("V0 ["), 40.0)
+    results.append(("victim usable at the end",
+                    await victim.wait_for(lambda: table_energies(victim) == want, 10), ""))
+    results.append(("bystander unaffected", table_energies(bystander) == bystander_table, ""))
+    for c in (victim, bystander):
+        await c.__aexit__(None, None, None)
+    return {"checks": results, "server_alive": server.proc.poll() is None}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python benchmarks/soak.py")
+    parser.add_argument("--sessions", type=int, default=20)
+    parser.add_argument("--minutes", type=float, default=3.0)
+    parser.add_argument("--cycles", type=int, default=500)
+    parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
+    args = parser.parse_args(argv)
+
+    server = Server({"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10))})
+    ok = True
+    try:
+        if "load" not in args.skip:
+            res = asyncio.run(phase_concurrent(server.url, args.sessions, 60 * args.minutes))
+            print(f"[load] {args.sessions} sessions x {args.minutes:g} min: {res['updates']} "
+                  f"verified updates, latency (change sent -> matching table received) "
+                  f"median {res['median_ms']:.0f} ms, p95 {res['p95_ms']:.0f} ms; "
+                  f"{len(res['failures'])} mismatches")
+            for line in res["failures"][:10]:
+                print("   ", line)
+            ok &= not res["failures"] and res["p95_ms"] <= 250
+        if "cycles" not in args.skip:
+            res = asyncio.run(phase_cycles(server, args.cycles))
+            print(f"[cycles] {res['cycles']} connect/disconnect cycles in {res['seconds']:.0f} s: "
+                  f"RSS {res['rss_start_mib']:.0f} MiB -> {res['rss_end_mib']:.0f} MiB "
+                  f"({res['growth_percent']:+.1f} %)")
+            ok &= res["growth_percent"] <= 10
+        if "bad" not in args.skip:
+            res = asyncio.run(phase_bad_input(server))
+            for label, passed, shown in res["checks"]:
+                print(f"[bad] {'ok  ' if passed else 'FAIL'} {label}: {shown}")
+            ok &= all(p for _, p, _ in res["checks"]) and res["server_alive"]
+        errors = server.errors()
+        print(f"[log] {len(errors)} error lines in the server log ({server.log_path})")
+        for line in errors[:10]:
+            print("   ", line)
+        ok &= not errors
+    finally:
+        code = server.stop()
+        print(f"[stop] server exit status {code} after SIGTERM")
+        ok &= code == 0
+    print("PASS" if ok else "FAIL")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

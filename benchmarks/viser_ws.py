@@ -1,0 +1,156 @@
+"""A minimal headless viser client over the websocket, for soak and abuse tests.
+
+It speaks the wire format of the installed viser (server → client: two little-endian
+uint64 sizes, a zstd-compressed msgpack ``{"messages": [...]}`` and raw binary buffers;
+client → server: one plain msgpack message per frame), keeps a table of the GUI
+components the server created for this session, and can set their values the way a
+browser does (``GuiUpdateMessage``). It never renders anything, so twenty of them cost
+a fraction of twenty browsers.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgspec
+import viser
+import websockets
+import zstandard
+
+
+@dataclass
+class Component:
+    """One GUI component as the server described it."""
+
+    uuid: str
+    kind: str
+    label: str = ""
+    value: Any = None
+    props: dict = field(default_factory=dict)
+    updated_at: float = 0.0
+
+
+def decode_frame(frame: bytes) -> list[dict]:
+    """The messages of one server → client frame."""
+    size = int.from_bytes(frame[0:8], "little")
+    compressed = int.from_bytes(frame[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + compressed],
+                                                     max_output_size=size)
+    return msgspec.msgpack.decode(inner)["messages"]
+
+
+class ViserClient:
+    """A headless session: ``async with ViserClient(url) as c: ...``."""
+
+    def __init__(self, url: str):
+        self.url = url
+        self.components: dict[str, Component] = {}
+        self.bytes_received = 0
+        self.frames_received = 0
+        self.closed_reason: str | None = None
+        self._changed = asyncio.Event()
+        self._ws = None
+        self._reader = None
+
+    async def __aenter__(self) -> ViserClient:
+        self._ws = await websockets.connect(
+            self.url, subprotocols=[f"viser-v{viser.__version__}"], max_size=2**26,
+            open_timeout=20)
+        self._reader = asyncio.create_task(self._read())
+        # viser counts a client as connected (and runs on_client_connect) once the
+        # browser reports its camera
+        await self.send({"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0],
+                         "position": [0.0, -10.0, 5.0], "fov": 1.0, "near": 0.01,
+                         "far": 1000.0, "image_height": 800, "image_width": 1280,
+                         "look_at": [0.0, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]})
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self._ws.close()
+        self._reader.cancel()
+
+    async def _read(self) -> None:
+        try:
+            async for frame in self._ws:
+                if isinstance(frame, str):
+                    continue
+                self.bytes_received += len(frame)
+                self.frames_received += 1
+                for msg in decode_frame(frame):
+                    self._apply(msg)
+                self._changed.set()
+        except websockets.ConnectionClosed as err:
+            self.closed_reason = str(err)
+            self._changed.set()
+
+    def _apply(self, msg: dict) -> None:
+        kind = msg.get("type", "")
+        now = time.monotonic()
+        if kind == "GuiRemoveMessage":
+            self.components.pop(msg.get("uuid"), None)
+        elif kind == "GuiUpdateMessage":
+            comp = self.components.get(msg["uuid"])
+            if comp is not None:
+                for key, value in msg["updates"].items():
+                    if key == "value":
+                        comp.value = value
+                    else:
+                        comp.props[key] = value
+                    if key == "label":
+                        comp.label = value
+                comp.updated_at = now
+        elif kind.startswith("Gui") and "uuid" in msg and "props" in msg:
+            props = dict(msg["props"])
+            self.components[msg["uuid"]] = Component(
+                uuid=msg["uuid"], kind=kind, label=str(props.get("label", "")),
+                value=msg.get("value"), props=props, updated_at=now)
+
+    async def send(self, message: dict) -> None:
+        """Send one client → server message (a dict with a ``type``)."""
+        await self._ws.send(msgspec.msgpack.encode(message))
+
+    async def send_raw(self, payload: bytes) -> None:
+        """Send arbitrary bytes (for malformed-input tests)."""
+        await self._ws.send(payload)
+
+    async def set_value(self, comp: Component, value: Any) -> None:
+        """Change a component's value as the browser does."""
+        comp.value = value
+        await self.send({"type": "GuiUpdateMessage", "uuid": comp.uuid,
+                         "updates": {"value": value}})
+
+    async def click(self, comp: Component) -> None:
+        """Press a button."""
+        await self.send({"type": "GuiUpdateMessage", "uuid": comp.uuid,
+                         "updates": {"value": True}})
+
+    def find(self, label_start: str, kind: str | None = None) -> Component:
+        """The first component whose label starts with ``label_start``."""
+        for comp in self.components.values():
+            if comp.label.startswith(label_start) and (kind is None or comp.kind == kind):
+                return comp
+        raise KeyError(f"no component labelled {label_start!r}; have "
+                       f"{sorted({c.label for c in self.components.values() if c.label})}")
+
+    def texts(self) -> list[tuple[str, str]]:
+        """(uuid, content) of every markdown and HTML component."""
+        return [(c.uuid, str(c.props.get("content", "")))
+                for c in self.components.values()
+                if c.kind in ("GuiMarkdownMessage", "GuiHtmlMessage")]
+
+    async def wait_for(self, predicate, timeout: float = 10.0) -> bool:
+        """Wait until ``predicate()`` is true (checked after every frame)."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or self.closed_reason is not None:
+                return predicate()
+            self._changed.clear()
+            try:
+                await asyncio.wait_for(self._changed.wait(), remaining)
+            except TimeoutError:
+                pass
+        return True

@@ -1,0 +1,166 @@
+"""Fixtures of the dashboard tests: the real server as a subprocess, headless chromium.
+
+The browser fixtures skip (with the reason) where Playwright or a chromium binary is
+missing; ``playwright install`` is never run (the machines are offline), the Debian
+chromium at ``/usr/bin/chromium`` is used instead.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import urlparse
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("RECS_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader", "--disable-background-networking"]
+READY_TEXT = "RECS Explorer ready at"
+LOCAL_HOSTS = {"127.0.0.1", "localhost", "[::1]", "::1"}
+
+
+def free_port() -> int:
+    """A TCP port that was free a moment ago on 127.0.0.1."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@dataclass
+class DashboardServer:
+    """A running ``python -m app`` subprocess and its combined log."""
+
+    process: subprocess.Popen
+    port: int
+    log_path: Path
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def log(self) -> str:
+        return self.log_path.read_text(encoding="utf-8", errors="replace")
+
+    def stop(self, timeout: float = 15.0) -> int:
+        """SIGTERM, then wait; the exit status (killed and -9 if it hangs)."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+                return -9
+        return self.process.returncode
+
+
+def start_server(env: dict[str, str] | None = None, timeout: float = 90.0,
+                 port: int | None = None) -> DashboardServer:
+    """Start the dashboard on a free port and wait for its ready line."""
+    port = free_port() if port is None else port
+    log_dir = Path(tempfile.mkdtemp(prefix="recs-dashboard-"))
+    log_path = log_dir / "server.log"
+    full_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+    with open(log_path, "w", encoding="utf-8") as log:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "app", "--port", str(port)], cwd=REPO, env=full_env,
+            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    server = DashboardServer(process=process, port=port, log_path=log_path)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if READY_TEXT in server.log():
+            return server
+        if process.poll() is not None:
+            raise RuntimeError(f"dashboard exited with {process.returncode}:\n{server.log()}")
+        time.sleep(0.1)
+    server.stop()
+    raise RuntimeError(f"dashboard not ready after {timeout} s:\n{server.log()}")
+
+
+@pytest.fixture(scope="session")
+def dashboard_server():
+    """The real server for the whole session; at the end, SIGTERM must stop it cleanly."""
+    server = start_server()
+    yield server
+    status = server.stop()
+    log = server.log()
+    assert status == 0, f"server exit status {status}:\n{log}"
+    assert "Traceback" not in log, log
+    assert "recs.serve: stopped" in log, log
+
+
+def _chromium_skip_reason() -> str | None:
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "Playwright is not installed (pip install playwright)"
+    if not (Path(CHROMIUM).is_file() or shutil.which(CHROMIUM)):
+        return f"no chromium at {CHROMIUM} (apt-get install chromium, or set RECS_CHROMIUM)"
+    return None
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """Headless Debian chromium driven by Playwright (skips where there is none)."""
+    reason = _chromium_skip_reason()
+    if reason is not None:
+        pytest.skip(reason)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield browser
+        browser.close()
+
+
+@dataclass
+class PageRecord:
+    """What a page did: console errors, page errors, every request URL."""
+
+    console_errors: list[str] = field(default_factory=list)
+    page_errors: list[str] = field(default_factory=list)
+    urls: list[str] = field(default_factory=list)
+
+    def foreign_urls(self) -> list[str]:
+        """Requests (and websockets) that left this machine."""
+        out = []
+        for url in self.urls:
+            parsed = urlparse(url)
+            if parsed.scheme in ("data", "blob", "about", "chrome-error"):
+                continue
+            if parsed.hostname not in LOCAL_HOSTS:
+                out.append(url)
+        return out
+
+
+def open_page(browser, url: str, viewport=(1600, 1000)):
+    """A fresh context and page on ``url``, recording errors and requests."""
+    context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
+                                  accept_downloads=True)
+    page = context.new_page()
+    record = PageRecord()
+    page.on("console", lambda msg: record.console_errors.append(msg.text)
+            if msg.type == "error" else None)
+    page.on("pageerror", lambda err: record.page_errors.append(str(err)))
+    page.on("request", lambda request: record.urls.append(request.url))
+    page.on("websocket", lambda ws: record.urls.append(ws.url))
+    page.goto(url)
+    return context, page, record
+
+
+@pytest.fixture
+def dashboard(browser, dashboard_server):
+    """A new browser context on the dashboard: ``(page, record)``."""
+    context, page, record = open_page(browser, dashboard_server.url)
+    yield page, record
+    context.close()

@@ -1,0 +1,346 @@
+"""The dashboard in a real browser: headless chromium against ``python -m app``.
+
+Every test drives the page as a person would (inputs found by their labels, buttons by
+their names) and checks what the browser received and shows. The server runs once per
+test session (``dashboard_server`` in conftest.py), each test gets its own browser
+context, i.e. its own dashboard session.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import pytest
+import zstandard
+from conftest import REPO, open_page, start_server
+
+from recs_model.figures import CASE_COLORS
+
+pytestmark = pytest.mark.browser
+
+CASES = tuple(CASE_COLORS)
+LOAD_TIMEOUT_MS = 60_000
+UPDATE_TIMEOUT_MS = 20_000
+
+# Revision of the table and of every plot (layout.meta.rev), as drawn by the browser.
+STATE_JS = """() => {
+  const table = document.querySelector('.recs-table');
+  const plots = [...document.querySelectorAll('.js-plotly-plot')]
+      .filter(e => e._fullLayout && e._fullLayout.meta && e._fullLayout.meta.recs);
+  return {rev: table ? Number(table.dataset.rev) : -1,
+          plots: plots.map(e => e._fullLayout.meta.rev)};
+}"""
+
+
+def decode_frame(payload: bytes) -> list[dict]:
+    """The messages of one viser websocket frame (zstd-compressed msgpack + buffers)."""
+    size = int.from_bytes(payload[0:8], "little")
+    compressed = int.from_bytes(payload[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(payload[16:16 + compressed],
+                                                    max_output_size=size)
+    return msgspec.msgpack.decode(inner)["messages"]
+
+
+def wait_loaded(page) -> dict:
+    """Wait until the table and all six plots are drawn at the same revision."""
+    page.wait_for_function(
+        f"(() => {{ const s = ({STATE_JS})(); return s.rev >= 1 && s.plots.length === 6 "
+        "&& s.plots.every(r => r === s.rev); })()", timeout=LOAD_TIMEOUT_MS)
+    return page.evaluate(STATE_JS)
+
+
+def wait_update(page, old_rev: int) -> dict:
+    """Wait for a newer table revision, with every plot drawn at that revision."""
+    page.wait_for_function(
+        f"(() => {{ const s = ({STATE_JS})(); return s.rev > {old_rev} && "
+        "s.plots.length === 6 && s.plots.every(r => r === s.rev); })()",
+        timeout=UPDATE_TIMEOUT_MS)
+    return page.evaluate(STATE_JS)
+
+
+def field_input(page, label: str):
+    """The text input of the widget labelled ``label`` (for a slider: its number box)."""
+    pattern = re.compile(rf"^\s*{re.escape(label)}\s*$")
+    uid = page.locator("label").filter(has_text=pattern).first.get_attribute("for")
+    target = page.locator(f'[id="{uid}"]')
+    if target.evaluate("e => e.tagName") == "INPUT":
+        return target
+    return target.locator("xpath=following-sibling::*").locator("input").first
+
+
+def set_value(page, label: str, value: float) -> None:
+    """Type ``value`` into the widget labelled ``label`` and leave the field."""
+    box = field_input(page, label)
+    box.fill(f"{value:g}")
+    box.press("Tab")
+
+
+def table_rows(page) -> dict[str, list[str]]:
+    """The results table: case letter -> its cells as shown."""
+    rows = page.locator(".recs-table tbody tr")
+    out = {}
+    for i in range(rows.count()):
+        cells = [c.strip() for c in rows.nth(i).locator("td").all_inner_texts()]
+        out[cells[0]] = cells[1:]
+    return out
+
+
+def status_text(page) -> str:
+    return page.locator(".recs-status").inner_text()
+
+
+def velocity_y_max(page) -> float:
+    """Upper end of the velocity plot's y axis as drawn [km/h]."""
+    return page.evaluate("""() => {
+      const el = [...document.querySelectorAll('.js-plotly-plot')]
+          .find(e => e._fullLayout && e._fullLayout.meta && e._fullLayout.meta.recs === 'velocity');
+      return el._fullLayout.yaxis.range[1]; }""")
+
+
+# -- tests -----------------------------------------------------------------------------
+
+
+def test_page_loads_offline_without_errors(dashboard):
+    page, record = dashboard
+    state = wait_loaded(page)
+    assert state["rev"] == 1
+    rows = table_rows(page)
+    assert list(rows) == list(CASES)
+    # Labels carry their units; the share button is hidden.
+    for label in ("V0 [km/h]", "X [m]", "k [–]", "t1 (2) [s]", "t1 (3) [s]"):
+        assert field_input(page, label).count() == 1, label
+    assert page.get_by_text("Share").count() == 0
+    assert record.console_errors == []
+    assert record.page_errors == []
+    assert record.urls, "no request was recorded at all"
+    assert record.foreign_urls() == []
+
+
+def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_server):
+    context, page, record = open_page(browser, dashboard_server.url)
+    messages: list[dict] = []
+    page.on("websocket", lambda ws: ws.on(
+        "framereceived",
+        lambda payload: messages.extend(decode_frame(payload)) if isinstance(payload, bytes)
+        else None))
+    # The websocket opens after the page script runs, so the handler sees every frame.
+    wait_loaded(page)
+    try:
+        names = {m.get("name") for m in messages}
+        for case in CASES:
+            assert f"/vehicles/{case}/body" in names
+            assert f"/vehicles/{case}/wheels" in names
+            assert f"/vehicles/{case}/label" in names
+        assert "/road/stop_line" in names
+
+        canvas = page.locator("canvas").first
+        before = np.frombuffer(canvas.screenshot(type="png"), dtype=np.uint8)
+        cursor_js = """() => [...document.querySelectorAll('.js-plotly-plot')]
+            .filter(e => e._fullLayout.meta && e._fullLayout.meta.cursor)
+            .map(e => { const p = e.querySelector('.shapelayer path');
+                        return p ? p.getAttribute('transform') : null; })"""
+        assert all(t in (None, "translate(0.0,0)") for t in page.evaluate(cursor_js))
+        start = len(messages)
+        page.get_by_role("button", name="Play").click()
+        page.wait_for_timeout(2500)
+        moved = [m for m in messages[start:] if m.get("type") == "SetPositionMessage"
+                 and str(m.get("name", "")).startswith("/vehicles/")]
+        xs = {case: [m["position"][0] for m in moved if m["name"] == f"/vehicles/{case}"]
+              for case in CASES}
+        for case in CASES:
+            assert len(xs[case]) >= 5, f"{case}: only {len(xs[case])} pose updates"
+            assert xs[case][-1] > xs[case][0] + 3.0, f"{case} did not drive forward"
+            assert np.all(np.diff(xs[case]) >= -1e-3), f"{case} drove backwards"
+        spins = [m for m in messages[start:] if m.get("type") == "SceneNodeUpdateMessage"
+                 and str(m.get("name", "")).endswith("/wheels")]
+        assert len(spins) >= 5 * len(CASES), "the wheels did not turn"
+        # The time cursor of every time plot moved to the right with the playback.
+        shifts = page.evaluate(cursor_js)
+        assert len(shifts) == 5
+        assert all(t and float(re.match(r"translate\(([-\d.]+)", t).group(1)) > 20
+                   for t in shifts), shifts
+        after = np.frombuffer(canvas.screenshot(type="png"), dtype=np.uint8)
+        assert before.size != after.size or not np.array_equal(before, after), \
+            "the 3D view did not change while playing"
+        page.get_by_role("button", name="Pause").click()
+        assert record.console_errors == []
+    finally:
+        context.close()
+
+
+def test_changing_v0_updates_table_and_plots(dashboard):
+    page, record = dashboard
+    state = wait_loaded(page)
+    rows = table_rows(page)
+    y_max = velocity_y_max(page)
+    assert 30.0 <= y_max < 35.0
+    set_value(page, "V0 [km/h]", 45)
+    new = wait_update(page, state["rev"])
+    new_rows = table_rows(page)
+    assert new_rows != rows
+    # Higher V0, same X: more kinetic energy to regenerate in every case.
+    for case in CASES:
+        assert float(new_rows[case][5]) > float(rows[case][5]), case
+    assert velocity_y_max(page) > 44.0
+    assert "V0 = 45 km/h" in status_text(page)
+    assert new["rev"] > state["rev"]
+    assert record.console_errors == []
+
+
+def test_invalid_input_shows_message_and_keeps_results(dashboard):
+    page, _ = dashboard
+    state = wait_loaded(page)
+    rows = table_rows(page)
+    set_value(page, "X [m]", 2)  # far too short to stop from 30 km/h on dry tires
+    error = page.locator(".recs-status-error")
+    error.wait_for(timeout=UPDATE_TIMEOUT_MS)
+    assert "scenario.distance_m" in error.inner_text()
+    assert "last valid" in error.inner_text()
+    page.wait_for_timeout(500)
+    assert table_rows(page) == rows
+    assert page.evaluate(STATE_JS)["rev"] == state["rev"]
+    # Back to a valid value: the message goes, the results are those of X = 27.38 m.
+    set_value(page, "X [m]", 27.38)
+    page.locator(".recs-status-ok").wait_for(timeout=UPDATE_TIMEOUT_MS)
+    assert table_rows(page) == rows
+
+
+def test_exported_csv_is_byte_for_byte_the_cli_export(dashboard, tmp_path):
+    page, _ = dashboard
+    state = wait_loaded(page)
+    set_value(page, "V0 [km/h]", 40)
+    wait_update(page, state["rev"])
+    with page.expect_download() as download:
+        page.get_by_role("button", name="Export CSV (zip)").click()
+    archive = zipfile.ZipFile(io.BytesIO(Path(download.value.path()).read_bytes()))
+    with page.expect_download() as summary_download:
+        page.get_by_role("button", name="Export summary CSV").click()
+    summary = Path(summary_download.value.path()).read_bytes()
+
+    config = tmp_path / "v0_40.json"
+    config.write_text(json.dumps({"scenario": {"v0_kmh": 40}}), encoding="utf-8")
+    out = tmp_path / "cli"
+    subprocess.run([sys.executable, "-m", "recs_model.cli", "export", "--config", str(config),
+                    "--out", str(out)], cwd=REPO, check=True, capture_output=True)
+    names = sorted(archive.namelist())
+    assert names == sorted([f"case_{c}.csv" for c in CASES] + ["summary.csv",
+                                                                "parameters.json"])
+    for name in names:
+        assert archive.read(name) == (out / name).read_bytes(), name
+    assert summary == (out / "summary.csv").read_bytes()
+
+    with page.expect_download() as json_download:
+        page.get_by_role("button", name="Export parameters (JSON)").click()
+    assert Path(json_download.value.path()).read_bytes() == (out / "parameters.json").read_bytes()
+    with page.expect_download() as html_download:
+        page.get_by_role("button", name="Export plots (HTML)").click()
+    # plotly gives the figure's <div> a random id on every call (recs export too), so
+    # the pages are compared with that id masked.
+    uuid = re.compile(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
+    html = Path(html_download.value.path()).read_bytes()
+    assert uuid.sub(b"ID", html) == uuid.sub(b"ID", (out / "plots.html").read_bytes())
+
+
+def test_two_sessions_are_isolated(browser, dashboard_server):
+    first = open_page(browser, dashboard_server.url)
+    second = open_page(browser, dashboard_server.url)
+    try:
+        page_a, page_b = first[1], second[1]
+        state_a = wait_loaded(page_a)
+        wait_loaded(page_b)
+        rows_b = table_rows(page_b)
+        set_value(page_a, "V0 [km/h]", 60)
+        wait_update(page_a, state_a["rev"])
+        assert table_rows(page_a) != rows_b
+        page_b.wait_for_timeout(1000)
+        assert table_rows(page_b) == rows_b
+        assert field_input(page_b, "V0 [km/h]").input_value() == "30"
+        assert page_b.evaluate(STATE_JS)["rev"] == 1
+    finally:
+        first[0].close()
+        second[0].close()
+
+
+def test_import_updates_widgets_and_rejects_bad_files(dashboard, tmp_path):
+    page, _ = dashboard
+    state = wait_loaded(page)
+    default_rows = table_rows(page)
+    upload = page.locator("input[type=file]")
+    good = tmp_path / "params.json"
+    good.write_text(json.dumps({"scenario": {"v0_kmh": 50, "distance_m": 60}}))
+    upload.set_input_files(str(good))
+    wait_update(page, state["rev"])
+    assert field_input(page, "V0 [km/h]").input_value() == "50"
+    assert field_input(page, "X [m]").input_value() == "60"
+    assert "X = 60 m" in status_text(page)
+
+    rows = table_rows(page)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"scenario": {"v0_kmh": 500}}))
+    upload.set_input_files(str(bad))
+    error = page.locator(".recs-status-error")
+    error.wait_for(timeout=UPDATE_TIMEOUT_MS)
+    assert "scenario.v0_kmh" in error.inner_text()
+    big = tmp_path / "big.json"
+    big.write_text(" " * 70_000 + "{}")
+    upload.set_input_files(str(big))
+    page.get_by_text(re.compile("more than the limit of 65536")).wait_for(
+        timeout=UPDATE_TIMEOUT_MS)
+    assert table_rows(page) == rows
+    assert field_input(page, "V0 [km/h]").input_value() == "50"
+
+    # Reset: the paper's parameters in the widgets and in the table again.
+    rev = page.evaluate(STATE_JS)["rev"]
+    page.get_by_role("button", name="Reset to paper defaults").click()
+    wait_update(page, rev)
+    assert field_input(page, "V0 [km/h]").input_value() == "30"
+    assert field_input(page, "X [m]").input_value() == "27.38"
+    assert table_rows(page) == default_rows
+
+
+def test_full_server_turns_away_extra_sessions(browser):
+    server = start_server(env={"RECS_MAX_SESSIONS": "1"})
+    try:
+        first = open_page(browser, server.url)
+        wait_loaded(first[1])
+        second = open_page(browser, server.url)
+        second[1].get_by_text("The demo is full").wait_for(timeout=LOAD_TIMEOUT_MS)
+        assert second[1].locator(".recs-table").count() == 0
+        second[0].close()
+        first[0].close()
+    finally:
+        assert server.stop() == 0
+    log = server.log()
+    assert "turned away" in log
+    assert "Traceback" not in log
+
+
+def test_hiding_a_case_hides_its_vehicle_traces_and_dims_its_row(browser, dashboard_server):
+    context, page, _ = open_page(browser, dashboard_server.url)
+    messages: list[dict] = []
+    page.on("websocket", lambda ws: ws.on(
+        "framereceived",
+        lambda payload: messages.extend(decode_frame(payload)) if isinstance(payload, bytes)
+        else None))
+    try:
+        state = wait_loaded(page)
+        field_input(page, "C").uncheck()
+        wait_update(page, state["rev"])
+        groups = page.evaluate("""() => [...document.querySelectorAll('.js-plotly-plot')]
+            .filter(e => e._fullLayout.meta && e._fullLayout.meta.recs === 'velocity')[0]
+            ._fullData.map(t => t.legendgroup)""")
+        assert set(groups) == set(CASES) - {"C"}
+        assert "opacity" in page.locator(".recs-table tr[data-case='C']").get_attribute("style")
+        hidden = [m for m in messages if m.get("type") == "SetSceneNodeVisibilityMessage"
+                  and m.get("name") == "/vehicles/C"]
+        assert hidden and hidden[-1]["visible"] is False
+    finally:
+        context.close()

@@ -1,0 +1,438 @@
+"""The dashboard's parts without a browser: configuration, widgets metadata, the
+latest-wins worker, playback, scene and view helpers, a session on a real viser server
+with a stand-in client, and the server's start-up and shutdown behaviour.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from conftest import REPO, free_port, start_server
+
+from app import controls, scene, views
+from app.config import Config, ConfigError, load_config
+from app.controls import ControlState, field_spec, matching_preset, merge
+from app.playback import PlaybackClock, Player
+from app.server import PortError, check_port
+from app.worker import LatestWins
+from assets import asset_path
+from recs_model import Parameters, compare_cases
+from recs_model.params import TIRE_PRESETS, Scenario
+
+# -- config ----------------------------------------------------------------------------
+
+
+def test_config_defaults_and_values():
+    assert load_config({}) == Config(50, 0.0, 65536)
+    config = load_config({"RECS_MAX_SESSIONS": " 3 ", "RECS_MIN_RECOMPUTE_INTERVAL_S": "0.25",
+                          "RECS_MAX_UPLOAD_BYTES": "1000"})
+    assert config == Config(3, 0.25, 1000)
+    assert load_config({"RECS_MAX_SESSIONS": ""}).max_sessions == 50
+
+
+@pytest.mark.parametrize(("name", "value"), [
+    ("RECS_MAX_SESSIONS", "abc"), ("RECS_MAX_SESSIONS", "0"), ("RECS_MAX_SESSIONS", "2.5"),
+    ("RECS_MIN_RECOMPUTE_INTERVAL_S", "-1"), ("RECS_MIN_RECOMPUTE_INTERVAL_S", "nan"),
+    ("RECS_MIN_RECOMPUTE_INTERVAL_S", "fast"), ("RECS_MAX_UPLOAD_BYTES", "-5"),
+    ("RECS_MAX_UPLOAD_BYTES", "1e9")])
+def test_config_rejects_bad_values_naming_the_variable(name, value):
+    with pytest.raises(ConfigError, match=name):
+        load_config({name: value})
+
+
+# -- controls: widgets from the parameter metadata ---------------------------------------------
+
+
+def test_field_specs_come_from_the_pydantic_fields():
+    spec = field_spec(("scenario", "v0_kmh"))
+    info = Scenario.model_fields["v0_kmh"]
+    assert spec.label == f"{info.json_schema_extra['label']} [{info.json_schema_extra['unit']}]"
+    assert (spec.lower, spec.upper) == (info.metadata[0].ge, info.metadata[1].le)
+    assert spec.title == info.title and not spec.optional
+    t1 = field_spec(("scenario", "t1_trajectory2_s"))
+    assert t1.optional and t1.lower_open and t1.lower == 0.0
+    low, _ = t1.widget_bounds(t1.step(6.57))
+    assert low > 0.0  # gt=0: the widget never offers the excluded bound
+    motor = field_spec(("motors", "rear", "torque_constant_nm_per_a"))
+    assert motor.unit == "N m/A" and motor.symbol == "Kt"
+
+
+@pytest.mark.parametrize("path", [
+    *controls.SLIDER_FIELDS, *controls.T1_PATHS.values(),
+    *[("motors", axle, name) for axle in ("front", "rear") for name in controls.MOTOR_FIELDS],
+    *[("tire", name) for name in controls.TIRE_FIELDS],
+    *[("controller", name) for name in controls.CONTROLLER_FIELDS]])
+def test_every_widget_holds_its_default_exactly(path):
+    spec = field_spec(path)
+    default = controls.get_path(Parameters().model_dump(), path)
+    default = 6.57 if default is None else default
+    step = spec.step(default)
+    low, high = spec.widget_bounds(step)
+    assert low <= default <= high
+    assert math.isclose(round(default / step) * step, default, rel_tol=1e-9)
+
+
+def test_merge_and_presets():
+    base = {"a": {"b": 1, "c": 2}, "d": 3}
+    out = merge(base, {"a": {"b": 5}})
+    assert out == {"a": {"b": 5, "c": 2}, "d": 3} and base["a"]["b"] == 1
+    for name, values in TIRE_PRESETS.items():
+        assert matching_preset(values) == name
+    assert matching_preset({**TIRE_PRESETS["wet"], "d_peak": 0.5}) == "custom"
+
+
+# -- worker ------------------------------------------------------------------------------------
+
+
+def test_latest_value_wins_and_nothing_queues():
+    seen = []
+    gate = threading.Event()
+
+    def slow(value):
+        seen.append(value)
+        gate.wait(2.0)
+
+    worker = LatestWins(slow)
+    worker.submit(0)
+    time.sleep(0.05)  # 0 is running now
+    for value in range(1, 50):
+        worker.submit(value)
+    gate.set()
+    assert worker.wait_idle(5.0)
+    worker.stop()
+    assert seen == [0, 49]
+
+
+def test_rate_limit_spaces_recomputes_and_keeps_the_last_value():
+    starts = []
+    worker = LatestWins(lambda v: starts.append((time.monotonic(), v)), min_interval_s=0.2)
+    for value in range(6):
+        worker.submit(value)
+        time.sleep(0.05)
+    assert worker.wait_idle(5.0)
+    worker.stop()
+    times = [t for t, _ in starts]
+    assert starts[-1][1] == 5
+    assert np.all(np.diff(times) >= 0.19)
+    assert len(starts) < 6
+
+
+def test_worker_survives_an_exception():
+    seen = []
+
+    def flaky(value):
+        if value == 1:
+            raise RuntimeError("boom")
+        seen.append(value)
+
+    worker = LatestWins(flaky)
+    worker.submit(1)
+    assert worker.wait_idle(2.0)
+    worker.submit(2)
+    assert worker.wait_idle(2.0)
+    worker.stop()
+    assert seen == [2]
+
+
+# -- playback ----------------------------------------------------------------------------------
+
+
+def test_playback_clock():
+    clock = PlaybackClock(5.0)
+    assert clock.advance(1.0) == 0.0  # paused
+    clock.play()
+    clock.speed = 0.25
+    assert clock.advance(2.0) == pytest.approx(0.5)
+    clock.speed = 4.0
+    assert clock.advance(2.0) == 5.0 and not clock.playing
+    clock.play()  # from the end: starts again
+    assert clock.time_s == 0.0
+    clock.loop = True
+    assert clock.advance(6.0) == pytest.approx(4.0 * 6.0 % 5.0) and clock.playing
+    clock.seek(99.0)
+    assert clock.time_s == 5.0
+    clock.set_duration(2.0)
+    assert clock.time_s == 2.0
+
+
+def test_player_sleeps_when_paused_and_renders_when_playing():
+    frames = []
+    player = Player(lambda t, playing: frames.append((t, playing)), fps=50.0)
+    time.sleep(0.2)
+    assert frames == []  # nothing to draw while paused
+    player.set_duration(0.3)
+    player.play()
+    time.sleep(0.6)
+    done = len(frames)
+    assert 5 <= done <= 40
+    assert frames[-1] == (pytest.approx(0.3), False)
+    time.sleep(0.2)
+    assert len(frames) == done  # finished: asleep again
+    player.seek(0.1)
+    time.sleep(0.1)
+    assert frames[-1] == (pytest.approx(0.1), False)
+    player.stop()
+
+
+# -- scene ---------------------------------------------------------------------------------------
+
+
+def _glb_json(data: bytes) -> dict:
+    length = struct.unpack_from("<I", data, 12)[0]
+    return json.loads(data[20:20 + length])
+
+
+def test_tint_changes_only_the_paint():
+    original = asset_path("vehicle_body.glb").read_bytes()
+    tinted = scene.tint_glb(original, "paint", "#ff0000")
+    assert struct.unpack_from("<I", tinted, 8)[0] == len(tinted)
+    assert len(tinted) % 4 == 0
+    before, after = _glb_json(original), _glb_json(tinted)
+    paint = next(m for m in after["materials"] if m["name"] == "paint")
+    assert paint["pbrMetallicRoughness"]["baseColorFactor"] == [1.0, 0.0, 0.0, 1.0]
+    others = [m for m in after["materials"] if m["name"] != "paint"]
+    assert others == [m for m in before["materials"] if m["name"] != "paint"]
+    assert tinted.endswith(original[-1000:])  # binary chunk untouched
+    with pytest.raises(ValueError, match="no material"):
+        scene.tint_glb(original, "chrome", "#ff0000")
+
+
+def test_kinematics_follow_the_simulation():
+    case = compare_cases(Parameters())["F"]
+    kin = scene.Kinematics.from_sim(case.sim)
+    x, front, rear = kin.at(kin.duration_s + 5.0)
+    assert x == pytest.approx(case.sim.position_m[-1])
+    # Rolling: the wheel angle times the radius is about the distance (small slip).
+    radius = Parameters().vehicle.wheel_radius_m
+    assert front * radius == pytest.approx(x, rel=0.02)
+    assert rear * radius == pytest.approx(x, rel=0.02)
+    assert kin.at(0.0) == (0.0, 0.0, 0.0)
+    assert np.all(np.diff(kin.position_m) >= -1e-4)  # at standstill it may creep by µm
+
+
+def test_wheel_quaternions_roll_forward():
+    quat = scene._wheel_quaternions(np.array([0.1]))[0]
+    w, x, y, z = quat
+    # Rotate the wheel's top point (0, 0, r) by the quaternion: it must move to +X.
+    top = np.array([0.0, 0.0, 1.0])
+    u = np.array([x, y, z])
+    rotated = 2 * np.dot(u, top) * u + (w * w - np.dot(u, u)) * top + 2 * w * np.cross(u, top)
+    assert rotated[0] > 0.09 and abs(rotated[1]) < 1e-12
+
+
+@pytest.mark.parametrize("distance_m", [1.0, 27.38, 120.0, 500.0])
+@pytest.mark.parametrize("aspect", [0.6, 1.0, 2.0])
+def test_overview_camera_sees_every_lane_to_the_stop_line(distance_m, aspect):
+    fov = math.radians(75.0)
+    pose = scene.overview_camera(distance_m, fov, aspect)
+    position, target = np.array(pose.position), np.array(pose.look_at)
+    forward = (target - position) / np.linalg.norm(target - position)
+    right = np.cross(forward, (0, 0, 1))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    for x in (0.0, distance_m):
+        for y in (scene.lane_y_m(0), scene.lane_y_m(5)):
+            rel = np.array([x, y, 0.0]) - position
+            depth = rel @ forward
+            assert depth > 0
+            assert abs(rel @ up) / depth <= math.tan(fov / 2)
+            assert abs(rel @ right) / depth <= math.tan(fov / 2) * aspect
+
+
+def test_mark_spacing():
+    assert scene.mark_spacing(27.38) == 5.0
+    assert scene.mark_spacing(100.0) == 10.0
+    assert 500.0 / scene.mark_spacing(500.0) <= 12
+
+
+# -- views -----------------------------------------------------------------------------------------
+
+
+def test_figures_carry_revision_and_cursor():
+    table = compare_cases(Parameters())
+    figures = views.build_figures(table, ["A", "F"], rev=7, cursor_s=2.5)
+    assert set(figures) == set(views.PLOT_KINDS)
+    for kind, fig in figures.items():
+        assert fig.layout.meta["rev"] == 7
+        assert fig.layout.meta["cursor"] == (kind in views.TIME_PLOTS)
+        if kind in views.TIME_PLOTS:
+            assert fig.layout.shapes[0].x0 == 2.5
+            assert {t.legendgroup for t in fig.data} == {"A", "F"}
+            assert all(len(t.x) <= views.DISPLAY_POINTS for t in fig.data)
+    script = views.cursor_script(1.25)
+    assert "(1.2500)" in script and len(script) < 600
+
+
+def test_table_html_shows_every_case_and_escapes_warnings():
+    table = compare_cases(Parameters())
+    text = views.table_html(table, ["A", "B"], rev=3)
+    assert "data-rev='3'" in text
+    for case in table.cases:
+        assert f"data-case='{case.name}'" in text
+        assert f"{case.to_dict()['sim_energy_kws']:.2f}" in text
+    assert text.count("opacity:0.4") == 4
+    assert "<script" not in views.status_html("<script>alert(1)</script>", "error")
+
+
+# -- a session on a real viser server, with a stand-in for the browser --------------------
+
+
+class _Camera:
+    fov = math.radians(75.0)
+    aspect = 1.3
+
+    def __init__(self):
+        self.position = (0.0, 0.0, 10.0)
+        self.look_at = (0.0, 0.0, 0.0)
+        self.up_direction = (0.0, 0.0, 1.0)
+
+    def on_update(self, callback):
+        pass
+
+
+class _Client:
+    """The parts of a ``viser.ClientHandle`` a session uses, on the server's own API."""
+
+    client_id = 99
+
+    def __init__(self, server):
+        self._server = server
+        self.gui, self.scene, self.camera = server.gui, server.scene, _Camera()
+        self.downloads: dict[str, bytes] = {}
+
+    def atomic(self):
+        return self._server.atomic()
+
+    def flush(self):
+        self._server.flush()
+
+    def send_file_download(self, filename, content, save_immediately=False):
+        self.downloads[filename] = content
+
+
+@pytest.fixture(scope="module")
+def viser_server():
+    import contextlib
+    import io
+
+    import viser
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    yield server
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+
+
+def _state(session, **scenario):
+    overrides = session.controls.overrides()
+    overrides["scenario"].update(scenario)
+    return ControlState(overrides=overrides, visible=session.controls.visible())
+
+
+def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
+    import app.session as app_session
+
+    calls = []
+
+    def slow_compare(params):
+        calls.append(params.scenario.v0_kmh)
+        time.sleep(0.1)
+        return compare_cases(params)
+
+    monkeypatch.setattr(app_session, "compare_cases", slow_compare)
+    session = app_session.Session(_Client(viser_server), Config())
+    try:
+        for v0 in range(31, 61):  # a slider dragged from 31 to 60 km/h
+            session.worker.submit(_state(session, v0_kmh=float(v0)))
+            time.sleep(0.005)
+        assert session.worker.wait_idle(10.0)
+        assert calls[-1] == 60.0 and len(calls) <= 4
+        assert session.table.params.scenario.v0_kmh == 60.0
+        # An invalid state keeps the last valid table and reports the field.
+        session.worker.submit(_state(session, v0_kmh=60.0, distance_m=1.5))
+        assert session.worker.wait_idle(5.0)
+        assert session.table.params.scenario.distance_m == 27.38
+        assert "scenario.distance_m" in session.status.content
+        session._export_zip(None)
+        assert "recs_export.zip" in session.client.downloads
+    finally:
+        session.close()
+
+
+def test_session_rate_limit(viser_server, monkeypatch):
+    import app.session as app_session
+
+    starts = []
+    real = app_session.compare_cases
+
+    def timed(params):
+        starts.append((time.monotonic(), params.scenario.v0_kmh))
+        return real(params)
+
+    monkeypatch.setattr(app_session, "compare_cases", timed)
+    session = app_session.Session(_Client(viser_server), Config(min_recompute_interval_s=0.3))
+    try:
+        for v0 in (40.0, 41.0, 42.0, 43.0):
+            session.worker.submit(_state(session, v0_kmh=v0))
+            time.sleep(0.05)
+        assert session.worker.wait_idle(5.0)
+        assert starts[-1][1] == 43.0
+        gaps = np.diff([t for t, _ in starts])
+        assert np.all(gaps >= 0.29), gaps
+    finally:
+        session.close()
+
+
+# -- the server process ------------------------------------------------------------------------
+
+
+def test_check_port_refuses_a_taken_port():
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        with pytest.raises(PortError, match="already in use"):
+            check_port("127.0.0.1", busy.getsockname()[1])
+    check_port("127.0.0.1", free_port())
+
+
+def _run_app(args, env=None, timeout=60):
+    import os
+
+    return subprocess.run([sys.executable, "-m", "app", *args], cwd=REPO, timeout=timeout,
+                          capture_output=True, text=True, env={**os.environ, **(env or {})})
+
+
+def test_server_exits_non_zero_when_the_port_is_taken():
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        result = _run_app(["--port", str(port)])
+    assert result.returncode == 1
+    assert f"port {port}" in result.stderr and "already in use" in result.stderr
+
+
+def test_server_exits_non_zero_on_a_bad_environment_variable():
+    result = _run_app(["--port", str(free_port())], env={"RECS_MAX_UPLOAD_BYTES": "lots"})
+    assert result.returncode == 2
+    assert "RECS_MAX_UPLOAD_BYTES" in result.stderr
+
+
+def test_sigint_stops_the_server_cleanly():
+    server = start_server()
+    started = time.monotonic()
+    server.process.send_signal(signal.SIGINT)
+    assert server.process.wait(10) == 0
+    assert time.monotonic() - started < 5.0
+    assert "Traceback" not in server.log()
