@@ -17,6 +17,7 @@ import sys
 import threading
 import time
 
+from . import wire_guard
 from .config import Config, ConfigError, load_config
 
 logger = logging.getLogger("recs.serve")
@@ -133,6 +134,16 @@ class Sessions:
             session.close()
         logger.info("session %d closed (%d active)", client.client_id, active)
 
+    def reject_update(self, client_id: int, label: str, updates: dict, error: Exception) -> None:
+        """A widget update viser could not even cast (see :mod:`app.wire_guard`): tell
+        that session, keep its results."""
+        from .wire_guard import describe_rejection
+
+        with self._lock:
+            session = self._sessions.get(client_id)
+        if session is not None:
+            session.reject_input(describe_rejection(label, updates, error))
+
     def close_all(self) -> None:
         """Stop every session (server shutdown)."""
         with self._lock:
@@ -208,6 +219,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
     server.gui.configure_theme(show_share_button=False, show_logo=False,
                                control_width="large", brand_color=(41, 82, 163))
     sessions = Sessions(config)
+    wire_guard.install(sessions.reject_update)
     server.on_client_connect(sessions.connect)
     server.on_client_disconnect(sessions.disconnect)
     logger.info("RECS Explorer ready at %s (max %d sessions)",

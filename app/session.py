@@ -381,6 +381,10 @@ class Session:
                 REFIT_RATIO):
             self.fit_camera(distance_m)
 
+    def reject_input(self, message: str) -> None:
+        """Show why a widget update was refused; the last valid results stay."""
+        self._show_status(f"{message} — the results shown are the last valid ones.", "error")
+
     def _show_status(self, message: str, kind: str) -> None:
         content = status_html(message, kind)
         if content != self.status.content:

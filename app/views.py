@@ -23,10 +23,12 @@ from __future__ import annotations
 import html
 from collections.abc import Iterable
 
+import orjson
+
 from recs_model import CaseTable
 from recs_model import figures as rf
 
-DISPLAY_POINTS = 200
+DISPLAY_POINTS = 150
 """Samples per trace sent to the browser (the exports keep every step)."""
 
 PLOT_KINDS = ("energy_bar", "velocity", "force_front", "force_rear", "power", "energy")
@@ -51,15 +53,15 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
     """
     cases = list(visible)
     if kind == "energy_bar":
-        fig = rf.energy_bar_figure(table, cases)
+        spec = rf.energy_bar_spec(table, cases)
     elif kind == "velocity":
-        fig = rf.velocity_figure(table, cases, DISPLAY_POINTS)
+        spec = rf.velocity_spec(table, cases, DISPLAY_POINTS)
     elif kind in ("force_front", "force_rear"):
-        fig = rf.force_figure(table, kind.split("_")[1], cases, DISPLAY_POINTS)
+        spec = rf.force_spec(table, kind.split("_")[1], cases, DISPLAY_POINTS)
     elif kind == "power":
-        fig = rf.power_figure(table, cases, DISPLAY_POINTS)
+        spec = rf.power_spec(table, cases, DISPLAY_POINTS)
     elif kind == "energy":
-        fig = rf.energy_curve_figure(table, cases, DISPLAY_POINTS)
+        spec = rf.energy_curve_spec(table, cases, DISPLAY_POINTS)
     else:
         raise ValueError(f"unknown plot {kind!r}")
     meta = {"recs": kind, "rev": rev, "cursor": kind in TIME_PLOTS}
@@ -69,9 +71,9 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
               "title": {"font": {"size": 14}, "x": 0.02, "xanchor": "left"}}
     if kind == "velocity":
         # The dashed references share their case's colour; one legend entry per case.
-        for trace in fig.data:
-            if trace.name.endswith(" reference"):
-                trace.showlegend = False
+        for trace in spec["data"]:
+            if trace["name"].endswith(" reference"):
+                trace["showlegend"] = False
         layout["title"]["text"] = "Velocity (dashed: reference)"
     if kind in TIME_PLOTS:
         layout["shapes"] = [{
@@ -80,8 +82,33 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
                                            "dash": "dot"}}]
         # One legend is enough: the colours are the same in every plot and the table.
         layout["showlegend"] = kind == "velocity"
-    fig.update_layout(**layout)
-    return fig
+    rf.merge(spec["layout"], layout)
+    spec["config"] = PLOT_CONFIG
+    return FigureJson(spec)
+
+
+class FigureJson:
+    """A plotly figure as its JSON dict, for viser's plotly handle.
+
+    viser only calls ``to_json()`` on what it is given. Building a ``go.Figure`` from the
+    dict deep-copies it and serialising it walks it again, and passing ``config`` to
+    ``add_plotly`` makes viser parse and re-dump the JSON: together ~25 ms per update for
+    six plots. Here the config rides in the figure dict (where viser would merge it) and
+    the dict goes straight to orjson.
+    """
+
+    __slots__ = ("spec",)
+
+    def __init__(self, spec: dict) -> None:
+        self.spec = spec
+
+    def to_json(self) -> str:
+        """The figure (data, layout, config) as plotly JSON."""
+        return orjson.dumps(self.spec, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+    def to_figure(self):
+        """A ``go.Figure`` of the same spec (for inspection and tests)."""
+        return rf.to_figure({k: v for k, v in self.spec.items() if k != "config"})
 
 
 def cursor_script(time_s: float) -> str:
@@ -216,8 +243,7 @@ class ResultViews:
         """Create the plots, showing ``figures`` (from :func:`build_figures`)."""
         with self._container:
             for kind in PLOT_KINDS:
-                self.plots[kind] = self._gui.add_plotly(figures[kind], config=PLOT_CONFIG,
-                                                        aspect=PLOT_ASPECT)
+                self.plots[kind] = self._gui.add_plotly(figures[kind], aspect=PLOT_ASPECT)
 
     def prepare(self, table: CaseTable, visible: Iterable[str], rev: int,
                 cursor_s: float) -> tuple[str, dict]:

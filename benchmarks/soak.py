@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import html
+import itertools
 import json
 import math
 import os
@@ -222,15 +223,19 @@ async def phase_bad_input(server: Server) -> dict:
     bystander_table = table_energies(bystander)
     results: list[tuple[str, bool, str]] = []
 
+    valid_speeds = itertools.cycle([31.0, 32.0, 33.0, 34.0])
+
     async def expect_error(label: str, action, widget=None, valid=None) -> None:
         """Do ``action``; an error must be shown and the table kept. Then put ``widget``
         back to ``valid`` (or change V0) and check that the session computes again."""
         base = table_energies(victim)
+        before = status_text(victim)  # the ok status of the last valid change
         await action()
-        shown = await victim.wait_for(lambda: status_is_error(victim), 5)
+        shown = await victim.wait_for(
+            lambda: status_is_error(victim) and status_text(victim) != before, 5)
         kept = table_energies(victim) == base
         results.append((label, shown and kept, status_text(victim)[:140]))
-        value = random.choice([31.0, 32.0, 33.0])
+        value = next(valid_speeds)  # always a change, so the session must recompute
         if widget is not None:
             await victim.set_value(widget, valid)
         await victim.set_value(victim.find("V0 ["), value)

@@ -79,7 +79,9 @@ def plots_html_text(table: CaseTable) -> str:
     """All plots in one self-contained HTML page (plotly.js embedded, works offline)."""
     from .figures import dashboard_figure
 
-    return dashboard_figure(table).to_html(include_plotlyjs=True, full_html=True)
+    # a fixed div id: equal inputs give byte-equal files (plotly picks a random one)
+    return dashboard_figure(table).to_html(include_plotlyjs=True, full_html=True,
+                                           div_id="recs-plots")
 
 
 def export_files(table: CaseTable, include_html: bool = True) -> dict[str, str]:

@@ -260,7 +260,8 @@ def test_mark_spacing():
 
 def test_figures_carry_revision_and_cursor():
     table = compare_cases(Parameters())
-    figures = views.build_figures(table, ["A", "F"], rev=7, cursor_s=2.5)
+    figures = {kind: fig.to_figure() for kind, fig in
+               views.build_figures(table, ["A", "F"], rev=7, cursor_s=2.5).items()}
     assert set(figures) == set(views.PLOT_KINDS)
     for kind, fig in figures.items():
         assert fig.layout.meta["rev"] == 7
