@@ -114,6 +114,8 @@ def browser():
     """Headless Debian chromium driven by Playwright (skips where there is none)."""
     reason = _chromium_skip_reason()
     if reason is not None:
+        if os.environ.get("RECS_REQUIRE_BROWSER"):  # CI: a missing browser is a failure
+            pytest.fail(f"RECS_REQUIRE_BROWSER is set but {reason}")
         pytest.skip(reason)
     from playwright.sync_api import sync_playwright
 
