@@ -8,7 +8,9 @@ starts viser, gives every browser session its own :class:`~app.session.Session` 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import errno
+import gc
 import io
 import logging
 import signal
@@ -68,6 +70,37 @@ def display_url(host: str, port: int) -> str:
     if ":" in host:
         return f"http://[{host}]:{port}"
     return f"http://{host}:{port}"
+
+
+_trim_lock = threading.Lock()
+_trim_timer: threading.Timer | None = None
+
+
+def _release_memory() -> None:
+    global _trim_timer
+    with _trim_lock:
+        _trim_timer = None
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: nothing to trim
+        pass
+
+
+def release_memory_soon(delay_s: float = 2.0) -> None:
+    """Give the memory of closed sessions back to the OS, at most once per ``delay_s``.
+
+    A session's traffic passes through multi-megabyte buffers (plotly.js alone is a
+    4.6 MB script per client); glibc keeps such freed blocks in its heap, so without a
+    trim the resident size ratchets up with every visitor even though nothing leaks.
+    """
+    global _trim_timer
+    with _trim_lock:
+        if _trim_timer is not None:
+            return
+        _trim_timer = threading.Timer(delay_s, _release_memory)
+        _trim_timer.daemon = True
+        _trim_timer.start()
 
 
 class Sessions:
@@ -133,6 +166,7 @@ class Sessions:
         if session is not None:
             session.close()
         logger.info("session %d closed (%d active)", client.client_id, active)
+        release_memory_soon()
 
     def reject_update(self, client_id: int, label: str, updates: dict, error: Exception) -> None:
         """A widget update viser could not even cast (see :mod:`app.wire_guard`): tell

@@ -149,7 +149,6 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
             state["x"] = round(max(1.0, (state["v0"] / 3.6) ** 2 / (2 * decel)), 1)
             state["k"] = round(rng.uniform(0, 1), 2)
             want = expected(state["v0"], state["x"], state["k"])
-            before = table_energies(client)
             sent = time.monotonic()
             await client.set_value(v0s, state["v0"])
             await client.set_value(xs, state["x"])
@@ -162,10 +161,16 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
                     failures.append(f"session {seed}: table {table_energies(client)} != "
                                     f"model {want} for {state}")
             else:
-                ok = await client.wait_for(lambda: status_is_error(client), 10)
-                if not ok or table_energies(client) != before:
-                    failures.append(f"session {seed}: no error shown (or table changed) for "
-                                    f"infeasible {state}: {want}")
+                # the reason for *these* values must be shown; the table keeps the last valid
+                # result, which may be that of an intermediate value (V0 sent before X)
+                reason = want.split("Value error, ")[-1][:60]
+                ok = await client.wait_for(
+                    lambda r=reason: status_is_error(client) and r in status_text(client), 10)
+                kept = table_energies(client)
+                await asyncio.sleep(0.3)
+                if not ok or table_energies(client) != kept:
+                    failures.append(f"session {seed}: reason not shown (or table changed) "
+                                    f"for infeasible {state}: {reason}")
             await asyncio.sleep(rng.uniform(0.2, 0.8))
     finally:
         await client.__aexit__(None, None, None)

@@ -14,6 +14,7 @@ attributes, so the result is the same figure.
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -44,11 +45,18 @@ def _template() -> dict:
     return copy.deepcopy(_TEMPLATE)
 
 
+@functools.lru_cache(maxsize=256)
 def decimate_indices(n: int, max_points: int) -> np.ndarray:
-    """Evenly spaced sample indices, first and last included, at most ``max_points``."""
+    """Evenly spaced sample indices, first and last included, at most ``max_points``.
+
+    Cached (read-only result): every trace of every figure of an update asks for it.
+    """
     if n <= max_points:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+        idx = np.arange(n)
+    else:
+        idx = np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+    idx.flags.writeable = False
+    return idx
 
 
 def _layout(title: str, x_title: str, y_title: str, height: int = 320) -> dict:
