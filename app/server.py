@@ -74,6 +74,7 @@ def display_url(host: str, port: int) -> str:
 
 _trim_lock = threading.Lock()
 _trim_timer: threading.Timer | None = None
+_trim_first_request = 0.0
 
 
 def _release_memory() -> None:
@@ -87,18 +88,25 @@ def _release_memory() -> None:
         pass
 
 
-def release_memory_soon(delay_s: float = 2.0) -> None:
-    """Give the memory of closed sessions back to the OS, at most once per ``delay_s``.
+def release_memory_soon(quiet_s: float = 2.0, max_delay_s: float = 10.0) -> None:
+    """Give the memory of closed sessions back to the OS once disconnects pause.
 
     A session's traffic passes through multi-megabyte buffers (plotly.js alone is a
     4.6 MB script per client); glibc keeps such freed blocks in its heap, so without a
     trim the resident size ratchets up with every visitor even though nothing leaks.
+    The trim runs ``quiet_s`` after the last disconnect of a burst (viser tears a client
+    down asynchronously), and at least every ``max_delay_s`` under constant churn.
     """
-    global _trim_timer
+    global _trim_timer, _trim_first_request
     with _trim_lock:
+        now = time.monotonic()
         if _trim_timer is not None:
-            return
-        _trim_timer = threading.Timer(delay_s, _release_memory)
+            if now - _trim_first_request > max_delay_s:
+                return  # let the pending trim run rather than postponing it forever
+            _trim_timer.cancel()
+        else:
+            _trim_first_request = now
+        _trim_timer = threading.Timer(quiet_s, _release_memory)
         _trim_timer.daemon = True
         _trim_timer.start()
 

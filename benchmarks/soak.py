@@ -9,8 +9,8 @@ sessions (:mod:`viser_ws`, no browser):
    parameters (or, for an infeasible combination, an error message and the old table).
    Reported: latency from the last change sent to the matching table received (an upper
    bound on the server's recompute-to-send time), and errors in the server log.
-2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard): server RSS at
-   the start (after a few warm-up cycles) and at the end.
+2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard, four at a
+   time): server RSS at the start (after 100 warm-up cycles) and at the end.
 3. Bad input over the wire: out-of-range, NaN, ±inf, huge and wrongly typed values,
    oversized and malformed uploads, garbage frames; each must produce a clear message
    (or, for a garbage frame, only that connection dropped), the session must stay usable,
@@ -197,13 +197,15 @@ async def phase_cycles(server: Server, cycles: int, parallel: int = 4) -> dict:
         for start in range(0, n, parallel):
             await asyncio.gather(*(one() for _ in range(min(parallel, n - start))))
 
-    await run(20)  # warm-up: allocator pools, first figures, imports
-    await asyncio.sleep(2)
+    # warm-up to the steady state: allocator pools, caches, viser's thread pool (which
+    # grows to its size over the first hundred or so sessions)
+    await run(100)
+    await asyncio.sleep(8)  # as at the end: disconnects finished, heap trimmed
     start = rss_kib(server.proc.pid)
     t = time.monotonic()
     await run(cycles)
     elapsed = time.monotonic() - t
-    await asyncio.sleep(3)  # let disconnect callbacks finish
+    await asyncio.sleep(8)  # let disconnects finish and the server trim its heap
     end = rss_kib(server.proc.pid)
     return {"cycles": cycles, "rss_start_mib": start / 1024, "rss_end_mib": end / 1024,
             "growth_percent": 100 * (end / start - 1), "seconds": elapsed}
