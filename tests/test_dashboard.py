@@ -16,11 +16,12 @@ import sys
 import zipfile
 from pathlib import Path
 
-import msgspec
 import numpy as np
 import pytest
-import zstandard
 from conftest import REPO, open_page, start_server
+
+sys.path.insert(0, str(REPO / "benchmarks"))
+from viser_ws import decode_frame  # the headless soak client's frame decoder
 
 from recs_model.figures import CASE_COLORS
 
@@ -38,15 +39,6 @@ STATE_JS = """() => {
   return {rev: table ? Number(table.dataset.rev) : -1,
           plots: plots.map(e => e._fullLayout.meta.rev)};
 }"""
-
-
-def decode_frame(payload: bytes) -> list[dict]:
-    """The messages of one viser websocket frame (zstd-compressed msgpack + buffers)."""
-    size = int.from_bytes(payload[0:8], "little")
-    compressed = int.from_bytes(payload[8:16], "little")
-    inner = zstandard.ZstdDecompressor().decompress(payload[16:16 + compressed],
-                                                    max_output_size=size)
-    return msgspec.msgpack.decode(inner)["messages"]
 
 
 def wait_loaded(page) -> dict:
