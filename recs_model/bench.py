@@ -24,8 +24,9 @@ _FIRST_CALL = """
 import time
 t = time.perf_counter()
 from recs_model import Parameters, compare_cases
+t_import = time.perf_counter()
 compare_cases(Parameters())
-print(time.perf_counter() - t)
+print(t_import - t, time.perf_counter() - t_import)
 """
 
 
@@ -38,12 +39,13 @@ def _median_s(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
-def first_call_s(cache_dir: str) -> float:
-    """Import plus first ``compare_cases`` in a fresh interpreter using ``cache_dir``."""
+def first_call_s(cache_dir: str) -> tuple[float, float]:
+    """(import, first ``compare_cases``) in a fresh interpreter using ``cache_dir`` [s]."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
                          capture_output=True, text=True).stdout
-    return float(out.strip().splitlines()[-1])
+    t_import, t_call = out.strip().splitlines()[-1].split()
+    return float(t_import), float(t_call)
 
 
 def edge_scenarios():
@@ -130,8 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     print("fast path against the reference, all six cases per scenario:")
     de, dx = accuracy()
     print(f"largest relative difference: energy {100 * de:.4f} %, distance {100 * dx:.5f} %")
-    print(f"first call (import + compile + run), empty cache: {cold:.2f} s")
-    print(f"first call with the on-disk cache:               {cached:.2f} s")
+    print(f"first call, empty cache:         {cold[1]:.2f} s compile + run "
+          f"(+ {cold[0]:.2f} s import)")
+    print(f"first call with the on-disk cache: {cached[1]:.2f} s load + run "
+          f"(+ {cached[0]:.2f} s import)")
     runs = sweep_runs(args.sweep)
     simulate_final_states(runs[:2])
     t = time.perf_counter()
