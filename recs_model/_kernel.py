@@ -17,7 +17,8 @@ The stiff part is (V, ωf, ωr, z): at low speed the slip ratio makes the wheel 
 (thousands of 1/s). The integrator is ROS2 (Verwer et al. 1999), a two-stage, L-stable,
 linearly implicit Rosenbrock–W method whose order 2 does not depend on the Jacobian used,
 so the exact 4×4 Jacobian of the stiff part is enough and the energy and position
-quadratures ride along explicitly.
+quadratures ride along explicitly. The explicit time dependence (the reference) enters
+through ∂f/∂t, which cut the error about a hundredfold against leaving it out.
 """
 
 from __future__ import annotations
@@ -242,7 +243,7 @@ FIRST_STEP_CUMULATIVE = np.concatenate(([0.0], np.cumsum(FIRST_STEP_FRACTIONS)[:
 
 
 def rows_needed(n1, n2):
-    """Recorded samples of a run with n1 + n2 steps (see :func:`integrate`)."""
+    """Recorded samples of a run with n1 + n2 steps (see :func:`integrate_batch`)."""
     extra = len(FIRST_STEP_FRACTIONS) - 1
     return int(n1) + int(n2) + 1 + extra * (int(n1 > 0) + int(n2 > 0))
 
