@@ -13,6 +13,7 @@ import errno
 import gc
 import io
 import logging
+import os
 import signal
 import socket
 import sys
@@ -212,6 +213,8 @@ def _configure_logging() -> None:
                             format="%(asctime)s %(levelname)s %(name)s: %(message)s")
         # One line per browser connection is noise next to our session lines.
         logging.getLogger("websockets").setLevel(logging.WARNING)
+    if os.environ.get("RECS_LOG_TIMING"):  # one line per update, for the soak benchmark
+        logging.getLogger("recs.timing").setLevel(logging.DEBUG)
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080) -> int:

@@ -46,6 +46,7 @@ from .views import ResultViews, build_figures, status_html
 from .worker import LatestWins
 
 logger = logging.getLogger(__name__)
+timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
 
 SPEED_LABELS = {f"×{speed:g}": speed for speed in SPEEDS}
 CURSOR_EVERY_FRAMES = 3  # plot cursor and time slider at ~8 Hz, the vehicles at 25 fps
@@ -336,6 +337,7 @@ class Session:
         """Worker: bring the screen up to date with ``state`` (the newest one)."""
         if self._closed or not self._ready:
             return
+        started = time.perf_counter()
         table, message, kind = self._compute(state)
         if table is None:
             table = self.table
@@ -343,8 +345,11 @@ class Session:
         if table is None or (shown is not None and shown.table is table
                              and shown.visible == state.visible):
             self._show_status(message, kind)
-            return
-        self._publish(table, state.visible, status=(message, kind))
+        else:
+            self._publish(table, state.visible, status=(message, kind))
+        # everything of this update is queued for the websocket now
+        timing_logger.debug("session %s: recompute-to-send %.1f ms", self.client.client_id,
+                            1e3 * (time.perf_counter() - started))
 
     def _publish(self, table: CaseTable, visible: tuple[str, ...], *,
                  status: tuple[str, str] | None = None, draw_views: bool = True) -> None:

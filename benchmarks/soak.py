@@ -7,8 +7,9 @@ sessions (:mod:`viser_ws`, no browser):
 1. ``--sessions`` concurrent sessions change V0, X and k for ``--minutes``; after every
    change the session's own table must show the energies the model computes for its own
    parameters (or, for an infeasible combination, an error message and the old table).
-   Reported: latency from the last change sent to the matching table received (an upper
-   bound on the server's recompute-to-send time), and errors in the server log.
+   Reported: the server's own recompute-to-send time of every update (it logs them with
+   ``RECS_LOG_TIMING=1``), the latency the clients see from the last change sent to the
+   matching table received (queueing included), and errors in the server log.
 2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard, four at a
    time): server RSS at the start (after 100 warm-up cycles) and at the end.
 3. Bad input over the wire: out-of-range, NaN, ±inf, huge and wrongly typed values,
@@ -115,6 +116,11 @@ class Server:
                 raise RuntimeError("server did not start:\n" + self.log_path.read_text())
             time.sleep(0.2)
         self.url = f"ws://127.0.0.1:{self.port}"
+
+    def recompute_to_send_ms(self) -> list[float]:
+        """The server's own per-update times (``RECS_LOG_TIMING``), in log order."""
+        return [float(m) for m in re.findall(r"recompute-to-send ([0-9.]+) ms",
+                                             self.log_path.read_text())]
 
     def errors(self) -> list[str]:
         return [line for line in self.log_path.read_text().splitlines()
@@ -304,18 +310,23 @@ def main(argv=None) -> int:
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
     args = parser.parse_args(argv)
 
-    server = Server({"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10))})
+    server = Server({"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),
+                     "RECS_LOG_TIMING": "1"})
     ok = True
     try:
         if "load" not in args.skip:
             res = asyncio.run(phase_concurrent(server.url, args.sessions, 60 * args.minutes))
+            server_ms = sorted(server.recompute_to_send_ms())
+            server_p95 = server_ms[int(0.95 * (len(server_ms) - 1))] if server_ms else math.nan
             print(f"[load] {args.sessions} sessions x {args.minutes:g} min: {res['updates']} "
-                  f"verified updates, latency (change sent -> matching table received) "
-                  f"median {res['median_ms']:.0f} ms, p95 {res['p95_ms']:.0f} ms; "
-                  f"{len(res['failures'])} mismatches")
+                  f"verified updates; server recompute-to-send over {len(server_ms)} "
+                  f"recomputes: median {statistics.median(server_ms):.0f} ms, p95 "
+                  f"{server_p95:.0f} ms; seen by the clients (change sent -> matching table "
+                  f"received, queueing included): median {res['median_ms']:.0f} ms, p95 "
+                  f"{res['p95_ms']:.0f} ms; {len(res['failures'])} mismatches")
             for line in res["failures"][:10]:
                 print("   ", line)
-            ok &= not res["failures"] and res["p95_ms"] <= 250
+            ok &= not res["failures"] and server_p95 <= 250
         if "cycles" not in args.skip:
             res = asyncio.run(phase_cycles(server, args.cycles))
             print(f"[cycles] {res['cycles']} connect/disconnect cycles in {res['seconds']:.0f} s: "
