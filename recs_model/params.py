@@ -28,7 +28,10 @@ def _unit(unit: str, label: str | None = None) -> dict[str, Any]:
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    # revalidate_instances: a group built with model_copy(update=...) skipped validation;
+    # it is checked again when a Parameters is made from it
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False,
+                              revalidate_instances="always")
 
 
 class Vehicle(_Frozen):
@@ -286,6 +289,14 @@ class Parameters(_Frozen):
 
         self._plan = plan_cases(self)
         return self
+
+    def model_copy(self, *, update: dict[str, Any] | None = None,
+                   deep: bool = False) -> Parameters:
+        """A copy; with ``update`` it is validated again (pydantic's own copy would not
+        be, and would keep the case plan of the original)."""
+        if update:
+            return Parameters.model_validate({**dict(self), **update})
+        return super().model_copy(deep=deep)
 
     def updated(self, changes: dict[str, Any]) -> Parameters:
         """A validated copy with fields replaced, by dotted path.

@@ -94,3 +94,16 @@ def test_tire_presets():
     assert Tire.preset("snow").d_peak == 0.3
     with pytest.raises(ValueError, match="tire preset"):
         Tire.preset("sand")
+
+
+def test_model_copy_with_update_is_validated_and_replans():
+    base = Parameters()
+    faster = base.model_copy(update={"scenario": base.scenario.model_copy(
+        update={"v0_kmh": 40.0})})
+    assert faster.scenario.v0_kmh == 40.0
+    assert faster._plan[0].trajectory.v0_mps == pytest.approx(40 / 3.6)
+    with pytest.raises(ValidationError, match="k_baseline"):
+        base.model_copy(update={"scenario": {"k_baseline": 2.0}})
+    # a group copied with an unchecked update is checked once it joins a Parameters
+    with pytest.raises(ValidationError, match="v0_kmh"):
+        Parameters(scenario=base.scenario.model_copy(update={"v0_kmh": -5.0}))
