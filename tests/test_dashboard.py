@@ -41,6 +41,16 @@ STATE_JS = """() => {
 }"""
 
 
+def record_messages(page) -> list[dict]:
+    """A list that collects every viser message the page receives from now on."""
+    messages: list[dict] = []
+    page.on("websocket", lambda ws: ws.on(
+        "framereceived",
+        lambda payload: messages.extend(decode_frame(payload)) if isinstance(payload, bytes)
+        else None))
+    return messages
+
+
 def wait_loaded(page) -> dict:
     """Wait until the table and all six plots are drawn at the same revision."""
     page.wait_for_function(
@@ -118,11 +128,7 @@ def test_page_loads_offline_without_errors(dashboard):
 
 def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_server):
     context, page, record = open_page(browser, dashboard_server.url)
-    messages: list[dict] = []
-    page.on("websocket", lambda ws: ws.on(
-        "framereceived",
-        lambda payload: messages.extend(decode_frame(payload)) if isinstance(payload, bytes)
-        else None))
+    messages = record_messages(page)
     # The websocket opens after the page script runs, so the handler sees every frame.
     wait_loaded(page)
     try:
@@ -317,11 +323,7 @@ def test_full_server_turns_away_extra_sessions(browser):
 
 def test_hiding_a_case_hides_its_vehicle_traces_and_dims_its_row(browser, dashboard_server):
     context, page, _ = open_page(browser, dashboard_server.url)
-    messages: list[dict] = []
-    page.on("websocket", lambda ws: ws.on(
-        "framereceived",
-        lambda payload: messages.extend(decode_frame(payload)) if isinstance(payload, bytes)
-        else None))
+    messages = record_messages(page)
     try:
         state = wait_loaded(page)
         field_input(page, "C").uncheck()
