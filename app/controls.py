@@ -17,11 +17,9 @@ from typing import Any
 import annotated_types as at
 from pydantic import BaseModel
 
-from recs_model import Parameters
-from recs_model.figures import CASE_LABELS
+from recs_model import Parameters, catalogue
 from recs_model.params import TIRE_PRESETS
 
-CASE_NAMES = tuple(CASE_LABELS)
 CUSTOM_PRESET = "custom"
 T1_PATHS = {2: ("scenario", "t1_trajectory2_s"), 3: ("scenario", "t1_trajectory3_s")}
 
@@ -245,10 +243,10 @@ class Controls:
 
         with gui.add_folder("Cases shown"):
             self._visible = {}
-            for name in CASE_NAMES:
-                box = gui.add_checkbox(name, True, hint=CASE_LABELS[name])
+            for spec in catalogue.CASES:
+                box = gui.add_checkbox(spec.name, True, hint=spec.label)
                 box.on_update(self._user_event)
-                self._visible[name] = box
+                self._visible[spec.name] = box
 
     # -- building ------------------------------------------------------------------
     def _add_input(self, path, values, *, slider=False, default=None, disabled=False,
@@ -332,10 +330,13 @@ class Controls:
             handle.value = float(value)
         self.preset.value = matching_preset(values["tire"])
 
-    def note_auto_t1(self, t1_trajectory2_s: float, t1_trajectory3_s: float) -> None:
+    def note_auto_t1(self, t1_trajectory2_s: float | None,
+                     t1_trajectory3_s: float | None) -> None:
         """Show the automatic braking times [s] in the boxes of the automatic t1s; they
         are also where a fixed t1 starts when "auto" is unticked."""
-        self._auto_t1_s = {2: t1_trajectory2_s, 3: t1_trajectory3_s}
+        for number, t1_s in ((2, t1_trajectory2_s), (3, t1_trajectory3_s)):
+            if t1_s is not None:  # None: that case is infeasible, keep the last one
+                self._auto_t1_s[number] = t1_s
         for number, box in self._auto.items():
             if box.value:
                 self._numbers[T1_PATHS[number]].value = round(self._auto_t1_s[number], 2)

@@ -1,7 +1,7 @@
 """The 3D scene of one session: the road to the stop line and one vehicle per case.
 
 Each case drives on its own lane, tinted with its colour from
-:data:`recs_model.figures.CASE_COLORS` and labelled with its letter. A vehicle moves by
+:data:`recs_model.catalogue.CASES` and labelled with its letter. A vehicle moves by
 its *simulated* position and its four wheels spin by the simulated wheel speeds, so the
 lanes show how differently the cases stop. Nothing here is physics: the wheel angle is
 the integral of the simulated ω, taken once per result (:class:`Kinematics`), and a frame
@@ -24,10 +24,10 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from assets import asset_path, vehicle_geometry
-from recs_model import SimResult
-from recs_model.figures import CASE_COLORS, CASE_LABELS
+from recs_model import SimResult, catalogue
+from recs_model.figures import case_colors
 
-CASE_NAMES = tuple(CASE_LABELS)
+CASE_NAMES = catalogue.case_names()
 LANE_WIDTH_M = 3.5
 ROAD_BEFORE_START_M = 8.0
 ROAD_AFTER_STOP_M = 10.0
@@ -51,7 +51,7 @@ def hex_to_rgb(color: str) -> tuple[int, int, int]:
 
 
 def _srgb_to_linear(channel: float) -> float:
-    # glTF colour factors are linear; CASE_COLORS are sRGB like the plots.
+    # glTF colour factors are linear; the case colours are sRGB like the plots.
     return channel / 12.92 if channel <= 0.04045 else ((channel + 0.055) / 1.055) ** 2.4
 
 
@@ -140,9 +140,11 @@ class Kinematics:
     def from_sim(cls, sim: SimResult) -> Kinematics:
         """Integrate the wheel speeds once (trapezoid rule on the simulation's steps)."""
         t = np.asarray(sim.time_s, dtype=float)
-        return cls(time_s=t, position_m=np.asarray(sim.position_m, dtype=float),
-                   angle_front_rad=cumulative_trapezoid(sim.omega_front_rad_s, t, initial=0.0),
-                   angle_rear_rad=cumulative_trapezoid(sim.omega_rear_rad_s, t, initial=0.0))
+        return cls(time_s=t, position_m=np.asarray(sim["position_m"], dtype=float),
+                   angle_front_rad=cumulative_trapezoid(sim["omega_front_rad_s"], t,
+                                                        initial=0.0),
+                   angle_rear_rad=cumulative_trapezoid(sim["omega_rear_rad_s"], t,
+                                                       initial=0.0))
 
     @property
     def duration_s(self) -> float:
@@ -256,11 +258,12 @@ class RoadScene:
         # Order of the four wheel instances: front left, front right, rear left, rear right.
         self._wheel_offsets = np.array([positions[key] for key in (
             "front_left", "front_right", "rear_left", "rear_right")], dtype=float)
+        colors = case_colors()
         for index, name in enumerate(CASE_NAMES):
             frame = self._scene.add_frame(f"/vehicles/{name}", show_axes=False,
                                           position=(0.0, lane_y_m(index), 0.0))
             self._scene.add_glb(f"/vehicles/{name}/body",
-                                tint_glb(body, "paint", CASE_COLORS[name]))
+                                tint_glb(body, "paint", colors[name]))
             # One batched node per vehicle: its four wheels in one message per frame.
             self.wheels[name] = self._scene.add_batched_glb(
                 f"/vehicles/{name}/wheels", wheel,

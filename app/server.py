@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 
-from . import wire_guard
+from . import viser_compat
 from .config import Config, ConfigError, load_config
 
 logger = logging.getLogger("recs.serve")
@@ -178,9 +178,9 @@ class Sessions:
         release_memory_soon()
 
     def reject_update(self, client_id: int, label: str, updates: dict, error: Exception) -> None:
-        """A widget update viser could not even cast (see :mod:`app.wire_guard`): tell
-        that session, keep its results."""
-        from .wire_guard import describe_rejection
+        """A widget update viser could not even cast (see :mod:`app.viser_compat`):
+        tell that session, keep its results."""
+        from .viser_compat import describe_rejection
 
         with self._lock:
             session = self._sessions.get(client_id)
@@ -252,6 +252,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
 
     import viser
 
+    sessions = Sessions(config)
+    viser_compat.install(sessions.reject_update)  # before the server exists
     # viser prints its own banner (with a localhost URL even for 0.0.0.0); the one
     # "ready" line below replaces it.
     with contextlib.redirect_stdout(io.StringIO()):
@@ -263,8 +265,6 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
         return EXIT_PORT_IN_USE
     server.gui.configure_theme(show_share_button=False, show_logo=False,
                                control_width="large", brand_color=(41, 82, 163))
-    sessions = Sessions(config)
-    wire_guard.install(sessions.reject_update)
     server.on_client_connect(sessions.connect)
     server.on_client_disconnect(sessions.disconnect)
     logger.info("RECS Explorer ready at %s (max %d sessions)",

@@ -79,8 +79,12 @@ def default_start() -> tuple[CaseTable, dict[str, Kinematics], dict]:
     mutated after they are built.
     """
     table = compare_cases(Parameters())
-    kinematics = {case.name: Kinematics.from_sim(case.sim) for case in table.cases}
-    return table, kinematics, build_figures(table, CASE_NAMES, rev=1)
+    return table, kinematics_of(table), build_figures(table, CASE_NAMES, rev=1)
+
+
+def kinematics_of(table: CaseTable) -> dict[str, Kinematics]:
+    """The scene's kinematics of every feasible case of ``table``."""
+    return {case.name: Kinematics.from_sim(case.sim) for case in table.cases if case.feasible}
 
 
 @dataclass(frozen=True)
@@ -153,7 +157,7 @@ class Session:
         gui.set_panel_label("RECS Explorer")
         gui.main_panel.dock_left()
         gui.main_panel.set_width(330)
-        self.status = gui.add_html(status_html(self._ok_message(table, None), "ok"))
+        self.status = gui.add_html(status_html(*self._ok_message(table, None)))
         self._build_playback(gui)
         self.controls = Controls(gui, Parameters(), self._controls_changed,
                                  auto_t1_s=(table["B"].t1_s, table["C"].t1_s))
@@ -311,7 +315,7 @@ class Session:
         with self._lock:
             data = merge(self._base, state.overrides)
             if data == self._data and self._table is not None:
-                return self._table, self._ok_message(self._table, None), "ok"
+                return self._table, *self._ok_message(self._table, None)
         try:
             params = Parameters.model_validate(data)
         except ValidationError as err:
@@ -320,18 +324,29 @@ class Session:
         started = time.perf_counter()
         table = compare_cases(params)
         elapsed_s = time.perf_counter() - started
-        kinematics = {case.name: Kinematics.from_sim(case.sim) for case in table.cases}
+        if not any(case.feasible for case in table.cases):
+            reasons = "; ".join(f"case {c.name}: {c.reason}" for c in table.cases)
+            return None, (f"No case can be computed: {reasons} — the results shown are the "
+                          "last valid ones."), "error"
+        kinematics = kinematics_of(table)
         with self._lock:
             self._data, self._table, self._kinematics = data, table, kinematics
-        return table, self._ok_message(table, elapsed_s), "ok"
+        return table, *self._ok_message(table, elapsed_s)
 
     @staticmethod
-    def _ok_message(table: CaseTable, elapsed_s: float | None) -> str:
+    def _ok_message(table: CaseTable, elapsed_s: float | None) -> tuple[str, str]:
+        """The status line of a valid table and its kind: ``ok``, or ``warn`` (amber)
+        when a case is infeasible or exceeds a motor rating."""
         timing = f" in {elapsed_s * 1e3:.0f} ms" if elapsed_s is not None else ""
-        warned = sum(1 for case in table.cases if case.warnings)
-        note = f"; {warned} case(s) exceed a motor rating" if warned else ""
-        return (f"Cases A–F simulated{timing}: V0 = {table.params.scenario.v0_kmh:g} km/h, "
-                f"X = {table.params.scenario.distance_m:g} m, kopt = {table.k_opt:.3f}{note}.")
+        done = [case.name for case in table.cases if case.feasible]
+        sc = table.params.scenario
+        text = (f"Cases {', '.join(done)} simulated{timing}: V0 = {sc.v0_kmh:g} km/h, "
+                f"X = {sc.distance_m:g} m, kopt = {table.k_opt:.3f}.")
+        notes = [f"Case {case.name} not computed: {case.reason}." for case in table.infeasible]
+        warned = [case.name for case in table.cases if case.warnings]
+        if warned:
+            notes.append(f"Case(s) {', '.join(warned)} exceed a motor rating (see the table).")
+        return " ".join([text, *notes]), ("warn" if notes else "ok")
 
     def _process(self, state: ControlState) -> None:
         """Worker: bring the screen up to date with ``state`` (the newest one)."""
@@ -373,8 +388,8 @@ class Session:
                 self.scene.build_road(distance_m)
                 self.scene.set_results(kinematics)
                 self.controls.show_k_opt(table.k_opt)
-                self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)
-            self.scene.set_visible(visible)
+                self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
+            self.scene.set_visible(name for name in visible if name in kinematics)
             duration_s = self.scene.duration_s
             slider_max = max(0.01, round(duration_s + 0.005, 2))
             if self.time_slider.max != slider_max:

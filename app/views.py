@@ -13,9 +13,9 @@ the figures to move it is far too heavy: the six figures are ~60 kB of JSON and 
 defaults. Instead each time-series figure carries the cursor as its first shape, placed
 at the playback time when the figure is built, and the playback thread moves it ~8 times
 a second with a ~400-byte script that shifts that one SVG path (:func:`cursor_script`,
-~0.1 ms per plot). viser 1.1 has no public call to run a script, so :func:`run_script`
-uses the message viser itself uses to ship plotly.js; if a future viser lacks it, the
-cursor simply stays where the last figure put it.
+~0.1 ms per plot). viser 1.1 has no public call to run a script:
+:func:`app.viser_compat.run_script` does it; if a future viser lacks it, the cursor
+simply stays where the last figure put it.
 """
 
 from __future__ import annotations
@@ -28,11 +28,11 @@ import orjson
 from recs_model import CaseTable
 from recs_model import figures as rf
 
+from .viser_compat import run_script
+
 DISPLAY_POINTS = 150
 """Samples per trace sent to the browser (the exports keep every step)."""
 
-PLOT_KINDS = ("energy_bar", "velocity", "force_front", "force_rear", "power", "energy")
-TIME_PLOTS = frozenset(PLOT_KINDS) - {"energy_bar"}
 PLOT_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 PLOT_ASPECT = 0.58
 
@@ -44,27 +44,17 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
     Parameters
     ----------
     kind : str
-        One of :data:`PLOT_KINDS`.
+        The name of an entry of :data:`recs_model.figures.PLOTS`.
     rev : int
         Update counter, stored in ``layout.meta`` so that a test or benchmark can tell
         when the browser has drawn this update.
     cursor_s : float
         Playback time at which the time cursor is drawn [s].
     """
-    cases = list(visible)
-    if kind == "energy_bar":
-        spec = rf.energy_bar_spec(table, cases)
-    elif kind == "velocity":
-        spec = rf.velocity_spec(table, cases, DISPLAY_POINTS)
-    elif kind in ("force_front", "force_rear"):
-        spec = rf.force_spec(table, kind.split("_")[1], cases, DISPLAY_POINTS)
-    elif kind == "power":
-        spec = rf.power_spec(table, cases, DISPLAY_POINTS)
-    elif kind == "energy":
-        spec = rf.energy_curve_spec(table, cases, DISPLAY_POINTS)
-    else:
-        raise ValueError(f"unknown plot {kind!r}")
-    meta = {"recs": kind, "rev": rev, "cursor": kind in TIME_PLOTS}
+    entry = rf.plot(kind)
+    spec = entry.spec(table, list(visible), DISPLAY_POINTS)
+    time_axis = entry.time_axis
+    meta = {"recs": kind, "rev": rev, "cursor": time_axis}
     layout = {"meta": meta, "margin": {"l": 56, "r": 12, "t": 44, "b": 40},
               "legend": {"orientation": "h", "yanchor": "bottom", "y": 1.0, "xanchor": "right",
                          "x": 1.0, "font": {"size": 10}},
@@ -75,7 +65,7 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
             if trace["name"].endswith(" reference"):
                 trace["showlegend"] = False
         layout["title"]["text"] = "Velocity (dashed: reference)"
-    if kind in TIME_PLOTS:
+    if time_axis:
         layout["shapes"] = [{
             "type": "line", "xref": "x", "yref": "paper", "x0": cursor_s, "x1": cursor_s,
             "y0": 0.0, "y1": 1.0, "line": {"color": "rgba(20, 20, 20, 0.55)", "width": 1.5,
@@ -130,52 +120,42 @@ def cursor_script(time_s: float) -> str:
         f"({float(time_s):.4f});")
 
 
-def run_script(gui, source: str) -> bool:
-    """Run ``source`` in the browser of ``gui``'s client; False if viser cannot.
-
-    Uses viser's ``RunJavascriptMessage`` (see the module docstring for why).
-    """
-    try:
-        from viser._messages import RunJavascriptMessage
-
-        gui._websock_interface.queue_message(RunJavascriptMessage(source=source))
-    except (ImportError, AttributeError):  # pragma: no cover - other viser versions
-        return False
-    return True
-
-
-def _fmt(value: float, digits: int) -> str:
-    return f"{value:.{digits}f}"
-
-
 def table_html(table: CaseTable, visible: Iterable[str], rev: int) -> str:
-    """The A–F comparison as an HTML table (rows of hidden cases dimmed).
+    """The comparison as an HTML table of the catalogue's ``app`` columns.
 
-    Columns: k, t1 [s], distance of the reference and of the simulation [m], energy
-    along the reference on the loss model, simulated energy [kWs], gain over A [%];
-    motor warnings are listed under the table.
+    Rows of hidden cases are dimmed; an infeasible case's row is greyed and carries its
+    reason; motor warnings and reasons are listed under the table.
     """
     shown = set(visible)
-    head = ("<tr><th>case</th><th>k</th><th>t1 [s]</th><th>X ref [m]</th>"
-            "<th>X sim [m]</th><th>W ref [kWs]</th><th>W sim [kWs]</th>"
-            "<th>gain [%]</th><th>warn.</th></tr>")
+    columns = table.columns("app")
+    colors = rf.case_colors()
+    head = "".join(f"<th>{html.escape(col.header)}</th>" for col in columns)
     rows = []
     notes = []
-    for case in table.cases:
-        d = case.to_dict()
-        color = rf.CASE_COLORS[case.name]
-        style = "" if case.name in shown else " style='opacity:0.4'"
-        warn = (f"<span title='{html.escape('; '.join(case.warnings), quote=True)}'>"
-                f"⚠ {len(case.warnings)}</span>") if case.warnings else "–"
-        rows.append(
-            f"<tr data-case='{case.name}'{style}>"
-            f"<td><span style='display:inline-block;width:10px;height:10px;"
-            f"border-radius:2px;background:{color};margin-right:5px'></span>"
-            f"<b>{case.name}</b></td>"
-            f"<td>{_fmt(d['k'], 3)}</td><td>{_fmt(d['t1_s'], 2)}</td>"
-            f"<td>{_fmt(d['distance_m'], 2)}</td><td>{_fmt(d['sim_distance_m'], 2)}</td>"
-            f"<td>{_fmt(d['energy_kws'], 2)}</td><td><b>{_fmt(d['sim_energy_kws'], 2)}</b></td>"
-            f"<td>{d['gain_percent']:+.2f}</td><td>{warn}</td></tr>")
+    for case, values in zip(table.cases, table.rows("app"), strict=True):
+        cells = []
+        for col in columns:
+            value = values[col.name]
+            if col.name == "case":
+                text = (f"<span style='display:inline-block;width:10px;height:10px;"
+                        f"border-radius:2px;background:{colors[case.name]};"
+                        f"margin-right:5px'></span><b>{case.name}</b>")
+            elif col.name == "warnings":
+                text = (f"<span title='{html.escape('; '.join(value), quote=True)}'>"
+                        f"⚠ {len(value)}</span>") if value else "–"
+            elif col.name == "sim_energy_kws":
+                text = f"<b>{col.format(value)}</b>"
+            else:
+                text = html.escape(col.format(value))
+            cells.append(f"<td>{text}</td>")
+        if not case.feasible:
+            style = " class='recs-infeasible' style='opacity:0.45;font-style:italic'"
+            notes.append(f"<li><b>{case.name}</b> not computed: {html.escape(case.reason)}</li>")
+        elif case.name not in shown:
+            style = " style='opacity:0.4'"
+        else:
+            style = ""
+        rows.append(f"<tr data-case='{case.name}'{style}>{''.join(cells)}</tr>")
         notes.extend(f"<li><b>{case.name}</b>: {html.escape(w)}</li>" for w in case.warnings)
     cell = "padding:3px 5px;text-align:right;border-bottom:1px solid #e3e5e8"
     warnings = (f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
@@ -189,12 +169,14 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int) -> str:
         ".recs-table th{font-weight:600;color:#333;background:#f4f5f7}"
         ".recs-table td:first-child,.recs-table th:first-child{text-align:left}</style>"
         "<table style='border-collapse:collapse;width:100%'>"
-        f"<thead>{head}</thead><tbody>{''.join(rows)}</tbody></table>{warnings}</div>")
+        f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        f"{warnings}</div>")
 
 
 def status_html(message: str, kind: str = "ok") -> str:
-    """A one-line status box: ``kind`` is ``"ok"``, ``"busy"`` or ``"error"``."""
+    """A one-line status box: ``kind`` is ``"ok"``, ``"warn"``, ``"busy"`` or ``"error"``."""
     colors = {"ok": ("#e9f6ec", "#1e6b34", "#b9dfc3"),
+              "warn": ("#fff6e0", "#7a4d00", "#f0d18a"),
               "busy": ("#eef2fb", "#294a8f", "#c6d3f0"),
               "error": ("#fdecea", "#9b1c1c", "#f2b8b5")}
     background, text, border = colors[kind]
@@ -206,9 +188,11 @@ def status_html(message: str, kind: str = "ok") -> str:
 
 def build_figures(table: CaseTable, visible: Iterable[str], rev: int,
                   cursor_s: float = 0.0) -> dict:
-    """Every plot of :data:`PLOT_KINDS` for one update (see :func:`build_figure`)."""
+    """Every plot of :data:`recs_model.figures.PLOTS` for one update (see
+    :func:`build_figure`)."""
     visible = tuple(visible)
-    return {kind: build_figure(kind, table, visible, rev, cursor_s) for kind in PLOT_KINDS}
+    return {kind: build_figure(kind, table, visible, rev, cursor_s)
+            for kind in rf.plot_names()}
 
 
 class ResultViews:
@@ -227,7 +211,8 @@ class ResultViews:
     -----
     The plots are added separately (:meth:`add_plots`) so that the session can send
     the controls and the table first: the first plot makes viser ship plotly.js
-    (~4.6 MB to evaluate), and the 3D scene is sent in between.
+    (~4.6 MB to evaluate), and the 3D scene is sent in between. They are drawn in the
+    order of :data:`recs_model.figures.PLOTS`.
     """
 
     def __init__(self, gui, container, table: CaseTable, visible: Iterable[str],
@@ -242,8 +227,8 @@ class ResultViews:
     def add_plots(self, figures: dict) -> None:
         """Create the plots, showing ``figures`` (from :func:`build_figures`)."""
         with self._container:
-            for kind in PLOT_KINDS:
-                self.plots[kind] = self._gui.add_plotly(figures[kind], aspect=PLOT_ASPECT)
+            for kind, figure in figures.items():
+                self.plots[kind] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
 
     def prepare(self, table: CaseTable, visible: Iterable[str], rev: int,
                 cursor_s: float) -> tuple[str, dict]:
@@ -258,10 +243,6 @@ class ResultViews:
         for kind, fig in figures.items():
             if kind in self.plots:
                 self.plots[kind].figure = fig
-
-    def show(self, table: CaseTable, visible: Iterable[str], rev: int, cursor_s: float) -> None:
-        """Draw ``table`` for the ``visible`` cases as update number ``rev``."""
-        self.apply(self.prepare(table, visible, rev, cursor_s))
 
     def move_cursor(self, time_s: float) -> None:
         """Move the plots' time cursor to ``time_s`` (cheap; see the module docstring)."""

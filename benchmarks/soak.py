@@ -40,10 +40,7 @@ import time
 import uuid
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from viser_ws import ViserClient
-
+from app.viser_client import ViserClient
 from recs_model import Parameters, compare_cases
 from recs_model.units import j_to_kws
 

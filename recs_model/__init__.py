@@ -9,8 +9,9 @@ comparison of cases A–F (Tables III–IV).
 >>> table = compare_cases(Parameters())
 """
 
+from . import catalogue
 from .cases import CaseResult, CaseTable, compare_cases, plan_cases, reference_energy_j
-from .losses import PinCoefficients, k_opt, pin_coefficients
+from .losses import PinCoefficients, pin_coefficients
 from .params import (
     Controller,
     Motor,
@@ -46,8 +47,8 @@ __all__ = [
     "Tire",
     "Trajectory",
     "Vehicle",
+    "catalogue",
     "compare_cases",
-    "k_opt",
     "pin_coefficients",
     "plan_cases",
     "reference_energy_j",

@@ -28,18 +28,29 @@ import math
 import numpy as np
 from numba import njit
 
-# parameter vector layout
-P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B = range(10)
-P_MFB, P_MFC, P_MFD, P_MFE, P_KP, P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH = range(10, 21)
-N_PARAMS = 21
+# Layouts of the flat arrays, by name. The index constants are unpacked from the name
+# tuples, so a slot added to one without the other fails at import, not in a result.
+PARAM_NAMES = ("mass", "radius", "inertia_front", "inertia_rear", "load_front", "load_rear",
+               "c_front", "c_rear", "rolling_force", "viscous", "mf_b", "mf_c", "mf_d",
+               "mf_e", "kp", "ki", "nominal_slip", "resistance_ff", "k", "slip_floor",
+               "rolling_smoothing")
+(P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B, P_MFB, P_MFC, P_MFD, P_MFE, P_KP,
+ P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH) = range(len(PARAM_NAMES))
+N_PARAMS = len(PARAM_NAMES)
 # trajectory vector layout (see Trajectory.as_array)
-T_V0, T_T1, T_ALPHA, T_CU, T_CD, T_BETA, T_SLOPE = range(7)
-N_STATES = 9
-N_STIFF = 4
+TRAJECTORY_NAMES = ("v0", "t1", "alpha", "c_up", "c_down", "beta", "slope")
+T_V0, T_T1, T_ALPHA, T_CU, T_CD, T_BETA, T_SLOPE = range(len(TRAJECTORY_NAMES))
+STATE_NAMES = ("v", "omega_front", "omega_rear", "speed_error_integral", "position",
+               "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss")
+(S_V, S_WF, S_WR, S_Z, S_X, S_EREG, S_ECU, S_ESLIP, S_ERES) = range(len(STATE_NAMES))
+N_STATES = len(STATE_NAMES)
+N_STIFF = 4  # V, ωf, ωr, z: the first four states
 # algebraic outputs
-(A_VREF, A_AREF, A_SLIP_F, A_SLIP_R, A_FX_F, A_FX_R, A_T_F, A_T_R, A_P_F, A_P_R,
- A_FALL_REF, A_FDR) = range(12)
-N_ALG = 12
+OUTPUT_NAMES = ("v_ref", "a_ref", "slip_front", "slip_rear", "force_front", "force_rear",
+                "torque_front", "torque_rear", "power_front", "power_rear")
+(A_VREF, A_AREF, A_SLIP_F, A_SLIP_R, A_FX_F, A_FX_R, A_T_F, A_T_R, A_P_F,
+ A_P_R) = range(len(OUTPUT_NAMES))
+N_ALG = len(OUTPUT_NAMES)
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
@@ -106,10 +117,10 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     m = p[P_M]
     r = p[P_R]
     k = p[P_K]
-    v = y[0]
-    wf = y[1]
-    wr = y[2]
-    z = y[3]
+    v = y[S_V]
+    wf = y[S_WF]
+    wr = y[S_WR]
+    z = y[S_Z]
     v_ref, a_ref, j_ref = reference(t, tr, segment)
     # controller: feedforward M a* (+ FDR(V*)) plus PI on the speed error
     th_ref = _tanh(v_ref / p[P_VSMOOTH])
@@ -137,15 +148,15 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     p_f = 2.0 * (tq_f * wf + p[P_CF] * tq_f * tq_f)
     p_r = 2.0 * (tq_r * wr + p[P_CR] * tq_r * tq_r)
 
-    dy[0] = (2.0 * (fx_f + fx_r) - f_dr) / m
-    dy[1] = (tq_f - r * fx_f) / p[P_JF]
-    dy[2] = (tq_r - r * fx_r) / p[P_JR]
-    dy[3] = v_ref - v
-    dy[4] = v
-    dy[5] = -(p_f + p_r)
-    dy[6] = 2.0 * (p[P_CF] * tq_f * tq_f + p[P_CR] * tq_r * tq_r)
-    dy[7] = 2.0 * (fx_f * (r * wf - v) + fx_r * (r * wr - v))
-    dy[8] = f_dr * v
+    dy[S_V] = (2.0 * (fx_f + fx_r) - f_dr) / m
+    dy[S_WF] = (tq_f - r * fx_f) / p[P_JF]
+    dy[S_WR] = (tq_r - r * fx_r) / p[P_JR]
+    dy[S_Z] = v_ref - v
+    dy[S_X] = v
+    dy[S_EREG] = -(p_f + p_r)
+    dy[S_ECU] = 2.0 * (p[P_CF] * tq_f * tq_f + p[P_CR] * tq_r * tq_r)
+    dy[S_ESLIP] = 2.0 * (fx_f * (r * wf - v) + fx_r * (r * wr - v))
+    dy[S_ERES] = f_dr * v
 
     alg[A_VREF] = v_ref
     alg[A_AREF] = a_ref
@@ -157,8 +168,6 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     alg[A_T_R] = tq_r
     alg[A_P_F] = p_f
     alg[A_P_R] = p_r
-    alg[A_FALL_REF] = f_all
-    alg[A_FDR] = f_dr
 
     dfxf_dv = p[P_NF] * dmuf * dsf_dv
     dfxf_dw = p[P_NF] * dmuf * dsf_dw
@@ -257,7 +266,7 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
     first step of each segment is split (:data:`FIRST_STEP_FRACTIONS`). The final states
     go to ``final_out``; with ``record`` run i writes the time, state and algebraic
     outputs at every step boundary from row offsets[i] on into the flat arrays ``t_out``,
-    ``y_out`` (9 per row) and ``alg_out`` (12 per row), :func:`rows_needed` rows. Releases
+    ``y_out`` (N_STATES per row) and ``alg_out`` (N_ALG per row), :func:`rows_needed` rows. Releases
     the GIL, so that threads can share the runs out. (One function rather than a loop
     around a per-run one: numba compiles each function separately, and the cold start
     is what a user waits for.)

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from .cases import PAPER_SIM_ENERGY_KWS, PAPER_T1_S, CaseTable, compare_cases
+from .cases import CaseTable, compare_cases
+from .catalogue import case_spec
 from .losses import pin_coefficients
 from .params import Parameters
 from .trajectories import free_braking_time_for_distance
@@ -56,6 +57,8 @@ class Calibration:
 
 def _energy_residuals(params: Parameters, targets: dict[str, float]) -> np.ndarray:
     table = compare_cases(params)
+    if any(not table[name].feasible for name in targets):
+        raise ValueError("a target case is infeasible with these resistances")
     return np.array([j_to_kws(table[name].sim.energy_j) - value
                      for name, value in targets.items()])
 
@@ -87,10 +90,10 @@ def calibrate(params: Parameters | None = None, target: str = "energy",
     """
     params = Parameters() if params is None else params
     if target == "energy":
-        targets = targets or {"A": PAPER_SIM_ENERGY_KWS["A"], "D": PAPER_SIM_ENERGY_KWS["D"]}
+        targets = targets or {n: case_spec(n).paper_sim_energy_kws for n in ("A", "D")}
         residual_of = _energy_residuals
     elif target == "times":
-        targets = targets or {"C": PAPER_T1_S["C"], "F": PAPER_T1_S["F"]}
+        targets = targets or {n: case_spec(n).paper_t1_s for n in ("C", "F")}
         residual_of = _time_residuals
     else:
         raise ValueError(f"target: must be 'energy' or 'times', not {target!r}")
@@ -100,10 +103,9 @@ def calibrate(params: Parameters | None = None, target: str = "energy",
 
     def fun(log_r):
         try:
-            candidate = with_resistances(params, *np.exp(log_r))
-        except ValueError:  # an infeasible trial point: push the solver back
+            return residual_of(with_resistances(params, *np.exp(log_r)), targets)
+        except ValueError:  # an invalid or infeasible trial point: push the solver back
             return np.full(len(targets), 1e3)
-        return residual_of(candidate, targets)
 
     def solve(x0):
         return least_squares(fun, x0, xtol=1e-12, ftol=1e-12, gtol=1e-12,

@@ -1,19 +1,24 @@
-"""The six cases A–F of Table III: baseline k or kopt, times trajectories 1, 2 and 3.
+"""The cases of the comparison (Table III): baseline k or kopt, times trajectories 1, 2, 3.
 
-:func:`plan_cases` turns parameters into the six (k, trajectory) pairs and checks that
-each is feasible; it runs inside :class:`~recs_model.params.Parameters` validation, so a
-``Parameters`` object always has a valid plan. :func:`compare_cases` simulates them and
-returns a :class:`CaseTable`.
+The cases themselves are described in :data:`recs_model.catalogue.CASES`.
+:func:`plan_cases` turns parameters into one :class:`PlannedCase` per case, each with its
+distribution ratio and reference trajectory, or with the reason it cannot be done (an X
+that trajectory 3 cannot reach, a t1 for which the velocity would reverse, a
+deceleration beyond the tires): a case that cannot be done is a result, not an error
+for the whole table. :func:`compare_cases` simulates the feasible ones and returns a
+:class:`CaseTable`.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import _kernel as kern
-from .losses import pin_coefficients
+from . import catalogue
+from .catalogue import CaseSpec
+from .losses import PinCoefficients, pin_coefficients
 from .params import Parameters
 from .simulation import SimResult, simulate_many, simulate_reference
 from .trajectories import (
@@ -25,32 +30,41 @@ from .trajectories import (
     optimal_free_distance,
     reverses_before_stop,
 )
-from .units import GRAVITY_MPS2, j_to_kws, rpm_to_rad_s
-
-CASE_NAMES = ("A", "B", "C", "D", "E", "F")
-
-PAPER_T1_S = {"A": 6.57, "B": 6.57, "C": 7.87, "D": 6.57, "E": 6.57, "F": 10.0}
-"""Table III: braking time of each case [s] (V0 = 30 km/h, X = 27.38 m)."""
-PAPER_SIM_ENERGY_KWS = {"A": 18.99, "B": 19.01, "C": 19.96, "D": 21.18, "E": 21.20, "F": 22.08}
-"""Table IV: simulated regenerative energy [kWs]."""
-PAPER_EXP_ENERGY_KWS = {"A": (17.94, 0.14), "B": (17.96, 0.08), "C": (18.73, 0.14),
-                        "D": (19.95, 0.24), "E": (19.97, 0.19), "F": (20.80, 0.25)}
-"""Table V: experimental regenerative energy [kWs], mean and standard deviation of 7 runs."""
+from .units import GRAVITY_MPS2, rpm_to_rad_s
 
 _GAUSS_T, _GAUSS_W = np.polynomial.legendre.leggauss(64)
 
 
 @dataclass(frozen=True)
 class PlannedCase:
-    """One case before simulation: its name, distribution ratio and reference."""
+    """One case before simulation: its distribution ratio and reference, or why not.
 
-    name: str
+    Attributes
+    ----------
+    spec : CaseSpec
+        The case's entry in the catalogue.
+    k : float
+        Distribution ratio (rear share).
+    trajectory : Trajectory or None
+        The reference; None when no trajectory of the case's kind exists.
+    reason : str
+        Empty for a feasible case; else the reason, naming the parameter to change.
+    """
+
+    spec: CaseSpec
     k: float
-    trajectory: Trajectory
+    trajectory: Trajectory | None
+    reason: str = ""
 
+    @property
+    def name(self) -> str:
+        """The case's name."""
+        return self.spec.name
 
-def _field_error(field: str, message: str) -> ValueError:
-    return ValueError(f"{field}: {message}")
+    @property
+    def feasible(self) -> bool:
+        """True when the case can be simulated."""
+        return not self.reason
 
 
 def _tire_limit_mps2(params: Parameters, k: float) -> tuple[float, str]:
@@ -62,59 +76,70 @@ def _tire_limit_mps2(params: Parameters, k: float) -> tuple[float, str]:
     return (front, "front") if front <= rear else (rear, "rear")
 
 
-def plan_cases(params: Parameters) -> tuple[PlannedCase, ...]:
-    """The six cases with their references, checked for feasibility.
+def case_k(params: Parameters, spec: CaseSpec) -> float:
+    """The distribution ratio of a case: ``scenario.k_baseline`` or kopt (eq. 19)."""
+    return params.scenario.k_baseline if spec.k_rule == "baseline" else params.k_opt
 
-    Raises
-    ------
-    ValueError
-        Naming the scenario field to change: a trajectory that would reverse before the
-        stop, an X that trajectory 3 cannot reach, or a deceleration beyond the tires.
-    """
+
+def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> Trajectory:
+    """The case's reference trajectory; InfeasibleTrajectoryError naming the parameter."""
     sc = params.scenario
-    v0 = sc.v0_mps
-    x = sc.distance_m
+    v0, x = sc.v0_mps, sc.distance_m
     traj1 = constant_deceleration(v0, x)
-    planned = []
-    for names, k in ((("A", "B", "C"), sc.k_baseline), (("D", "E", "F"), params.k_opt)):
-        coeffs = pin_coefficients(params, k)
-        t1_2 = sc.t1_trajectory2_s if sc.t1_trajectory2_s is not None else traj1.t1_s
-        traj2 = optimal_fixed_distance(coeffs, v0, x, t1_2)
-        if reverses_before_stop(traj2):
-            field = ("scenario.t1_trajectory2_s" if sc.t1_trajectory2_s is not None
-                     else "scenario.distance_m")
-            raise _field_error(field, f"with t1 = {t1_2:.2f} s and X = {x:.2f} m the optimal "
-                               f"velocity of trajectory 2 (case {names[1]}) would go negative "
-                               "before the stop; shorten t1 or lengthen X")
-        if sc.t1_trajectory3_s is None:
-            try:
-                t1_3 = free_braking_time_for_distance(coeffs, v0, x)
-            except InfeasibleTrajectoryError as err:
-                raise _field_error("scenario.distance_m", f"case {names[2]}: {err}; "
-                                   "shorten X or fix scenario.t1_trajectory3_s") from None
-        else:
-            t1_3 = sc.t1_trajectory3_s
-        traj3 = optimal_free_distance(coeffs, v0, t1_3)
-        if reverses_before_stop(traj3):
-            raise _field_error("scenario.t1_trajectory3_s",
-                               f"with t1 = {t1_3:.2f} s the optimal velocity of trajectory 3 "
-                               f"(case {names[2]}) would go negative before the stop; "
-                               "shorten t1")
-        for name, traj in zip(names, (traj1, traj2, traj3), strict=True):
-            limit, axle = _tire_limit_mps2(params, k)
-            need = traj.max_deceleration()
-            if need > limit:
-                field = {1: "scenario.distance_m",
-                         2: "scenario.t1_trajectory2_s" if sc.t1_trajectory2_s else
-                         "scenario.distance_m",
-                         3: "scenario.t1_trajectory3_s" if sc.t1_trajectory3_s else
-                         "scenario.distance_m"}[traj.number]
-                raise _field_error(field, f"case {name} needs a deceleration of {need:.2f} "
-                                   f"m/s², more than the {axle} tires can transmit at "
-                                   f"k = {k:.3f} (about {limit:.2f} m/s² with tire D = "
-                                   f"{params.tire.d_peak:g}); lengthen X or lower V0")
-            planned.append(PlannedCase(name=name, k=k, trajectory=traj))
-    return tuple(planned)
+    if spec.trajectory == 1:
+        return traj1
+    if spec.trajectory == 2:
+        fixed = sc.t1_trajectory2_s is not None
+        t1 = sc.t1_trajectory2_s if fixed else traj1.t1_s
+        traj = optimal_fixed_distance(coeffs, v0, x, t1)
+        if reverses_before_stop(traj):
+            field = "scenario.t1_trajectory2_s" if fixed else "scenario.distance_m"
+            raise InfeasibleTrajectoryError(
+                f"{field}: with t1 = {t1:.2f} s and X = {x:.2f} m the optimal velocity of "
+                "trajectory 2 would go negative before the stop; shorten t1 or lengthen X")
+        return traj
+    if sc.t1_trajectory3_s is None:
+        try:
+            t1 = free_braking_time_for_distance(coeffs, v0, x)
+        except InfeasibleTrajectoryError as err:
+            raise InfeasibleTrajectoryError(
+                f"scenario.distance_m: {err}; shorten X or fix "
+                "scenario.t1_trajectory3_s") from None
+    else:
+        t1 = sc.t1_trajectory3_s
+    traj = optimal_free_distance(coeffs, v0, t1)
+    if reverses_before_stop(traj):
+        raise InfeasibleTrajectoryError(
+            f"scenario.t1_trajectory3_s: with t1 = {t1:.2f} s the optimal velocity of "
+            "trajectory 3 would go negative before the stop; shorten t1")
+    return traj
+
+
+def plan_case(params: Parameters, spec: CaseSpec) -> PlannedCase:
+    """One case's k and reference, checked for feasibility (never raises for that)."""
+    k = case_k(params, spec)
+    try:
+        traj = _reference(params, spec, pin_coefficients(params, k))
+    except InfeasibleTrajectoryError as err:
+        return PlannedCase(spec=spec, k=k, trajectory=None, reason=str(err))
+    limit, axle = _tire_limit_mps2(params, k)
+    need = traj.max_deceleration()
+    if need > limit:
+        sc = params.scenario
+        field = {1: "scenario.distance_m",
+                 2: "scenario.t1_trajectory2_s" if sc.t1_trajectory2_s else "scenario.distance_m",
+                 3: "scenario.t1_trajectory3_s" if sc.t1_trajectory3_s else "scenario.distance_m",
+                 }[spec.trajectory]
+        return PlannedCase(spec=spec, k=k, trajectory=traj, reason=(
+            f"{field}: case {spec.name} needs a deceleration of {need:.2f} m/s², more than "
+            f"the {axle} tires can transmit at k = {k:.3f} (about {limit:.2f} m/s² with "
+            f"tire D = {params.tire.d_peak:g}); lengthen X or lower V0"))
+    return PlannedCase(spec=spec, k=k, trajectory=traj)
+
+
+def plan_cases(params: Parameters) -> tuple[PlannedCase, ...]:
+    """Every case of :data:`~recs_model.catalogue.CASES`, planned (see :func:`plan_case`)."""
+    return tuple(plan_case(params, spec) for spec in catalogue.CASES)
 
 
 def reference_energy_j(params: Parameters, k: float, traj: Trajectory) -> float:
@@ -131,64 +156,70 @@ def reference_energy_j(params: Parameters, k: float, traj: Trajectory) -> float:
 
 @dataclass(frozen=True)
 class CaseResult:
-    """One case, simulated.
+    """One case, simulated, or the reason it could not be.
 
     Attributes
     ----------
-    name, k, trajectory : str, float, Trajectory
-    energy_j : float
+    spec : CaseSpec
+        The case's entry in :data:`~recs_model.catalogue.CASES`.
+    k : float
+        Distribution ratio used (rear share).
+    trajectory : Trajectory or None
+        The reference followed (None where none exists).
+    reason : str
+        Why the case is infeasible; empty when it was simulated.
+    energy_j : float or None
         Regenerated energy along the reference on the loss model [J].
-    sim : SimResult
+    sim : SimResult or None
         The closed-loop run.
-    gain_percent : float
-        Simulated energy over case A's, in percent.
+    gain_percent : float or None
+        Simulated energy over the baseline case's, in percent; None where the baseline
+        is infeasible or regenerates nothing (a percentage of a base ≤ 0 misleads).
+    gain_kws : float or None
+        Simulated energy minus the baseline case's [kWs].
     warnings : tuple of str
         Motor ratings (Table II) exceeded during the run.
     """
 
-    name: str
+    spec: CaseSpec
     k: float
-    trajectory: Trajectory
-    energy_j: float
-    sim: SimResult
-    gain_percent: float
+    trajectory: Trajectory | None
+    reason: str = ""
+    energy_j: float | None = None
+    sim: SimResult | None = None
+    gain_percent: float | None = None
+    gain_kws: float | None = None
     warnings: tuple[str, ...] = ()
 
     @property
-    def t1_s(self) -> float:
-        """Braking time [s]."""
-        return self.trajectory.t1_s
+    def name(self) -> str:
+        """The case's name."""
+        return self.spec.name
 
     @property
-    def distance_m(self) -> float:
-        """Distance of the reference trajectory [m]."""
-        return self.trajectory.distance()
+    def feasible(self) -> bool:
+        """True when the case was simulated."""
+        return self.sim is not None
 
-    def to_dict(self) -> dict:
-        """The case as a JSON-ready dict (energies in kWs, the paper's unit)."""
-        return {
-            "case": self.name,
-            "k": self.k,
-            "trajectory": self.trajectory.number,
-            "t1_s": self.t1_s,
-            "distance_m": self.distance_m,
-            "energy_kws": j_to_kws(self.energy_j),
-            "sim_energy_kws": j_to_kws(self.sim.energy_j),
-            "sim_distance_m": self.sim.distance_m,
-            "gain_percent": self.gain_percent,
-            "copper_loss_kws": j_to_kws(self.sim.copper_loss_j),
-            "slip_loss_kws": j_to_kws(self.sim.slip_loss_j),
-            "resistance_loss_kws": j_to_kws(self.sim.resistance_loss_j),
-            "max_deceleration_mps2": self.trajectory.max_deceleration(),
-            "paper_t1_s": PAPER_T1_S[self.name],
-            "paper_sim_energy_kws": PAPER_SIM_ENERGY_KWS[self.name],
-            "warnings": list(self.warnings),
-        }
+    @property
+    def t1_s(self) -> float | None:
+        """Braking time [s]."""
+        return None if self.trajectory is None else self.trajectory.t1_s
+
+    @property
+    def distance_m(self) -> float | None:
+        """Distance of the reference trajectory [m]."""
+        return None if self.trajectory is None else self.trajectory.distance()
+
+
+@functools.cache
+def _paper_setup() -> dict:
+    return Parameters().model_dump(exclude={"simulation"})
 
 
 @dataclass(frozen=True)
 class CaseTable:
-    """The A–F comparison (Tables III–IV) for one parameter set."""
+    """The comparison (Tables III–IV) for one parameter set."""
 
     params: Parameters
     k_opt: float
@@ -198,27 +229,52 @@ class CaseTable:
         for case in self.cases:
             if case.name == name:
                 return case
-        raise KeyError(name)
+        raise KeyError(f"case {name!r}: no such case in the table; it has "
+                       f"{', '.join(c.name for c in self.cases)}")
+
+    @property
+    def is_paper_setup(self) -> bool:
+        """True for the paper's vehicle, motors, tires and scenario (numerical settings
+        aside): only then are the paper's Table III–IV values comparable."""
+        return self.params.model_dump(exclude={"simulation"}) == _paper_setup()
+
+    @property
+    def infeasible(self) -> tuple[CaseResult, ...]:
+        """The cases that could not be done, with their reasons."""
+        return tuple(case for case in self.cases if not case.feasible)
+
+    def columns(self, view: str | None = None, csv: bool = False):
+        """The catalogue's summary columns for this table (paper ones where they apply)."""
+        return catalogue.columns_for(view, paper=self.is_paper_setup, csv=csv)
+
+    def rows(self, view: str | None = None, csv: bool = False) -> list[dict]:
+        """One ``{column: value}`` per case (see :data:`~recs_model.catalogue.COLUMNS`)."""
+        cols = self.columns(view, csv)
+        return [catalogue.row(case, self, cols) for case in self.cases]
 
     def to_dict(self) -> dict:
         """``{"k_opt": …, "cases": [{"case": "A", …}, …]}``, the CLI's JSON output."""
-        return {"k_opt": self.k_opt, "cases": [c.to_dict() for c in self.cases]}
+        return {"k_opt": self.k_opt, "cases": self.rows()}
+
+    def to_pandas(self):
+        """The summary as a pandas DataFrame, one row per case (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows(csv=True)).set_index("case")
 
     def plot(self, which: str = "dashboard"):
         """A plotly figure of the comparison (see :mod:`recs_model.figures`)."""
         from . import figures
 
-        return figures.FIGURES[which](self)
+        return figures.figure(which, self)
 
 
 def _motor_warnings(params: Parameters, sim: SimResult) -> tuple[str, ...]:
-    peaks = np.max(np.abs(sim.outputs[:, [kern.A_T_F, kern.A_T_R, kern.A_P_F, kern.A_P_R]]),
-                   axis=0)
-    omega = np.max(np.abs(sim.states[:, 1:3]), axis=0)
     found = []
-    for i, (axle, motor) in enumerate((("front", params.motors.front),
-                                       ("rear", params.motors.rear))):
-        t_peak, p_peak, w_peak = peaks[i], peaks[2 + i] / 2.0, omega[i]  # power per motor
+    for axle, motor in (("front", params.motors.front), ("rear", params.motors.rear)):
+        t_peak = float(np.max(np.abs(sim[f"t_{axle}_nm"])))
+        p_peak = float(np.max(np.abs(sim[f"p_{axle}_w"]))) / 2.0  # per motor
+        w_peak = float(np.max(np.abs(sim[f"omega_{axle}_rad_s"])))
         if t_peak > motor.max_torque_nm:
             found.append(f"{axle} motor torque {t_peak:.0f} N m exceeds its maximum "
                          f"{motor.max_torque_nm:.0f} N m")
@@ -232,7 +288,7 @@ def _motor_warnings(params: Parameters, sim: SimResult) -> tuple[str, ...]:
 
 
 def compare_cases(params: Parameters | None = None, reference: bool = False) -> CaseTable:
-    """Simulate cases A–F and tabulate their energies (Tables III–IV).
+    """Simulate every feasible case and tabulate their energies (Tables III–IV).
 
     Parameters
     ----------
@@ -244,6 +300,7 @@ def compare_cases(params: Parameters | None = None, reference: bool = False) -> 
     Returns
     -------
     CaseTable
+        Every case of the catalogue; infeasible ones carry their reason.
 
     Examples
     --------
@@ -253,14 +310,25 @@ def compare_cases(params: Parameters | None = None, reference: bool = False) -> 
     ['A', 'B', 'C', 'D', 'E', 'F']
     """
     params = Parameters() if params is None else params
-    planned = params._plan if params._plan is not None else plan_cases(params)
-    runs = [(params, pc.trajectory, pc.k) for pc in planned]
+    planned = plan_cases(params)
+    todo = [pc for pc in planned if pc.feasible]
+    runs = [(params, pc.trajectory, pc.k) for pc in todo]
     sims = [simulate_reference(*run) for run in runs] if reference else simulate_many(runs)
-    base = sims[0].energy_j
-    cases = tuple(
-        CaseResult(name=pc.name, k=pc.k, trajectory=pc.trajectory,
-                   energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
-                   gain_percent=100.0 * (sim.energy_j / base - 1.0) if base != 0 else 0.0,
-                   warnings=_motor_warnings(params, sim))
-        for pc, sim in zip(planned, sims, strict=True))
-    return CaseTable(params=params, k_opt=params.k_opt, cases=cases)
+    sim_of = {pc.name: sim for pc, sim in zip(todo, sims, strict=True)}
+    base = sim_of.get(catalogue.BASELINE_CASE)
+    cases = []
+    for pc in planned:
+        sim = sim_of.get(pc.name)
+        if sim is None:
+            cases.append(CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
+                                    reason=pc.reason))
+            continue
+        gain_kws = None if base is None else (sim.energy_j - base.energy_j) / 1000.0
+        gain_percent = (100.0 * (sim.energy_j / base.energy_j - 1.0)
+                        if base is not None and base.energy_j > 0.0 else None)
+        cases.append(CaseResult(
+            spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
+            energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
+            gain_percent=gain_percent, gain_kws=gain_kws,
+            warnings=_motor_warnings(params, sim)))
+    return CaseTable(params=params, k_opt=params.k_opt, cases=tuple(cases))

@@ -1,4 +1,7 @@
-"""The ``recs`` command: cases table, exports, calibration, and the dashboard server.
+"""The model's commands of ``recs``: the cases table, exports and calibration.
+
+The ``recs`` console script itself is :func:`app.cli.main`, which adds the dashboard's
+``serve`` and ``health`` to the parser built here (the model knows nothing of the app).
 
 Examples
 --------
@@ -7,8 +10,6 @@ Examples
     recs cases --format json
     recs export --out results/ && recs cases --config results/parameters.json
     recs calibrate --target energy
-    recs serve --port 8080
-    recs health --port 8080
 """
 
 from __future__ import annotations
@@ -36,17 +37,20 @@ def _params(args) -> Parameters:
 
 
 def _table_text(table) -> str:
-    head = (f"{'case':<4} {'k':>6} {'traj':>4} {'t1 [s]':>7} {'paper t1':>8} {'X [m]':>7} "
-            f"{'W ref [kWs]':>11} {'W sim [kWs]':>11} {'paper [kWs]':>11} {'gain [%]':>8}")
+    """The CLI table: the catalogue's ``cli`` columns, a line per case, then the reasons
+    and warnings (the paper's columns only for the paper's own set-up)."""
+    columns = table.columns("cli")
+    widths = [max(len(col.header), 6) for col in columns]
+    head = " ".join(f"{col.header:>{w}}" if i else f"{col.header:<{w}}"
+                    for i, (col, w) in enumerate(zip(columns, widths, strict=True)))
     lines = [f"kopt = {table.k_opt:.4f}", head, "-" * len(head)]
-    for c in table.cases:
-        d = c.to_dict()
-        lines.append(
-            f"{d['case']:<4} {d['k']:>6.3f} {d['trajectory']:>4d} {d['t1_s']:>7.2f} "
-            f"{d['paper_t1_s']:>8.2f} {d['sim_distance_m']:>7.2f} {d['energy_kws']:>11.2f} "
-            f"{d['sim_energy_kws']:>11.2f} {d['paper_sim_energy_kws']:>11.2f} "
-            f"{d['gain_percent']:>8.2f}")
-        lines.extend(f"     warning: {w}" for w in c.warnings)
+    for case, values in zip(table.cases, table.rows("cli"), strict=True):
+        cells = [col.format(values[col.name]) for col in columns]
+        lines.append(" ".join(f"{c:>{w}}" if i else f"{c:<{w}}"
+                              for i, (c, w) in enumerate(zip(cells, widths, strict=True))))
+        if case.reason:
+            lines.append(f"     infeasible: {case.reason}")
+        lines.extend(f"     warning: {w}" for w in case.warnings)
     return "\n".join(lines)
 
 
@@ -125,10 +129,12 @@ def cmd_calibrate(args) -> int:
     print(_table_text(result.table))
     print("residuals against the paper, all cases (simulated − Table IV, kWs; t1 − Table III, s):")
     for c in result.table.cases:
-        d = c.to_dict()
-        print(f"  {d['case']}: energy {d['sim_energy_kws'] - d['paper_sim_energy_kws']:+.3f} "
-              f"({100 * (d['sim_energy_kws'] / d['paper_sim_energy_kws'] - 1):+.2f} %), "
-              f"t1 {d['t1_s'] - d['paper_t1_s']:+.2f}")
+        if not c.feasible:
+            print(f"  {c.name}: infeasible ({c.reason})")
+            continue
+        paper_w, w = c.spec.paper_sim_energy_kws, c.sim.energy_j / 1000.0
+        print(f"  {c.name}: energy {w - paper_w:+.3f} ({100 * (w / paper_w - 1):+.2f} %), "
+              f"t1 {c.t1_s - c.spec.paper_t1_s:+.2f}")
     if args.write:
         from .export import parameters_json_text
 
@@ -138,35 +144,10 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
-def cmd_serve(args) -> int:
-    try:
-        from app.server import serve
-    except ImportError as err:  # pragma: no cover - the app ships with the package
-        raise UsageError(f"the dashboard is not installed: {err}") from None
-    return serve(host=args.host, port=args.port)
-
-
-def cmd_health(args) -> int:
-    """Exit 0 if a dashboard answers on the port (the Docker HEALTHCHECK)."""
-    import urllib.error
-    import urllib.request
-
-    url = f"http://{args.host}:{args.port}/"
-    try:
-        with urllib.request.urlopen(url, timeout=args.timeout) as response:
-            body = response.read(4096).decode("utf-8", "replace")
-            ok = response.status == 200 and "<html" in body.lower()
-    except (urllib.error.URLError, OSError) as err:
-        raise UsageError(f"health: {url} does not answer ({err})") from None
-    if not ok:
-        raise UsageError(f"health: {url} answered, but not with the dashboard page")
-    print(f"ok {url}")
-    return 0
-
-
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
+    """The parser of the model's commands; ``extra(subparsers)`` may add more."""
     parser = argparse.ArgumentParser(
-        prog="recs", description="Regenerative braking of a front/rear-motor EV "
+        prog=prog, description="Regenerative braking of a front/rear-motor EV "
         "(Harada & Fujimoto, AMC 2014): cases A–F, exports, calibration, dashboard.")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -194,27 +175,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--write", metavar="FILE", help="write the fitted parameters as JSON")
     p.set_defaults(func=cmd_calibrate)
 
-    p = sub.add_parser("serve", help="run the dashboard")
-    p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=int, default=8080)
-    p.set_defaults(func=cmd_serve)
-
-    p = sub.add_parser("health", help="check that a dashboard answers (exit 0) or not (2)")
-    p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=int, default=8080)
-    p.add_argument("--timeout", type=float, default=4.0, help="seconds")
-    p.set_defaults(func=cmd_health)
+    if extra is not None:
+        extra(sub)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``recs`` console script."""
-    args = build_parser().parse_args(argv)
+def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse ``argv`` with ``parser`` and run the chosen command; a
+    :class:`UsageError` is one line on stderr and exit status 2."""
+    args = parser.parse_args(argv)
     try:
         return args.func(args)
     except UsageError as err:
         print(f"recs: {err}", file=sys.stderr)
         return EXIT_USAGE
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m recs_model.cli``: the model's commands only (no dashboard)."""
+    return run(build_parser("python -m recs_model.cli"), argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

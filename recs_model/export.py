@@ -15,58 +15,44 @@ import numpy as np
 from .cases import CaseResult, CaseTable
 from .params import Parameters
 
-CASE_COLUMNS = (
-    ("time_s", lambda s: s.time_s),
-    ("v_ref_mps", lambda s: s.v_ref_mps),
-    ("a_ref_mps2", lambda s: s.a_ref_mps2),
-    ("v_mps", lambda s: s.v_mps),
-    ("position_m", lambda s: s.position_m),
-    ("omega_front_rad_s", lambda s: s.omega_front_rad_s),
-    ("omega_rear_rad_s", lambda s: s.omega_rear_rad_s),
-    ("slip_front", lambda s: s.slip_front),
-    ("slip_rear", lambda s: s.slip_rear),
-    ("f_front_n", lambda s: s.force_front_n),
-    ("f_rear_n", lambda s: s.force_rear_n),
-    ("t_front_nm", lambda s: s.torque_front_nm),
-    ("t_rear_nm", lambda s: s.torque_rear_nm),
-    ("p_front_w", lambda s: s.power_front_w),
-    ("p_rear_w", lambda s: s.power_rear_w),
-    ("p_in_w", lambda s: s.power_w),
-    ("energy_j", lambda s: s.energy_curve_j),
-    ("copper_loss_j", lambda s: s.states[:, 6]),
-    ("slip_loss_j", lambda s: s.states[:, 7]),
-    ("resistance_loss_j", lambda s: s.states[:, 8]),
-)
-"""Per-case CSV columns (forces and torques per wheel, powers summed over the axle)."""
-
-SUMMARY_COLUMNS = ("case", "k", "trajectory", "t1_s", "distance_m", "energy_kws",
-                   "sim_energy_kws", "sim_distance_m", "gain_percent", "copper_loss_kws",
-                   "slip_loss_kws", "resistance_loss_kws", "max_deceleration_mps2",
-                   "paper_t1_s", "paper_sim_energy_kws")
-
 
 def _fmt(value) -> str:
+    if value is None:
+        return ""
     if isinstance(value, str):
         return value
+    if isinstance(value, bool):
+        return "true" if value else "false"
     return format(float(value), ".10g")
 
 
 def case_csv_text(case: CaseResult) -> str:
-    """Every sample of one case's simulation as CSV (header + one row per step)."""
-    columns = [fn(case.sim) for _, fn in CASE_COLUMNS]
-    data = np.column_stack(columns)
+    """Every sample of one case's simulation as CSV, one column per catalogue signal.
+
+    Raises
+    ------
+    ValueError
+        For an infeasible case, which has no time series.
+    """
+    if case.sim is None:
+        raise ValueError(f"case {case.name}: infeasible, no time series ({case.reason})")
+    names = case.sim.signals
+    data = np.column_stack([case.sim[name] for name in names])
     buf = io.StringIO()
-    buf.write(",".join(name for name, _ in CASE_COLUMNS) + "\n")
+    buf.write(",".join(names) + "\n")
     np.savetxt(buf, data, fmt="%.10g", delimiter=",")
     return buf.getvalue()
 
 
 def summary_csv_text(table: CaseTable) -> str:
-    """One row per case with the Table III–IV quantities (energies in kWs)."""
-    lines = [",".join(SUMMARY_COLUMNS)]
-    for case in table.cases:
-        row = case.to_dict()
-        lines.append(",".join(_fmt(row[col]) for col in SUMMARY_COLUMNS))
+    """One row per case with the catalogue's summary columns (energies in kWs).
+
+    The paper's reference columns are there only for the paper's own set-up.
+    """
+    columns = table.columns(csv=True)
+    lines = [",".join(col.name for col in columns)]
+    for values in table.rows(csv=True):
+        lines.append(",".join(_fmt(values[col.name]) for col in columns))
     return "\n".join(lines) + "\n"
 
 
@@ -86,7 +72,8 @@ def plots_html_text(table: CaseTable) -> str:
 
 def export_files(table: CaseTable, include_html: bool = True) -> dict[str, str]:
     """File name to content of a full export of ``table``."""
-    files = {f"case_{case.name}.csv": case_csv_text(case) for case in table.cases}
+    files = {f"case_{case.name}.csv": case_csv_text(case) for case in table.cases
+             if case.feasible}
     files["summary.csv"] = summary_csv_text(table)
     files["parameters.json"] = parameters_json_text(table.params)
     if include_html:

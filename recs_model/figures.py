@@ -1,7 +1,8 @@
 """Plotly figures of a :class:`~recs_model.cases.CaseTable` (pure functions, no physics).
 
 Units at this edge are the ones engineers read: km/h, N, kW, kWs. Every figure uses the
-same colour per case (:data:`CASE_COLORS`). Traces are decimated to at most
+same colour per case (from :data:`recs_model.catalogue.CASES`), and every plot is one
+entry of :data:`PLOTS`. Traces are decimated to at most
 ``max_points`` samples for display; the results keep full resolution for export.
 
 Each figure is first built as a plain plotly JSON dict (``*_spec``) and only then
@@ -16,25 +17,27 @@ from __future__ import annotations
 import copy
 import functools
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import plotly.graph_objects as go
 import plotly.io as pio
 
-from .cases import PAPER_SIM_ENERGY_KWS, CaseTable
-from .units import KMH_PER_MPS, j_to_kws
+from . import catalogue
+from .units import KMH_PER_MPS
 
-CASE_COLORS = {"A": "#636efa", "B": "#00cc96", "C": "#ab63fa", "D": "#ef553b",
-               "E": "#ffa15a", "F": "#19d3f3"}
-"""One colour per case, shared by every plot and by the dashboard's 3D vehicles."""
-
-CASE_LABELS = {"A": "A (k base, traj. 1, conventional)", "B": "B (k base, traj. 2)",
-               "C": "C (k base, traj. 3)", "D": "D (kopt, traj. 1)",
-               "E": "E (kopt, traj. 2, proposed 1)", "F": "F (kopt, traj. 3, proposed 2)"}
+if TYPE_CHECKING:  # figures read results, they never compute them
+    from .cases import CaseTable
 
 DEFAULT_MAX_POINTS = 300
 
 _TEMPLATE: dict | None = None
+
+
+def case_colors() -> dict[str, str]:
+    """Case name to colour, from :data:`recs_model.catalogue.CASES`."""
+    return {spec.name: spec.color for spec in catalogue.CASES}
 
 
 def _template() -> dict:
@@ -67,75 +70,132 @@ def _layout(title: str, x_title: str, y_title: str, height: int = 320) -> dict:
 
 
 def _selected(table: CaseTable, cases: Iterable[str] | None):
+    """The feasible cases of ``table`` among ``cases`` (all if None)."""
     names = set(cases) if cases is not None else None
-    return [c for c in table.cases if names is None or c.name in names]
+    return [c for c in table.cases if c.feasible and (names is None or c.name in names)]
 
 
-def _series_spec(table, cases, max_points, title, y_title, series) -> dict:
-    traces = []
-    for case in _selected(table, cases):
-        idx = decimate_indices(len(case.sim.time_s), max_points)
-        t = case.sim.time_s[idx].tolist()
-        for suffix, values, dash in series(case):
-            traces.append({"type": "scatter", "x": t, "y": values[idx].tolist(),
-                           "mode": "lines", "name": f"{case.name}{suffix}",
-                           "legendgroup": case.name,
-                           "line": {"color": CASE_COLORS[case.name], "dash": dash}})
-    return {"data": traces, "layout": _layout(title, "time [s]", y_title)}
+@dataclass(frozen=True)
+class Series:
+    """One line per case of a time plot: a catalogue signal, its legend suffix, its dash."""
+
+    signal: str
+    suffix: str = ""
+    dash: str = "solid"
 
 
-def velocity_spec(table: CaseTable, cases: Iterable[str] | None = None,
-                  max_points: int = DEFAULT_MAX_POINTS) -> dict:
-    """Reference (dashed) and simulated (solid) speed [km/h] against time, as a dict."""
-    return _series_spec(
-        table, cases, max_points, "Velocity", "speed [km/h]",
-        lambda c: [(" reference", c.sim.v_ref_mps * KMH_PER_MPS, "dash"),
-                   ("", c.sim.v_mps * KMH_PER_MPS, "solid")])
+@dataclass(frozen=True)
+class Plot:
+    """One entry of the plot registry :data:`PLOTS`.
 
+    Attributes
+    ----------
+    name, title, y_title : str
+        Registry key, title, and y-axis title with the display unit.
+    series : tuple of Series
+        For a time plot: the signals drawn against ``time_s`` for every case.
+    convert : callable, optional
+        From the signals' SI unit to the display unit of ``y_title`` (None: as is).
+    build : callable, optional
+        ``build(table, cases, max_points)`` for a plot that is not a time plot; it
+        returns the figure dict.
+    """
 
-def force_spec(table: CaseTable, axle: str = "front", cases: Iterable[str] | None = None,
-               max_points: int = DEFAULT_MAX_POINTS) -> dict:
-    """Tire force of one wheel on the ``axle`` ("front" or "rear") [N], as a dict."""
-    if axle not in ("front", "rear"):
-        raise ValueError(f"axle: must be 'front' or 'rear', not {axle!r}")
-    attr = f"force_{axle}_n"
-    return _series_spec(table, cases, max_points, f"{axle.capitalize()} force (per wheel)",
-                        "force [N]", lambda c: [("", getattr(c.sim, attr), "solid")])
+    name: str
+    title: str
+    y_title: str
+    series: tuple[Series, ...] = ()
+    convert: Callable[[np.ndarray], np.ndarray] | None = None
+    build: Callable[..., dict] | None = None
 
+    @property
+    def time_axis(self) -> bool:
+        """True for plots against time (they carry the dashboard's playback cursor)."""
+        return self.build is None
 
-def power_spec(table: CaseTable, cases: Iterable[str] | None = None,
-               max_points: int = DEFAULT_MAX_POINTS) -> dict:
-    """Total inverter input power Pin [kW] (negative: regenerating), as a dict."""
-    return _series_spec(table, cases, max_points, "Inverter input power", "Pin [kW]",
-                        lambda c: [("", c.sim.power_w / 1e3, "solid")])
-
-
-def energy_curve_spec(table: CaseTable, cases: Iterable[str] | None = None,
-                      max_points: int = DEFAULT_MAX_POINTS) -> dict:
-    """Cumulative regenerated energy −∫Pin dt [kWs], as a dict."""
-    return _series_spec(table, cases, max_points, "Regenerated energy", "energy [kWs]",
-                        lambda c: [("", j_to_kws(c.sim.energy_curve_j), "solid")])
+    def spec(self, table: CaseTable, cases: Iterable[str] | None = None,
+             max_points: int = DEFAULT_MAX_POINTS) -> dict:
+        """The figure as a plain plotly dict."""
+        if self.build is not None:
+            return self.build(table, cases, max_points)
+        colors = case_colors()
+        traces = []
+        for case in _selected(table, cases):
+            idx = decimate_indices(len(case.sim.time_s), max_points)
+            t = case.sim.time_s[idx].tolist()
+            for line in self.series:
+                values = case.sim[line.signal][idx]
+                if self.convert is not None:
+                    values = self.convert(values)
+                traces.append({"type": "scatter", "x": t, "y": values.tolist(),
+                               "mode": "lines", "name": f"{case.name}{line.suffix}",
+                               "legendgroup": case.name,
+                               "line": {"color": colors[case.name], "dash": line.dash}})
+        return {"data": traces, "layout": _layout(self.title, "time [s]", self.y_title)}
 
 
 def energy_bar_spec(table: CaseTable, cases: Iterable[str] | None = None,
-                    show_paper: bool = True) -> dict:
-    """Simulated energy per case [kWs], with the gain over A and the paper's values."""
+                    max_points: int = DEFAULT_MAX_POINTS) -> dict:
+    """Simulated energy per case [kWs] with the gain over A, and Table IV's values for
+    the paper's own set-up. ``max_points`` is unused (no time axis)."""
     selected = _selected(table, cases)
+    colors = case_colors()
     names = [c.name for c in selected]
-    energy = [j_to_kws(c.sim.energy_j) for c in selected]
+    energy = [c.sim.energy_j / 1000.0 for c in selected]
+    gains = [f"{c.gain_percent:+.1f} %" if c.gain_percent is not None else
+             f"{c.gain_kws:+.2f} kWs" if c.gain_kws is not None else "" for c in selected]
     traces = [{"type": "bar", "x": names, "y": energy, "name": "simulated",
-               "marker": {"color": [CASE_COLORS[n] for n in names]},
-               "text": [f"{e:.2f} kWs<br>{c.gain_percent:+.1f} %"
-                        for e, c in zip(energy, selected, strict=True)],
+               "marker": {"color": [colors[n] for n in names]},
+               "text": [f"{e:.2f} kWs<br>{g}" for e, g in zip(energy, gains, strict=True)],
                "textposition": "outside", "cliponaxis": False}]
-    if show_paper:
+    if table.is_paper_setup:
         traces.append({"type": "scatter", "x": names,
-                       "y": [PAPER_SIM_ENERGY_KWS[n] for n in names], "mode": "markers",
-                       "name": "paper, Table IV",
+                       "y": [catalogue.case_spec(n).paper_sim_energy_kws for n in names],
+                       "mode": "markers", "name": "paper, Table IV",
                        "marker": {"symbol": "line-ew-open", "size": 28, "color": "black"}})
     layout = _layout("Regenerated energy, gain over A", "case", "energy [kWs]")
-    layout["yaxis"]["range"] = [0, 1.18 * max([*energy, 1e-9])]
+    layout["yaxis"]["range"] = [min(0.0, 1.18 * min([*energy, 0.0])),
+                                1.18 * max([*energy, 1e-9])]
     return {"data": traces, "layout": layout}
+
+
+def to_kmh(speed_mps: np.ndarray) -> np.ndarray:
+    """m/s to km/h, for display."""
+    return speed_mps * KMH_PER_MPS
+
+
+def to_kilo(values: np.ndarray) -> np.ndarray:
+    """W to kW, J (W s) to kWs, for display."""
+    return values / 1000.0
+
+
+PLOTS: tuple[Plot, ...] = (
+    Plot("energy_bar", "Regenerated energy, gain over A", "energy [kWs]",
+         build=energy_bar_spec),
+    Plot("velocity", "Velocity", "speed [km/h]",
+         series=(Series("v_ref_mps", " reference", "dash"), Series("v_mps")),
+         convert=to_kmh),
+    Plot("force_front", "Front force (per wheel)", "force [N]", series=(Series("f_front_n"),)),
+    Plot("force_rear", "Rear force (per wheel)", "force [N]", series=(Series("f_rear_n"),)),
+    Plot("power", "Inverter input power", "Pin [kW]", series=(Series("p_in_w"),), convert=to_kilo),
+    Plot("energy", "Regenerated energy", "energy [kWs]", series=(Series("energy_j"),),
+         convert=to_kilo),
+)
+"""Every plot of a comparison, in the dashboard's order. A new plot is one entry; the
+dashboard, the report figure and the tests iterate this tuple (read at call time)."""
+
+
+def plot_names() -> tuple[str, ...]:
+    """Names of the plots in :data:`PLOTS`."""
+    return tuple(plot.name for plot in PLOTS)
+
+
+def plot(name: str) -> Plot:
+    """The entry of :data:`PLOTS` called ``name`` (KeyError naming the known ones)."""
+    for entry in PLOTS:
+        if entry.name == name:
+            return entry
+    raise KeyError(f"plot {name!r}: no such plot; known: {', '.join(plot_names())}")
 
 
 def merge(base: dict, extra: dict) -> dict:
@@ -153,66 +213,35 @@ def to_figure(spec: dict) -> go.Figure:
     return go.Figure(spec, skip_invalid=False, _validate=False)
 
 
-def velocity_figure(table, cases=None, max_points=DEFAULT_MAX_POINTS) -> go.Figure:
-    """:func:`velocity_spec` as a figure."""
-    return to_figure(velocity_spec(table, cases, max_points))
-
-
-def force_figure(table, axle="front", cases=None, max_points=DEFAULT_MAX_POINTS) -> go.Figure:
-    """:func:`force_spec` as a figure."""
-    return to_figure(force_spec(table, axle, cases, max_points))
-
-
-def power_figure(table, cases=None, max_points=DEFAULT_MAX_POINTS) -> go.Figure:
-    """:func:`power_spec` as a figure."""
-    return to_figure(power_spec(table, cases, max_points))
-
-
-def energy_curve_figure(table, cases=None, max_points=DEFAULT_MAX_POINTS) -> go.Figure:
-    """:func:`energy_curve_spec` as a figure."""
-    return to_figure(energy_curve_spec(table, cases, max_points))
-
-
-def energy_bar_figure(table, cases=None, show_paper=True) -> go.Figure:
-    """:func:`energy_bar_spec` as a figure."""
-    return to_figure(energy_bar_spec(table, cases, show_paper))
-
-
 def dashboard_figure(table: CaseTable, cases: Iterable[str] | None = None,
                      max_points: int = DEFAULT_MAX_POINTS) -> go.Figure:
-    """All plots of the comparison in one figure (Fig. 7 and Table IV), for reports."""
-    parts = [velocity_spec(table, cases, max_points),
-             force_spec(table, "front", cases, max_points),
-             force_spec(table, "rear", cases, max_points),
-             power_spec(table, cases, max_points),
-             energy_curve_spec(table, cases, max_points),
-             energy_bar_spec(table, cases)]
+    """Every plot of :data:`PLOTS` in one figure (Fig. 7 and Table IV), for reports:
+    the time plots first, two per row."""
     from plotly.subplots import make_subplots
 
-    fig = make_subplots(rows=3, cols=2,
+    entries = sorted(PLOTS, key=lambda entry: not entry.time_axis)
+    parts = [entry.spec(table, cases, max_points) for entry in entries]
+    rows = (len(parts) + 1) // 2
+    fig = make_subplots(rows=rows, cols=2,
                         subplot_titles=[p["layout"]["title"]["text"] for p in parts],
                         vertical_spacing=0.09)
-    for i, part in enumerate(parts):
+    for i, (entry, part) in enumerate(zip(entries, parts, strict=True)):
         row, col = divmod(i, 2)
         for trace in part["data"]:
-            trace = dict(trace, showlegend=(i == 0 or (i == 5 and trace["type"] == "scatter")))
-            fig.add_trace(trace, row=row + 1, col=col + 1)
+            legend = i == 0 or (not entry.time_axis and trace["type"] == "scatter")
+            fig.add_trace(dict(trace, showlegend=legend), row=row + 1, col=col + 1)
         fig.update_yaxes(title_text=part["layout"]["yaxis"]["title"]["text"], row=row + 1,
                          col=col + 1)
         fig.update_xaxes(title_text=part["layout"]["xaxis"]["title"]["text"], row=row + 1,
                          col=col + 1)
-    fig.update_layout(height=1000, template="plotly_white",
+    fig.update_layout(height=round(1000 * rows / 3), template="plotly_white",
                       title=f"RECS cases A–F (kopt = {table.k_opt:.3f})")
     return fig
 
 
-FIGURES: dict[str, Callable[[CaseTable], go.Figure]] = {
-    "dashboard": dashboard_figure,
-    "velocity": velocity_figure,
-    "force_front": lambda t: force_figure(t, "front"),
-    "force_rear": lambda t: force_figure(t, "rear"),
-    "power": power_figure,
-    "energy": energy_curve_figure,
-    "energy_bar": energy_bar_figure,
-}
-"""Figure builders by name, as used by :meth:`CaseTable.plot` and the exports."""
+def figure(name: str, table: CaseTable, cases: Iterable[str] | None = None,
+           max_points: int = DEFAULT_MAX_POINTS) -> go.Figure:
+    """The figure ``name``: ``"dashboard"`` (all plots) or an entry of :data:`PLOTS`."""
+    if name == "dashboard":
+        return dashboard_figure(table, cases, max_points)
+    return to_figure(plot(name).spec(table, cases, max_points))

@@ -126,12 +126,3 @@ def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
         a1=f0 + 4.0 * b * f0 * sqq,
         a0=2.0 * f0 * f0 * sqq,
     )
-
-
-def k_opt(params: Parameters) -> float:
-    """Optimal distribution ratio kopt = cf / (cf + cr) (eq. 19).
-
-    It minimises the copper loss when the wheel inertia is neglected against the vehicle
-    mass, and depends on the motor constants only.
-    """
-    return params.k_opt

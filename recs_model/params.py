@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .units import kmh_to_mps
 
@@ -135,11 +135,30 @@ def _rear_motor() -> Motor:
                  max_power_w=10.7e3, rated_speed_rpm=300.0, max_speed_rpm=1500.0)
 
 
+_DEFAULT_MOTORS = {"front": _front_motor, "rear": _rear_motor}
+
+
 class Motors(_Frozen):
-    """The two front and the two rear in-wheel motors (two identical motors per axle)."""
+    """The two front and the two rear in-wheel motors (two identical motors per axle).
+
+    A motor given in part (``{"front": {"resistance_ohm": 0.4}}``) takes the fields left
+    out from that axle's default motor, like every other group of the parameters.
+    """
 
     front: Motor = Field(default_factory=_front_motor)
     rear: Motor = Field(default_factory=_rear_motor)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_partial_motors(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        filled = dict(data)
+        for axle, default in _DEFAULT_MOTORS.items():
+            given = data.get(axle)
+            if isinstance(given, dict):
+                filled[axle] = {**default().model_dump(), **given}
+        return filled
 
 
 class Resistance(_Frozen):
@@ -268,9 +287,9 @@ class Simulation(_Frozen):
 class Parameters(_Frozen):
     """Every parameter of a run. ``Parameters()`` is the paper's set-up.
 
-    Validation also checks the scenario against the model: each trajectory must stay at
-    non-negative speed until t1, trajectory 3 must reach X, and the deceleration must be
-    one the tires can transmit at the case's distribution ratio.
+    Validation checks each field and the groups' own consistency; whether each case
+    can be done with them (a trajectory that reaches X, a deceleration the tires
+    transmit) is a separate, later step, :func:`recs_model.cases.plan_cases`.
     """
 
     vehicle: Vehicle = Field(default_factory=Vehicle)
@@ -281,19 +300,10 @@ class Parameters(_Frozen):
     scenario: Scenario = Field(default_factory=Scenario)
     simulation: Simulation = Field(default_factory=Simulation)
 
-    _plan: Any = PrivateAttr(default=None)
-
-    @model_validator(mode="after")
-    def _scenario_is_feasible(self) -> Parameters:
-        from .cases import plan_cases  # cases needs the parameter classes above
-
-        self._plan = plan_cases(self)
-        return self
-
     def model_copy(self, *, update: dict[str, Any] | None = None,
                    deep: bool = False) -> Parameters:
         """A copy; with ``update`` it is validated again (pydantic's own copy would not
-        be, and would keep the case plan of the original)."""
+        be)."""
         if update:
             return Parameters.model_validate({**dict(self), **update})
         return super().model_copy(deep=deep)

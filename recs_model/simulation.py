@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _kernel as kern
+from . import catalogue
 from .params import Parameters
 from .trajectories import Trajectory
 from .units import GRAVITY_MPS2
@@ -62,8 +63,8 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
 def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
     """Cruising at V0 with freely rolling wheels, controller integrator at zero."""
     y0 = np.zeros(kern.N_STATES)
-    y0[0] = traj.v0_mps
-    y0[1] = y0[2] = traj.v0_mps / params.vehicle.wheel_radius_m
+    y0[kern.S_V] = traj.v0_mps
+    y0[kern.S_WF] = y0[kern.S_WR] = traj.v0_mps / params.vehicle.wheel_radius_m
     return y0
 
 
@@ -83,6 +84,10 @@ def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
 class SimResult:
     """Time series of one closed-loop run (SI units; forces and torques per wheel).
 
+    Signals are read by name, ``sim["v_mps"]``; :attr:`signals` lists them and
+    :data:`recs_model.catalogue.SIGNALS` describes each (unit, label, source). An
+    unknown name raises a KeyError that lists the known ones.
+
     Attributes
     ----------
     k : float
@@ -91,10 +96,10 @@ class SimResult:
         The reference followed.
     time_s : ndarray
         Sample times [s] (every integrator step).
-    states : ndarray, shape (n, 9)
-        The state vector of :mod:`recs_model._kernel` at each sample.
-    outputs : ndarray, shape (n, 12)
-        The algebraic outputs (reference, slips, forces, torques, powers) at each sample.
+    states : ndarray, shape (n, N_STATES)
+        The kernel's state vector (``_kernel.STATE_NAMES``) at each sample.
+    outputs : ndarray, shape (n, N_ALG)
+        The kernel's algebraic outputs (``_kernel.OUTPUT_NAMES``) at each sample.
     """
 
     k: float
@@ -106,115 +111,60 @@ class SimResult:
     mass_kg: float = 0.0
 
     @property
-    def v_mps(self) -> np.ndarray:
-        """Vehicle speed [m/s]."""
-        return self.states[:, 0]
+    def signals(self) -> tuple[str, ...]:
+        """Names of every recorded signal, in catalogue (CSV) order."""
+        return catalogue.signal_names()
 
-    @property
-    def v_ref_mps(self) -> np.ndarray:
-        """Reference speed [m/s]."""
-        return self.outputs[:, kern.A_VREF]
+    def __getitem__(self, name: str) -> np.ndarray:
+        sig = catalogue.signal(name)
+        if sig.state is not None:
+            return self.states[:, kern.STATE_NAMES.index(sig.state)]
+        if sig.output is not None:
+            return self.outputs[:, kern.OUTPUT_NAMES.index(sig.output)]
+        if sig.derive is not None:
+            return np.asarray(sig.derive(self.__getitem__))
+        return self.time_s
 
-    @property
-    def a_ref_mps2(self) -> np.ndarray:
-        """Reference acceleration [m/s²]."""
-        return self.outputs[:, kern.A_AREF]
+    def final(self, name: str) -> float:
+        """The last sample of signal ``name`` (cumulative energies: the run's total)."""
+        return float(self[name][-1])
 
-    @property
-    def position_m(self) -> np.ndarray:
-        """Distance travelled [m]."""
-        return self.states[:, 4]
+    def to_pandas(self):
+        """Every signal as a pandas DataFrame indexed by ``time_s`` (needs pandas)."""
+        import pandas as pd
 
-    @property
-    def omega_front_rad_s(self) -> np.ndarray:
-        """Front wheel speed [rad/s]."""
-        return self.states[:, 1]
-
-    @property
-    def omega_rear_rad_s(self) -> np.ndarray:
-        """Rear wheel speed [rad/s]."""
-        return self.states[:, 2]
-
-    @property
-    def slip_front(self) -> np.ndarray:
-        """Front slip ratio (rω − V)/V [–] (regularised near standstill)."""
-        return self.outputs[:, kern.A_SLIP_F]
-
-    @property
-    def slip_rear(self) -> np.ndarray:
-        """Rear slip ratio [–]."""
-        return self.outputs[:, kern.A_SLIP_R]
-
-    @property
-    def force_front_n(self) -> np.ndarray:
-        """Tire force of one front wheel [N] (negative when braking)."""
-        return self.outputs[:, kern.A_FX_F]
-
-    @property
-    def force_rear_n(self) -> np.ndarray:
-        """Tire force of one rear wheel [N]."""
-        return self.outputs[:, kern.A_FX_R]
-
-    @property
-    def torque_front_nm(self) -> np.ndarray:
-        """Torque of one front motor [N m]."""
-        return self.outputs[:, kern.A_T_F]
-
-    @property
-    def torque_rear_nm(self) -> np.ndarray:
-        """Torque of one rear motor [N m]."""
-        return self.outputs[:, kern.A_T_R]
-
-    @property
-    def power_front_w(self) -> np.ndarray:
-        """Input power of the two front inverters [W] (negative when regenerating)."""
-        return self.outputs[:, kern.A_P_F]
-
-    @property
-    def power_rear_w(self) -> np.ndarray:
-        """Input power of the two rear inverters [W]."""
-        return self.outputs[:, kern.A_P_R]
-
-    @property
-    def power_w(self) -> np.ndarray:
-        """Total inverter input power Pin [W]."""
-        return self.power_front_w + self.power_rear_w
-
-    @property
-    def energy_curve_j(self) -> np.ndarray:
-        """Cumulative regenerated energy −∫Pin dt [J]."""
-        return self.states[:, 5]
+        return pd.DataFrame({name: self[name] for name in self.signals}).set_index("time_s")
 
     @property
     def energy_j(self) -> float:
         """Regenerated energy W over the whole run [J] (eq. 15)."""
-        return float(self.states[-1, 5])
+        return self.final("energy_j")
 
     @property
     def distance_m(self) -> float:
         """Distance travelled until the end of the run [m]."""
-        return float(self.states[-1, 4])
+        return self.final("position_m")
 
     @property
     def copper_loss_j(self) -> float:
         """Copper loss of the four motors [J]."""
-        return float(self.states[-1, 6])
+        return self.final("copper_loss_j")
 
     @property
     def slip_loss_j(self) -> float:
         """Energy dissipated in tire slip [J]."""
-        return float(self.states[-1, 7])
+        return self.final("slip_loss_j")
 
     @property
     def resistance_loss_j(self) -> float:
         """Energy dissipated by the driving resistance [J]."""
-        return float(self.states[-1, 8])
+        return self.final("resistance_loss_j")
 
     def kinetic_energy_j(self) -> np.ndarray:
         """Kinetic energy of body and four wheels at each sample [J]."""
         jf, jr = self.wheel_inertia_kgm2
-        return (0.5 * self.mass_kg * self.v_mps**2
-                + jf * self.omega_front_rad_s**2 + jr * self.omega_rear_rad_s**2)
+        return (0.5 * self.mass_kg * self["v_mps"]**2
+                + jf * self["omega_front_rad_s"]**2 + jr * self["omega_rear_rad_s"]**2)
 
 
 def _result(params, traj, k, t, y, alg) -> SimResult:
@@ -247,7 +197,7 @@ def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
 def _pack(runs):
     n_runs = len(runs)
     p = np.empty((n_runs, kern.N_PARAMS))
-    tr = np.empty((n_runs, 7))
+    tr = np.empty((n_runs, len(kern.TRAJECTORY_NAMES)))
     y0 = np.empty((n_runs, kern.N_STATES))
     n1 = np.empty(n_runs, dtype=np.int64)
     n2 = np.empty(n_runs, dtype=np.int64)
@@ -301,11 +251,11 @@ def simulate_many(runs: list[tuple[Parameters, Trajectory, float]]) -> list[SimR
 
 
 def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> np.ndarray:
-    """Final states (n_runs, 9) of many runs at once, computed in parallel.
+    """Final states (n_runs, N_STATES) of many runs at once, computed in parallel.
 
-    Each run is ``(params, trajectory, k)``; column 5 is the regenerated energy [J] and
-    column 4 the distance [m]. Nothing but the end state is kept, which makes this the
-    entry point for parameter sweeps.
+    Each run is ``(params, trajectory, k)``; column ``_kernel.S_EREG`` is the
+    regenerated energy [J] and ``_kernel.S_X`` the distance [m]. Nothing but the end
+    state is kept, which makes this the entry point for parameter sweeps.
     """
     return _run(_pack(runs), record=False)[4]
 

@@ -13,11 +13,6 @@ def kmh_to_mps(speed_kmh: float) -> float:
     return speed_kmh / KMH_PER_MPS
 
 
-def mps_to_kmh(speed_mps: float) -> float:
-    """Convert a speed from m/s to km/h."""
-    return speed_mps * KMH_PER_MPS
-
-
 def j_to_kws(energy_j: float) -> float:
     """Convert an energy from J (W s) to kW s, the paper's unit."""
     return energy_j / 1000.0

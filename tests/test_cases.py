@@ -2,12 +2,13 @@
 
 import pytest
 
-from recs_model import Parameters, compare_cases
+from recs_model import Parameters, catalogue, compare_cases
 from recs_model.calibrate import calibrate
-from recs_model.cases import PAPER_SIM_ENERGY_KWS, PAPER_T1_S
 from recs_model.units import j_to_kws
 
 TABLE = compare_cases(Parameters())
+PAPER_SIM_ENERGY_KWS = {spec.name: spec.paper_sim_energy_kws for spec in catalogue.CASES}
+PAPER_T1_S = {spec.name: spec.paper_t1_s for spec in catalogue.CASES}
 
 
 @pytest.mark.parametrize("name", list("ABCDEF"))
@@ -57,6 +58,54 @@ def test_to_dict_has_the_fixed_keys():
     for c in d["cases"]:
         assert keys <= set(c)
     assert [c["trajectory"] for c in d["cases"]] == [1, 2, 3, 1, 2, 3]
+    assert all(c["feasible"] is True and c["reason"] == "" for c in d["cases"])
+
+
+@pytest.mark.parametrize("changes, infeasible, field, reason", [
+    # trajectory 3 with a braking time so long it would have to back up
+    ({"scenario.t1_trajectory3_s": 30}, "CF", "scenario.t1_trajectory3_s", "go negative"),
+    ({"scenario.t1_trajectory2_s": 40}, "BE", "scenario.t1_trajectory2_s", "go negative"),
+    # no t1 lets trajectory 3 (λ = 0) coast as far as X; the others are fine
+    ({"scenario.distance_m": 60}, "CF", "scenario.distance_m", "no braking time t1"),
+    # a deceleration beyond the tires' peak force: every case
+    ({"scenario.distance_m": 3}, "ABCDEF", "scenario.distance_m", "tires can transmit"),
+])
+def test_an_infeasible_case_is_a_result_with_its_reason(changes, infeasible, field, reason):
+    table = compare_cases(Parameters().updated(changes))
+    assert "".join(c.name for c in table.infeasible) == infeasible
+    for case in table.cases:
+        row = catalogue.row(case, table, catalogue.COLUMNS)
+        if case.name in infeasible:
+            assert case.sim is None and row["sim_energy_kws"] is None
+            assert case.reason.startswith(field + ":") and reason in case.reason
+            assert row["feasible"] is False and row["reason"] == case.reason
+        else:  # the others are computed as usual, and reach X
+            assert case.sim.distance_m == pytest.approx(case.distance_m, rel=0.01)
+    if "A" in infeasible:  # no base: no gains
+        assert all(c.gain_percent is None for c in table.cases)
+
+
+def test_gain_is_not_a_percentage_of_a_base_that_regenerates_nothing():
+    # at 60 km/h with k = 1 (rear only) the rear motors' copper loss exceeds what they
+    # recover: A's energy is negative, and a percentage of it would read backwards
+    table = compare_cases(Parameters().updated({"scenario.v0_kmh": 60,
+                                                "scenario.k_baseline": 1.0}))
+    base = table["A"].sim.energy_j
+    assert base < 0
+    for case in table.cases:
+        assert case.gain_percent is None
+        assert case.gain_kws == pytest.approx((case.sim.energy_j - base) / 1e3)
+    assert table["F"].gain_kws > 0
+
+
+def test_paper_columns_only_for_the_papers_setup():
+    assert TABLE.is_paper_setup and "paper_t1_s" in TABLE.to_dict()["cases"][0]
+    other = compare_cases(Parameters().updated({"scenario.v0_kmh": 40}))
+    assert not other.is_paper_setup
+    assert not any(name.startswith("paper") for name in other.to_dict()["cases"][0])
+    # numerical settings are not the set-up
+    finer = compare_cases(Parameters().updated({"simulation.dt_s": 0.004}))
+    assert finer.is_paper_setup
 
 
 @pytest.mark.slow

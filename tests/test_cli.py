@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-RECS = [sys.executable, "-m", "recs_model.cli"]
+RECS = [sys.executable, "-m", "app.cli"]  # the `recs` console script
 
 
 def run(*args, check=True):
@@ -30,11 +30,39 @@ def test_table_format_shows_the_paper_beside_the_model():
     assert "kopt" in out and "paper t1" in out and "18.99" in out
 
 
+def test_paper_columns_only_for_the_papers_scenario(tmp_path):
+    path = tmp_path / "fast.json"
+    path.write_text(json.dumps({"scenario": {"v0_kmh": 50, "distance_m": 60}}))
+    out = run("cases", "--config", str(path)).stdout
+    assert "kopt" in out and "paper" not in out
+    summary = run("cases", "--config", str(path), "--format", "csv").stdout
+    assert "paper" not in summary.splitlines()[0]
+
+
+def test_a_partial_config_takes_the_defaults(tmp_path):
+    path = tmp_path / "partial.json"
+    path.write_text(json.dumps({"motors": {"front": {"resistance_ohm": 0.4}}}))
+    data = json.loads(run("cases", "--config", str(path), "--format", "json").stdout)
+    assert data["k_opt"] != pytest.approx(0.2469, abs=1e-3)  # cf changed, kopt with it
+    assert all(c["feasible"] for c in data["cases"])
+
+
+def test_an_infeasible_case_does_not_fail_the_table(tmp_path):
+    path = tmp_path / "long.json"
+    path.write_text(json.dumps({"scenario": {"distance_m": 60}}))
+    proc = run("cases", "--config", str(path))
+    assert "infeasible: scenario.distance_m" in proc.stdout
+    data = json.loads(run("cases", "--config", str(path), "--format", "json").stdout)
+    assert [c["case"] for c in data["cases"] if not c["feasible"]] == ["C", "F"]
+    assert all(c["reason"].startswith("scenario.distance_m:")
+               for c in data["cases"] if not c["feasible"])
+
+
 @pytest.mark.parametrize("config, field", [
     ({"scenario": {"k_baseline": 1.3}}, "scenario.k_baseline"),
     ({"scenario": {"v0_kmh": 0}}, "scenario.v0_kmh"),
     ({"scenario": {"distance_m": -1}}, "scenario.distance_m"),
-    ({"scenario": {"t1_trajectory3_s": 30}}, "scenario.t1_trajectory3_s"),
+    ({"scenario": {"t1_trajectory3_s": -3}}, "scenario.t1_trajectory3_s"),
     ({"motors": {"front": {"colour": "red"}}}, "motors.front.colour"),
 ])
 def test_bad_config_is_one_line_exit_2(tmp_path, config, field):

@@ -20,14 +20,15 @@ import numpy as np
 import pytest
 from conftest import REPO, open_page, start_server
 
-sys.path.insert(0, str(REPO / "benchmarks"))
-from viser_ws import decode_frame  # the headless soak client's frame decoder
-
-from recs_model.figures import CASE_COLORS
+from app.viser_client import decode_frame
+from recs_model import catalogue
+from recs_model import figures as rf
 
 pytestmark = pytest.mark.browser
 
-CASES = tuple(CASE_COLORS)
+CASES = catalogue.case_names()
+N_PLOTS = len(rf.PLOTS)
+N_TIME_PLOTS = sum(entry.time_axis for entry in rf.PLOTS)
 LOAD_TIMEOUT_MS = 60_000
 UPDATE_TIMEOUT_MS = 20_000
 
@@ -52,10 +53,11 @@ def record_messages(page) -> list[dict]:
 
 
 def wait_loaded(page) -> dict:
-    """Wait until the table and all six plots are drawn at the same revision."""
+    """Wait until the table and every plot are drawn at the same revision."""
     page.wait_for_function(
-        f"(() => {{ const s = ({STATE_JS})(); return s.rev >= 1 && s.plots.length === 6 "
-        "&& s.plots.every(r => r === s.rev); })()", timeout=LOAD_TIMEOUT_MS)
+        f"(() => {{ const s = ({STATE_JS})(); return s.rev >= 1 && "
+        f"s.plots.length === {N_PLOTS} && s.plots.every(r => r === s.rev); }})()",
+        timeout=LOAD_TIMEOUT_MS)
     return page.evaluate(STATE_JS)
 
 
@@ -63,7 +65,7 @@ def wait_update(page, old_rev: int) -> dict:
     """Wait for a newer table revision, with every plot drawn at that revision."""
     page.wait_for_function(
         f"(() => {{ const s = ({STATE_JS})(); return s.rev > {old_rev} && "
-        "s.plots.length === 6 && s.plots.every(r => r === s.rev); })()",
+        f"s.plots.length === {N_PLOTS} && s.plots.every(r => r === s.rev); }})()",
         timeout=UPDATE_TIMEOUT_MS)
     return page.evaluate(STATE_JS)
 
@@ -85,13 +87,14 @@ def set_value(page, label: str, value: float) -> None:
     box.press("Tab")
 
 
-def table_rows(page) -> dict[str, list[str]]:
-    """The results table: case letter -> its cells as shown."""
+def table_rows(page) -> dict[str, dict[str, str]]:
+    """The results table: case letter -> {column header: cell text} as shown."""
+    headers = [h.strip() for h in page.locator(".recs-table thead th").all_inner_texts()]
     rows = page.locator(".recs-table tbody tr")
     out = {}
     for i in range(rows.count()):
         cells = [c.strip() for c in rows.nth(i).locator("td").all_inner_texts()]
-        out[cells[0]] = cells[1:]
+        out[cells[0]] = dict(zip(headers, cells, strict=True))
     return out
 
 
@@ -162,7 +165,7 @@ def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_s
         assert len(spins) >= 5 * len(CASES), "the wheels did not turn"
         # The time cursor of every time plot moved to the right with the playback.
         shifts = page.evaluate(cursor_js)
-        assert len(shifts) == 5
+        assert len(shifts) == N_TIME_PLOTS
         assert all(t and float(re.match(r"translate\(([-\d.]+)", t).group(1)) > 20
                    for t in shifts), shifts
         after = np.frombuffer(canvas.screenshot(type="png"), dtype=np.uint8)
@@ -186,7 +189,7 @@ def test_changing_v0_updates_table_and_plots(dashboard):
     assert new_rows != rows
     # Higher V0, same X: more kinetic energy to regenerate in every case.
     for case in CASES:
-        assert float(new_rows[case][5]) > float(rows[case][5]), case
+        assert float(new_rows[case]["W sim [kWs]"]) > float(rows[case]["W sim [kWs]"]), case
     assert velocity_y_max(page) > 44.0
     assert "V0 = 45 km/h" in status_text(page)
     assert new["rev"] > state["rev"]
@@ -197,7 +200,8 @@ def test_invalid_input_shows_message_and_keeps_results(dashboard):
     page, _ = dashboard
     state = wait_loaded(page)
     rows = table_rows(page)
-    set_value(page, "X [m]", 2)  # far too short to stop from 30 km/h on dry tires
+    set_value(page, "X [m]", 2)  # far too short to stop from 30 km/h on dry tires: no
+    # case can be done, so nothing new is shown
     error = page.locator(".recs-status-error")
     error.wait_for(timeout=UPDATE_TIMEOUT_MS)
     assert "scenario.distance_m" in error.inner_text()
@@ -209,6 +213,30 @@ def test_invalid_input_shows_message_and_keeps_results(dashboard):
     set_value(page, "X [m]", 27.38)
     page.locator(".recs-status-ok").wait_for(timeout=UPDATE_TIMEOUT_MS)
     assert table_rows(page) == rows
+
+
+def test_an_infeasible_case_is_greyed_with_its_reason_and_the_rest_computed(dashboard):
+    page, _ = dashboard
+    state = wait_loaded(page)
+    set_value(page, "X [m]", 60)  # trajectory 3 cannot coast 60 m from 30 km/h
+    wait_update(page, state["rev"])
+    warn = page.locator(".recs-status-warn")
+    warn.wait_for(timeout=UPDATE_TIMEOUT_MS)
+    assert "Case C not computed" in warn.inner_text()
+    assert "Case F not computed" in warn.inner_text()
+    assert "scenario.distance_m" in warn.inner_text()
+    rows = table_rows(page)
+    assert list(rows) == list(CASES)
+    for case in "CF":
+        assert page.locator(f".recs-table tr[data-case='{case}'].recs-infeasible").count() == 1
+        assert rows[case]["W sim [kWs]"] == "–"
+    for case in "ABDE":
+        assert float(rows[case]["X sim [m]"]) == pytest.approx(60, rel=0.01)
+    groups = page.evaluate("""() => [...document.querySelectorAll('.js-plotly-plot')]
+        .filter(e => e._fullLayout.meta && e._fullLayout.meta.recs === 'velocity')[0]
+        ._fullData.map(t => t.legendgroup)""")
+    assert set(groups) == set("ABDE")
+    page.get_by_text("not computed: scenario.distance_m").first.wait_for()
 
 
 def test_exported_csv_is_byte_for_byte_the_cli_export(dashboard, tmp_path):

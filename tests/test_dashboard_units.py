@@ -27,6 +27,7 @@ from app.server import PortError, check_port
 from app.worker import LatestWins
 from assets import asset_path
 from recs_model import Parameters, compare_cases
+from recs_model import figures as rf
 from recs_model.params import TIRE_PRESETS, Scenario
 
 # -- config ----------------------------------------------------------------------------
@@ -211,7 +212,7 @@ def test_kinematics_follow_the_simulation():
     case = compare_cases(Parameters())["F"]
     kin = scene.Kinematics.from_sim(case.sim)
     x, front, rear = kin.at(kin.duration_s + 5.0)
-    assert x == pytest.approx(case.sim.position_m[-1])
+    assert x == pytest.approx(case.sim["position_m"][-1])
     # Rolling: the wheel angle times the radius is about the distance (small slip).
     radius = Parameters().vehicle.wheel_radius_m
     assert front * radius == pytest.approx(x, rel=0.02)
@@ -262,11 +263,12 @@ def test_figures_carry_revision_and_cursor():
     table = compare_cases(Parameters())
     figures = {kind: fig.to_figure() for kind, fig in
                views.build_figures(table, ["A", "F"], rev=7, cursor_s=2.5).items()}
-    assert set(figures) == set(views.PLOT_KINDS)
+    assert list(figures) == [entry.name for entry in rf.PLOTS]
     for kind, fig in figures.items():
+        time_axis = rf.plot(kind).time_axis
         assert fig.layout.meta["rev"] == 7
-        assert fig.layout.meta["cursor"] == (kind in views.TIME_PLOTS)
-        if kind in views.TIME_PLOTS:
+        assert fig.layout.meta["cursor"] == time_axis
+        if time_axis:
             assert fig.layout.shapes[0].x0 == 2.5
             assert {t.legendgroup for t in fig.data} == {"A", "F"}
             assert all(len(t.x) <= views.DISPLAY_POINTS for t in fig.data)
@@ -280,7 +282,7 @@ def test_table_html_shows_every_case_and_escapes_warnings():
     assert "data-rev='3'" in text
     for case in table.cases:
         assert f"data-case='{case.name}'" in text
-        assert f"{case.to_dict()['sim_energy_kws']:.2f}" in text
+        assert f"{case.sim.energy_j / 1e3:.2f}" in text
     assert text.count("opacity:0.4") == 4
     assert "<script" not in views.status_html("<script>alert(1)</script>", "error")
 

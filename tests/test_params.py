@@ -6,7 +6,7 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from recs_model import Parameters, Tire
+from recs_model import Parameters, Tire, plan_cases
 from recs_model.params import describe_validation_error, parameters_from_json
 
 
@@ -28,14 +28,8 @@ def _error(config: dict) -> str:
     ({"motors": {"front": {"resistance_ohm": 0}}}, "motors.front.resistance_ohm",
      "greater than or equal to"),
     ({"vehicle": {"lf_m": 1.2}}, "vehicle.lr_m", "must equal the wheelbase"),
-    # unreachable t1: trajectory 3 with a braking time so long it would have to back up
-    ({"scenario": {"t1_trajectory3_s": 30}}, "scenario.t1_trajectory3_s", "go negative"),
-    ({"scenario": {"t1_trajectory2_s": 40}}, "scenario.t1_trajectory2_s", "go negative"),
-    # no t1 lets trajectory 3 (λ = 0) coast as far as X
-    ({"scenario": {"distance_m": 200}}, "scenario.distance_m", "no braking time t1"),
-    # a deceleration beyond the tires' peak force
-    ({"scenario": {"distance_m": 3}}, "scenario.distance_m", "tires can transmit"),
-    ({"tire": {"d_peak": 0.1}}, "scenario.distance_m", "tires can transmit"),
+    ({"motors": {"rear": {"resistance_ohm": "x"}}}, "motors.rear.resistance_ohm",
+     "valid number"),
 ])
 def test_bad_input_is_rejected_naming_the_field(config, field, reason):
     message = _error(config)
@@ -58,6 +52,23 @@ def test_config_round_trip_and_partial_config():
     assert again == p
     partial = parameters_from_json(json.dumps({"scenario": {"v0_kmh": 40}}))
     assert partial.scenario.v0_kmh == 40 and partial.motors == Parameters().motors
+
+
+@pytest.mark.parametrize("axle", ["front", "rear"])
+def test_a_partial_motor_takes_the_rest_from_that_axles_default(axle):
+    default = Parameters().motors
+    # from Python, from JSON text (the CLI's and the dashboard import's path) alike
+    for params in (Parameters.model_validate({"motors": {axle: {"resistance_ohm": 0.4}}}),
+                   parameters_from_json(json.dumps({"motors": {axle: {"resistance_ohm": 0.4}}}))):
+        motor = getattr(params.motors, axle)
+        assert motor.resistance_ohm == 0.4
+        expected = getattr(default, axle).model_copy(update={"resistance_ohm": 0.4})
+        assert motor == expected
+        other = "rear" if axle == "front" else "front"
+        assert getattr(params.motors, other) == getattr(default, other)
+    # unknown fields inside a partial motor are still refused, naming the field
+    with pytest.raises(ValueError, match=f"motors.{axle}.colour"):
+        parameters_from_json(json.dumps({"motors": {axle: {"colour": "red"}}}))
 
 
 @pytest.mark.parametrize("text, reason", [
@@ -96,12 +107,12 @@ def test_tire_presets():
         Tire.preset("sand")
 
 
-def test_model_copy_with_update_is_validated_and_replans():
+def test_model_copy_with_update_is_validated():
     base = Parameters()
     faster = base.model_copy(update={"scenario": base.scenario.model_copy(
         update={"v0_kmh": 40.0})})
     assert faster.scenario.v0_kmh == 40.0
-    assert faster._plan[0].trajectory.v0_mps == pytest.approx(40 / 3.6)
+    assert plan_cases(faster)[0].trajectory.v0_mps == pytest.approx(40 / 3.6)
     with pytest.raises(ValidationError, match="k_baseline"):
         base.model_copy(update={"scenario": {"k_baseline": 2.0}})
     # a group copied with an unchecked update is checked once it joins a Parameters

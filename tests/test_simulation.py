@@ -8,6 +8,7 @@ import pytest
 from recs_model import (
     Parameters,
     pin_coefficients,
+    plan_cases,
     simulate,
     simulate_final_states,
     simulate_reference,
@@ -19,7 +20,7 @@ PARAMS = Parameters()
 
 
 def _case(params, name):
-    return next(pc for pc in params._plan if pc.name == name)
+    return next(pc for pc in plan_cases(params) if pc.name == name)
 
 
 @pytest.mark.parametrize("name", list("ABCDEF"))
@@ -41,13 +42,13 @@ def test_tracks_the_reference_and_stands_still(name):
     sim = simulate(PARAMS, pc.trajectory, pc.k)
     braking = sim.time_s <= pc.trajectory.t1_s
     # poles at -5 rad/s with feedforward: the tracking error stays in the cm/s range
-    assert np.max(np.abs(sim.v_mps - sim.v_ref_mps)[braking]) < 0.05
+    assert np.max(np.abs(sim["v_mps"] - sim["v_ref_mps"])[braking]) < 0.05
     assert sim.distance_m == pytest.approx(pc.trajectory.distance(), abs=0.05)
     after = sim.time_s > pc.trajectory.t1_s + 1.0
     assert np.all(np.isfinite(sim.states)) and np.all(np.isfinite(sim.outputs))
-    assert np.max(np.abs(sim.v_mps[after])) < 1e-3
+    assert np.max(np.abs(sim["v_mps"][after])) < 1e-3
     # no chatter: the wheel force decays without changing sign more than a couple of times
-    f = sim.force_front_n[after]
+    f = sim["f_front_n"][after]
     assert np.count_nonzero(np.diff(np.sign(f[np.abs(f) > 1e-3]))) <= 2
     assert np.max(np.abs(f)) < 20.0
 
@@ -56,11 +57,11 @@ def test_braking_slip_is_negative_and_small():
     pc = _case(PARAMS, "A")
     sim = simulate(PARAMS, pc.trajectory, pc.k)
     mid = (sim.time_s > 0.5) & (sim.time_s < pc.trajectory.t1_s - 0.5)
-    assert np.all(sim.slip_front[mid] < 0) and np.all(sim.slip_front[mid] > -0.02)
+    assert np.all(sim["slip_front"][mid] < 0) and np.all(sim["slip_front"][mid] > -0.02)
 
 
 def test_deterministic_and_batch_equals_single():
-    runs = [(PARAMS, pc.trajectory, pc.k) for pc in PARAMS._plan]
+    runs = [(PARAMS, pc.trajectory, pc.k) for pc in plan_cases(PARAMS)]
     single = np.array([simulate(*run).states[-1] for run in runs])
     again = np.array([simulate(*run).states[-1] for run in runs])
     batch = simulate_final_states(runs)
@@ -100,7 +101,7 @@ def test_fast_path_matches_tight_reference(params):
     # energy), not with the net W = KE0 - losses: where the losses eat nearly all of it
     # (a 5 km/h stop), 0.05 % of |W| is asked of a near-cancellation, so the bound there
     # is 0.05 % of the kinetic energy instead.
-    for pc in params._plan:
+    for pc in plan_cases(params):
         fast = simulate(params, pc.trajectory, pc.k)
         ref = simulate_reference(params, pc.trajectory, pc.k)
         ke0 = ref.kinetic_energy_j()[0]

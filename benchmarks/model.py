@@ -1,4 +1,4 @@
-"""Benchmark of the closed-loop simulation: ``python -m recs_model.bench``.
+"""Benchmark of the closed-loop simulation: ``python benchmarks/model.py``.
 
 Prints, in one run on this machine: the median time of ``compare_cases(Parameters())``
 (parameters to table, compiled path, warm), the same with the Radau reference, their
@@ -90,7 +90,7 @@ def accuracy(verbose: bool = True):
 
 def sweep_runs(n: int, seed: int = 0):
     """``n`` random (params, trajectory, k) runs: V0 10-60 km/h, X around 1.3 m/s², k."""
-    from recs_model import Parameters
+    from recs_model import Parameters, plan_cases
 
     rng = np.random.default_rng(seed)
     base = Parameters()
@@ -104,13 +104,14 @@ def sweep_runs(n: int, seed: int = 0):
                                    "scenario.k_baseline": rng.uniform(0, 1)})
         except ValueError:
             continue
-        runs.extend((params, pc.trajectory, pc.k) for pc in params._plan)
+        runs.extend((params, pc.trajectory, pc.k) for pc in plan_cases(params)
+                    if pc.feasible)
     return runs[:n]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its figures."""
-    parser = argparse.ArgumentParser(prog="python -m recs_model.bench")
+    parser = argparse.ArgumentParser(prog="python benchmarks/model.py")
     parser.add_argument("--repeat", type=int, default=50)
     parser.add_argument("--ref-repeat", type=int, default=3)
     parser.add_argument("--sweep", type=int, default=1000)

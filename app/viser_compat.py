@@ -1,7 +1,16 @@
-"""Guards against malformed input that viser itself would choke on.
+"""Every use of a viser private name, in one place.
 
-Two places in viser 1.1 raise on what a hostile or broken client sends, before any
-callback of ours runs:
+The dashboard otherwise uses only viser's public API. Three things need more, and each
+is fenced here, with :data:`PRIVATE_NAMES` listing what it touches so that
+:func:`missing_private_names` (run by the test suite) fails CI, not users, when a viser
+upgrade moves one:
+
+1. **Running a script in the page** (:func:`run_script`): viser 1.1 has no public call;
+   the plots' playback cursor is moved by a tiny script sent in the message viser
+   itself uses to ship plotly.js (``RunJavascriptMessage``).
+2. **Widget updates viser cannot cast** and 3. **frames that are not msgpack**
+   (:func:`install`). Two places in viser 1.1 raise on what a hostile or broken client
+   sends, before any callback of ours runs:
 
 - a ``GuiUpdateMessage`` whose value cannot be cast to the widget's type (a string or
   a list for a slider) raises inside viser's handler task: the user sees nothing and
@@ -12,8 +21,8 @@ callback of ours runs:
 :func:`install` wraps both: the first is turned into a callback (so the session can show
 "V0 [km/h]: expected a number, got 'fast'" and keep its results), the second closes just
 that connection with status 1003 and one warning line. The wrappers call viser's own
-code for every well-formed message, so nothing else changes. Pinned to viser 1.1.x
-(pyproject), whose private names they touch.
+code for every well-formed message, so nothing else changes. :func:`install` must run
+before the ``ViserServer`` is built. Pinned to viser 1.1.x (pyproject).
 """
 
 from __future__ import annotations
@@ -28,6 +37,58 @@ RejectCallback = Callable[[int, str, dict[str, Any], Exception], None]
 
 _on_reject: RejectCallback | None = None
 _installed = False
+
+PRIVATE_NAMES = (
+    ("viser._messages", "RunJavascriptMessage"),
+    ("viser._gui_api", "GuiApi._handle_gui_updates"),
+    ("viser._gui_api", "GuiApi._gui_input_handle_from_uuid"),
+    ("viser._gui_api", "GuiApi._websock_interface"),
+    ("viser.infra._infra", "_message_consumer"),
+)
+"""(module, attribute path) of every private viser name used here."""
+
+
+def missing_private_names() -> list[str]:
+    """The entries of :data:`PRIVATE_NAMES` the installed viser lacks (empty: all there).
+
+    Instance attributes set in ``__init__`` are looked up in the class's source, as
+    they do not exist on the class itself.
+    """
+    import importlib
+    import inspect
+    import re
+
+    missing = []
+    for module_name, path in PRIVATE_NAMES:
+        try:
+            obj = importlib.import_module(module_name)
+        except ImportError:
+            missing.append(f"{module_name} (module)")
+            continue
+        for part in path.split("."):
+            if hasattr(obj, part):
+                obj = getattr(obj, part)
+            elif inspect.isclass(obj) and re.search(rf"self\.{part}\s*[:=]",
+                                                    inspect.getsource(obj)):
+                break  # an instance attribute that the class's __init__ sets
+            else:
+                missing.append(f"{module_name}.{path}")
+                break
+    return missing
+
+
+def run_script(gui, source: str) -> bool:
+    """Run JavaScript ``source`` in the page of ``gui``'s client; False if viser cannot.
+
+    Uses viser's ``RunJavascriptMessage`` through the GUI's websocket interface.
+    """
+    try:
+        from viser._messages import RunJavascriptMessage
+
+        gui._websock_interface.queue_message(RunJavascriptMessage(source=source))
+    except (ImportError, AttributeError):  # pragma: no cover - other viser versions
+        return False
+    return True
 
 
 def _label_of(gui_api, uuid: str) -> str:

@@ -1,0 +1,60 @@
+"""The ``recs`` console script: the model's commands plus the dashboard's.
+
+:mod:`recs_model.cli` builds the parser of ``cases``, ``export`` and ``calibrate``; this
+module adds ``serve`` (run the dashboard) and ``health`` (the Docker HEALTHCHECK), so
+that the model package never imports the app.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from recs_model.cli import UsageError, build_parser, run
+
+
+def cmd_serve(args) -> int:
+    """Run the dashboard until SIGINT or SIGTERM (:func:`app.server.serve`)."""
+    from .server import serve
+
+    return serve(host=args.host, port=args.port)
+
+
+def cmd_health(args) -> int:
+    """Exit 0 if a dashboard answers on the port (the Docker HEALTHCHECK)."""
+    import urllib.error
+    import urllib.request
+
+    url = f"http://{args.host}:{args.port}/"
+    try:
+        with urllib.request.urlopen(url, timeout=args.timeout) as response:
+            body = response.read(4096).decode("utf-8", "replace")
+            ok = response.status == 200 and "<html" in body.lower()
+    except (urllib.error.URLError, OSError) as err:
+        raise UsageError(f"health: {url} does not answer ({err})") from None
+    if not ok:
+        raise UsageError(f"health: {url} answered, but not with the dashboard page")
+    print(f"ok {url}")
+    return 0
+
+
+def add_app_commands(sub) -> None:
+    """Add ``serve`` and ``health`` to the subparsers ``sub``."""
+    p = sub.add_parser("serve", help="run the dashboard")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+    p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("health", help="check that a dashboard answers (exit 0) or not (2)")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--timeout", type=float, default=4.0, help="seconds")
+    p.set_defaults(func=cmd_health)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``recs`` console script."""
+    return run(build_parser("recs", extra=add_app_commands), argv)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,339 @@
+"""What the model puts out, described once: the cases, the time series, the summary columns.
+
+Every consumer iterates these tuples instead of spelling names out again: the
+simulation resolves signals by name, the CSV writers take their headers from them, the
+CLI and the dashboard build their tables from the columns, the figures colour and
+label the cases from :data:`CASES`. A new case, signal or column is one entry here.
+
+The module holds descriptions only (names, units, labels, where a value comes from);
+it imports no other module of the package, so every layer above may use it. The
+consumers read the tuples at call time (``catalogue.SIGNALS``, not a copy taken at
+import), so a test or an extension can add an entry and see it everywhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+# --------------------------------------------------------------------------------------
+# cases
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """One case of the comparison (Table III): how its k and its trajectory are chosen.
+
+    Attributes
+    ----------
+    name : str
+        Short name, ``"A"`` … ``"F"``.
+    k_rule : {"baseline", "optimal"}
+        ``baseline``: k = ``scenario.k_baseline``; ``optimal``: kopt of eq. (19).
+    trajectory : {1, 2, 3}
+        Constant deceleration (6–7), optimal for given t1 and X (21), optimal for given
+        t1 (24).
+    role : str
+        What the paper calls it ("conventional", "proposed 1", …), or ``""``.
+    color : str
+        sRGB hex colour of the case in every plot, table and 3D lane.
+    paper_t1_s, paper_sim_energy_kws : float
+        Table III braking time [s] and Table IV simulated energy [kWs].
+    paper_exp_energy_kws : (float, float)
+        Table V experimental energy [kWs]: mean and standard deviation of 7 runs.
+    """
+
+    name: str
+    k_rule: Literal["baseline", "optimal"]
+    trajectory: Literal[1, 2, 3]
+    role: str
+    color: str
+    paper_t1_s: float
+    paper_sim_energy_kws: float
+    paper_exp_energy_kws: tuple[float, float]
+
+    @property
+    def label(self) -> str:
+        """E.g. ``"E (kopt, traj. 2, proposed 1)"``."""
+        k = "k base" if self.k_rule == "baseline" else "kopt"
+        role = f", {self.role}" if self.role else ""
+        return f"{self.name} ({k}, traj. {self.trajectory}{role})"
+
+
+TRAJECTORY_NAMES = {1: "constant deceleration", 2: "optimal, given t1 and X",
+                    3: "optimal, given t1"}
+"""The paper's three deceleration trajectories by number."""
+
+CASES: tuple[CaseSpec, ...] = (
+    CaseSpec("A", "baseline", 1, "conventional", "#636efa", 6.57, 18.99, (17.94, 0.14)),
+    CaseSpec("B", "baseline", 2, "", "#00cc96", 6.57, 19.01, (17.96, 0.08)),
+    CaseSpec("C", "baseline", 3, "", "#ab63fa", 7.87, 19.96, (18.73, 0.14)),
+    CaseSpec("D", "optimal", 1, "", "#ef553b", 6.57, 21.18, (19.95, 0.24)),
+    CaseSpec("E", "optimal", 2, "proposed 1", "#ffa15a", 6.57, 21.20, (19.97, 0.19)),
+    CaseSpec("F", "optimal", 3, "proposed 2", "#19d3f3", 10.0, 22.08, (20.80, 0.25)),
+)
+"""The six cases of the paper (Tables III–V), V0 = 30 km/h, X = 27.38 m."""
+
+BASELINE_CASE = "A"
+"""The case every gain is measured against."""
+
+
+def case_names() -> tuple[str, ...]:
+    """Names of the cases in :data:`CASES`, in order."""
+    return tuple(spec.name for spec in CASES)
+
+
+def case_spec(name: str) -> CaseSpec:
+    """The entry of :data:`CASES` called ``name``.
+
+    Raises
+    ------
+    KeyError
+        Naming the known cases.
+    """
+    for spec in CASES:
+        if spec.name == name:
+            return spec
+    raise KeyError(f"case {name!r}: no such case; known: {', '.join(case_names())}")
+
+
+# --------------------------------------------------------------------------------------
+# time series
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One recorded time series of a closed-loop run, in SI units.
+
+    Exactly one of ``state``, ``output`` and ``derive`` says where the values come
+    from: a state of the compiled kernel (by its name in ``_kernel.STATE_NAMES``), one
+    of its algebraic outputs (``_kernel.OUTPUT_NAMES``), or a function of the other
+    signals (``derive(get)``, ``get(name)`` giving a signal's array). ``time_s`` has
+    none of them: it is the time axis itself.
+
+    Attributes
+    ----------
+    name : str
+        The signal's key (``sim["v_mps"]``) and its CSV header; the unit is in the name.
+    unit, label, description : str
+        SI unit, short label with the symbol, and a sentence.
+    """
+
+    name: str
+    unit: str
+    label: str
+    description: str
+    state: str | None = None
+    output: str | None = None
+    derive: Callable[[Callable[[str], Any]], Any] | None = None
+
+    def __post_init__(self) -> None:
+        sources = sum(x is not None for x in (self.state, self.output, self.derive))
+        if sources > 1 or (sources == 0 and self.name != "time_s"):
+            raise ValueError(f"signal {self.name}: give exactly one of state, output, derive")
+
+
+SIGNALS: tuple[Signal, ...] = (
+    Signal("time_s", "s", "t", "Sample time (every integrator step)"),
+    Signal("v_ref_mps", "m/s", "V*", "Reference speed", output="v_ref"),
+    Signal("a_ref_mps2", "m/s²", "a*", "Reference acceleration", output="a_ref"),
+    Signal("v_mps", "m/s", "V", "Vehicle speed", state="v"),
+    Signal("position_m", "m", "x", "Distance travelled", state="position"),
+    Signal("omega_front_rad_s", "rad/s", "ωf", "Front wheel speed", state="omega_front"),
+    Signal("omega_rear_rad_s", "rad/s", "ωr", "Rear wheel speed", state="omega_rear"),
+    Signal("slip_front", "–", "λf", "Front slip ratio (rω − V)/V (regularised at "
+           "standstill)", output="slip_front"),
+    Signal("slip_rear", "–", "λr", "Rear slip ratio", output="slip_rear"),
+    Signal("f_front_n", "N", "Ff", "Tire force of one front wheel (negative braking)",
+           output="force_front"),
+    Signal("f_rear_n", "N", "Fr", "Tire force of one rear wheel", output="force_rear"),
+    Signal("t_front_nm", "N m", "Tf", "Torque of one front motor", output="torque_front"),
+    Signal("t_rear_nm", "N m", "Tr", "Torque of one rear motor", output="torque_rear"),
+    Signal("p_front_w", "W", "Pin,f", "Input power of the two front inverters (negative "
+           "regenerating)", output="power_front"),
+    Signal("p_rear_w", "W", "Pin,r", "Input power of the two rear inverters",
+           output="power_rear"),
+    Signal("p_in_w", "W", "Pin", "Total inverter input power (negative regenerating)",
+           derive=lambda get: get("p_front_w") + get("p_rear_w")),
+    Signal("energy_j", "J", "W", "Cumulative regenerated energy −∫Pin dt (eq. 15)",
+           state="energy_regenerated"),
+    Signal("copper_loss_j", "J", "Ecu", "Cumulative copper loss of the four motors",
+           state="copper_loss"),
+    Signal("slip_loss_j", "J", "Eslip", "Cumulative tire slip loss", state="slip_loss"),
+    Signal("resistance_loss_j", "J", "Eres", "Cumulative driving-resistance loss",
+           state="resistance_loss"),
+)
+"""Every recorded time series, in CSV column order (forces and torques per wheel,
+powers summed over the axle)."""
+
+
+def signal_names() -> tuple[str, ...]:
+    """Names of the signals in :data:`SIGNALS`, in order."""
+    return tuple(sig.name for sig in SIGNALS)
+
+
+def signal(name: str) -> Signal:
+    """The entry of :data:`SIGNALS` called ``name``.
+
+    Raises
+    ------
+    KeyError
+        Naming the unknown signal and the known ones.
+    """
+    for sig in SIGNALS:
+        if sig.name == name:
+            return sig
+    raise KeyError(f"signal {name!r}: no such signal; known: {', '.join(signal_names())}")
+
+
+# --------------------------------------------------------------------------------------
+# summary columns
+
+VIEWS = frozenset({"cli", "app"})
+
+
+@dataclass(frozen=True)
+class Column:
+    """One summary value per case: a JSON key, a CSV column and a table column.
+
+    Attributes
+    ----------
+    name : str
+        JSON key and CSV header; the unit is in the name.
+    unit : str
+        Unit of the value ("" for text, "–" for a ratio).
+    label : str
+        Table header without the unit.
+    value : callable
+        ``value(case, table)`` for a :class:`~recs_model.cases.CaseResult` of a
+        :class:`~recs_model.cases.CaseTable`; None where the case has no such value (an
+        infeasible case has no energy).
+    display : str
+        Format spec in tables (the CSV writes every number with 10 significant digits).
+    views : frozenset of {"cli", "app"}
+        Tables that show the column; JSON and CSV have every column.
+    csv : bool
+        False for values that are not one cell (lists).
+    paper : bool
+        A value from the paper's tables: only for the paper's own set-up
+        (:meth:`CaseTable.is_paper_setup`).
+    """
+
+    name: str
+    unit: str
+    label: str
+    value: Callable[[Any, Any], Any]
+    display: str = ".2f"
+    views: frozenset[str] = field(default_factory=frozenset)
+    csv: bool = True
+    paper: bool = False
+
+    @property
+    def header(self) -> str:
+        """Table header with the unit, e.g. ``"W sim [kWs]"``."""
+        return f"{self.label} [{self.unit}]" if self.unit and self.unit != "–" else self.label
+
+    def format(self, value: Any) -> str:
+        """``value`` for a table: formatted number, text as is, ``–`` for None."""
+        if value is None:
+            return "–"
+        if isinstance(value, bool):
+            return "yes" if value else "no"
+        if isinstance(value, str):
+            return value
+        if isinstance(value, (list, tuple)):
+            return str(len(value)) if value else "–"
+        return format(value, self.display)
+
+
+def _kws(joules: float | None) -> float | None:
+    return None if joules is None else joules / 1000.0
+
+
+def _sim(attr: str) -> Callable[[Any, Any], Any]:
+    return lambda case, _t: None if case.sim is None else getattr(case.sim, attr)
+
+
+def _sim_kws(attr: str) -> Callable[[Any, Any], Any]:
+    return lambda case, _t: None if case.sim is None else _kws(getattr(case.sim, attr))
+
+
+def _traj(fn: Callable[[Any], Any]) -> Callable[[Any, Any], Any]:
+    return lambda case, _t: None if case.trajectory is None else fn(case.trajectory)
+
+
+_CLI_APP = frozenset({"cli", "app"})
+
+COLUMNS: tuple[Column, ...] = (
+    Column("case", "", "case", lambda c, _t: c.name, views=_CLI_APP),
+    Column("k", "–", "k", lambda c, _t: c.k, display=".3f", views=_CLI_APP),
+    Column("trajectory", "", "traj", lambda c, _t: c.spec.trajectory, display="d",
+           views=_CLI_APP),
+    Column("feasible", "", "feasible", lambda c, _t: c.feasible),
+    Column("reason", "", "reason", lambda c, _t: c.reason),
+    Column("t1_s", "s", "t1", _traj(lambda tr: tr.t1_s), views=_CLI_APP),
+    Column("distance_m", "m", "X ref", _traj(lambda tr: tr.distance()), views=frozenset({"app"})),
+    Column("energy_kws", "kWs", "W ref", lambda c, _t: _kws(c.energy_j), views=_CLI_APP),
+    Column("sim_energy_kws", "kWs", "W sim", _sim_kws("energy_j"), views=_CLI_APP),
+    Column("sim_distance_m", "m", "X sim", _sim("distance_m"), views=_CLI_APP),
+    Column("gain_percent", "%", "gain", lambda c, _t: c.gain_percent, display="+.2f",
+           views=_CLI_APP),
+    Column("gain_kws", "kWs", "gain", lambda c, _t: c.gain_kws, display="+.2f"),
+    Column("copper_loss_kws", "kWs", "copper", _sim_kws("copper_loss_j")),
+    Column("slip_loss_kws", "kWs", "slip", _sim_kws("slip_loss_j")),
+    Column("resistance_loss_kws", "kWs", "resistance", _sim_kws("resistance_loss_j")),
+    Column("max_deceleration_mps2", "m/s²", "max decel.",
+           _traj(lambda tr: tr.max_deceleration())),
+    Column("paper_t1_s", "s", "paper t1", lambda c, _t: c.spec.paper_t1_s,
+           views=frozenset({"cli"}), paper=True),
+    Column("paper_sim_energy_kws", "kWs", "paper W", lambda c, _t: c.spec.paper_sim_energy_kws,
+           views=frozenset({"cli"}), paper=True),
+    Column("warnings", "", "warn.", lambda c, _t: list(c.warnings), views=frozenset({"app"}),
+           csv=False),
+)
+"""Every summary value of a case, in JSON and CSV order (energies in kWs, the paper's
+unit)."""
+
+
+def column(name: str) -> Column:
+    """The entry of :data:`COLUMNS` called ``name`` (KeyError naming the known ones)."""
+    for col in COLUMNS:
+        if col.name == name:
+            return col
+    raise KeyError(f"column {name!r}: no such column; known: "
+                   f"{', '.join(c.name for c in COLUMNS)}")
+
+
+def columns_for(view: str | None = None, *, paper: bool = True,
+                csv: bool = False) -> tuple[Column, ...]:
+    """The columns of one consumer, in catalogue order.
+
+    Parameters
+    ----------
+    view : {"cli", "app"}, optional
+        Only the columns shown in that table; None: every column (JSON, CSV).
+    paper : bool
+        Include the paper's reference columns.
+    csv : bool
+        Only the columns that fit one CSV cell.
+    """
+    if view is not None and view not in VIEWS:
+        raise ValueError(f"view: must be one of {sorted(VIEWS)}, not {view!r}")
+    return tuple(col for col in COLUMNS
+                 if (view is None or view in col.views) and (paper or not col.paper)
+                 and (not csv or col.csv))
+
+
+def row(case: Any, table: Any, columns: Iterable[Column]) -> dict[str, Any]:
+    """``{column name: value}`` of one case for ``columns``."""
+    return {col.name: col.value(case, table) for col in columns}
+
+
+def lookup(entries: Mapping[str, Any], name: str, what: str) -> Any:
+    """``entries[name]``, or a KeyError that names ``what`` and the known names."""
+    try:
+        return entries[name]
+    except KeyError:
+        raise KeyError(f"{what} {name!r}: no such {what}; known: "
+                       f"{', '.join(entries)}") from None
