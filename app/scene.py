@@ -58,7 +58,9 @@ def _srgb_to_linear(channel: float) -> float:
 def tint_glb(glb: bytes, material: str, color: str) -> bytes:
     """Copy of a GLB whose material ``material`` has base colour ``color`` (sRGB hex).
 
-    Only the JSON chunk changes; the binary chunk is kept byte for byte.
+    Only the JSON chunk changes; the binary chunk is kept byte for byte. (A trimesh load
+    and export would rewrite the whole file: colours rounded to 8 bits, node order and
+    extras changed, normals dropped or added, and trimesh imported by the server.)
 
     Raises
     ------
