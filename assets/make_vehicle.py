@@ -78,10 +78,7 @@ def vehicle_parameters():
     recs_model.params.Vehicle
         ``Parameters().vehicle``.
     """
-    root = str(Path(__file__).resolve().parents[1])
-    if root not in sys.path:  # run as a file: import the model next to this script
-        sys.path.insert(0, root)
-    from recs_model import Parameters
+    from recs_model import Parameters  # the installed package (pip install -e .)
 
     return Parameters().vehicle
 
