@@ -1,4 +1,8 @@
-"""A minimal headless viser client over the websocket, for soak and abuse tests.
+"""A minimal headless viser client over the websocket, for tests and the soak benchmark.
+
+Like :mod:`app.viser_compat` on the server side, it depends on viser's wire format (a
+private detail): both live in the app so that a viser upgrade that changes either
+breaks the suite's tests of them, not users.
 
 It speaks the wire format of the installed viser (server → client: two little-endian
 uint64 sizes, a zstd-compressed msgpack ``{"messages": [...]}`` and raw binary buffers;
@@ -50,6 +54,8 @@ class ViserClient:
         self.components: dict[str, Component] = {}
         self.bytes_received = 0
         self.frames_received = 0
+        self.messages: list[dict] = []
+        """Every message received, in order."""
         self.closed_reason: str | None = None
         self._changed = asyncio.Event()
         self._ws = None
@@ -87,6 +93,7 @@ class ViserClient:
             self._changed.set()
 
     def _apply(self, msg: dict) -> None:
+        self.messages.append(msg)
         kind = msg.get("type", "")
         now = time.monotonic()
         if kind == "GuiRemoveMessage":

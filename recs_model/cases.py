@@ -11,6 +11,7 @@ for the whole table. :func:`compare_cases` simulates the feasible ones and retur
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -81,6 +82,21 @@ def case_k(params: Parameters, spec: CaseSpec) -> float:
     return params.scenario.k_baseline if spec.k_rule == "baseline" else params.k_opt
 
 
+ALPHA_T1_MIN = 1e-3
+"""Smallest α t1 for which the exponential form of trajectories 2 and 3 is computed: below
+it the three basis functions e^{α(t−t1)}, e^{−αt}, 1 coincide to within (α t1)², and
+their coefficients cancel catastrophically (the optimum tends to a parabola there)."""
+
+
+def _check_conditioning(spec: CaseSpec, coeffs: PinCoefficients, t1_s: float) -> None:
+    alpha_t1 = (coeffs.a2 / coeffs.a20) ** 0.5 * t1_s
+    if alpha_t1 < ALPHA_T1_MIN:
+        raise InfeasibleTrajectoryError(
+            f"resistance.viscous_n_s_per_m: the speed-proportional resistance b is too small "
+            f"against the copper-loss weight for trajectory {spec.trajectory}'s closed form "
+            f"(α t1 = {alpha_t1:.1e} < {ALPHA_T1_MIN:g}); raise b or the braking time")
+
+
 def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> Trajectory:
     """The case's reference trajectory; InfeasibleTrajectoryError naming the parameter."""
     sc = params.scenario
@@ -88,9 +104,14 @@ def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> T
     traj1 = constant_deceleration(v0, x)
     if spec.trajectory == 1:
         return traj1
+    if coeffs.a2 <= 0.0:  # a20 > 0 always (R > 0); a2 = b + 2 b² Σ c q² vanishes with b
+        raise InfeasibleTrajectoryError(
+            f"resistance.viscous_n_s_per_m: trajectory {spec.trajectory} needs a "
+            "speed-proportional resistance b > 0 (a2 > 0 in eq. 14)")
     if spec.trajectory == 2:
         fixed = sc.t1_trajectory2_s is not None
         t1 = sc.t1_trajectory2_s if fixed else traj1.t1_s
+        _check_conditioning(spec, coeffs, t1)
         traj = optimal_fixed_distance(coeffs, v0, x, t1)
         if reverses_before_stop(traj):
             field = "scenario.t1_trajectory2_s" if fixed else "scenario.distance_m"
@@ -107,6 +128,7 @@ def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> T
                 "scenario.t1_trajectory3_s") from None
     else:
         t1 = sc.t1_trajectory3_s
+    _check_conditioning(spec, coeffs, t1)
     traj = optimal_free_distance(coeffs, v0, t1)
     if reverses_before_stop(traj):
         raise InfeasibleTrajectoryError(
@@ -118,8 +140,9 @@ def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> T
 def plan_case(params: Parameters, spec: CaseSpec) -> PlannedCase:
     """One case's k and reference, checked for feasibility (never raises for that)."""
     k = case_k(params, spec)
+    coeffs = pin_coefficients(params, k)
     try:
-        traj = _reference(params, spec, pin_coefficients(params, k))
+        traj = _reference(params, spec, coeffs)
     except InfeasibleTrajectoryError as err:
         return PlannedCase(spec=spec, k=k, trajectory=None, reason=str(err))
     limit, axle = _tire_limit_mps2(params, k)
@@ -287,6 +310,26 @@ def _motor_warnings(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     return tuple(found)
 
 
+STOP_RTOL = 0.01
+"""A simulated case must stop within 1 % of its reference distance, at under 1 % of V0."""
+
+
+def tracking_failure(pc: PlannedCase, sim: SimResult) -> str:
+    """Why the closed loop did not carry out the case (empty if it did).
+
+    The plan checks the reference against the tires' peak force; the closed loop can still
+    fail to follow it (a controller too slow or too fast for the car, tires too soft),
+    and then its energy belongs to another manoeuvre.
+    """
+    x_ref, v0 = pc.trajectory.distance(), pc.trajectory.v0_mps
+    x_end, v_end = sim.distance_m, float(sim["v_mps"][-1])
+    if abs(x_end - x_ref) <= STOP_RTOL * x_ref and abs(v_end) <= STOP_RTOL * v0:
+        return ""
+    return (f"controller.pole_rad_s: the closed loop did not follow case {pc.name}'s "
+            f"reference (it ended at {x_end:.4g} m and {v_end:.3g} m/s instead of "
+            f"{x_ref:.2f} m at rest); the speed controller or the tires cannot hold this car")
+
+
 def compare_cases(params: Parameters | None = None, reference: bool = False) -> CaseTable:
     """Simulate every feasible case and tabulate their energies (Tables III–IV).
 
@@ -315,6 +358,12 @@ def compare_cases(params: Parameters | None = None, reference: bool = False) -> 
     runs = [(params, pc.trajectory, pc.k) for pc in todo]
     sims = [simulate_reference(*run) for run in runs] if reference else simulate_many(runs)
     sim_of = {pc.name: sim for pc, sim in zip(todo, sims, strict=True)}
+    for pc in todo:
+        reason = tracking_failure(pc, sim_of[pc.name])
+        if reason:  # it did not do what the case is: no result, but the reason
+            del sim_of[pc.name]
+            planned = tuple(dataclasses.replace(p, reason=reason) if p is pc else p
+                            for p in planned)
     base = sim_of.get(catalogue.BASELINE_CASE)
     cases = []
     for pc in planned:

@@ -190,7 +190,9 @@ class Tire(_Frozen):
     (an assumption). ``s`` is the slip ratio, ``N`` the static wheel load.
     """
 
-    b_stiffness: float = Field(10.0, ge=1.0, le=30.0, title="Magic Formula B",
+    # B below ~4 (softer than the ice preset) is no road tire: the peak force would lie
+    # beyond a slip of 1, and the closed loop could not hold the car at standstill
+    b_stiffness: float = Field(10.0, ge=4.0, le=30.0, title="Magic Formula B",
                                description="Stiffness factor", json_schema_extra=_unit("–", "B"))
     c_shape: float = Field(1.9, ge=1.0, le=2.5, title="Magic Formula C",
                            description="Shape factor", json_schema_extra=_unit("–", "C"))

@@ -100,6 +100,11 @@ class SimResult:
         The kernel's state vector (``_kernel.STATE_NAMES``) at each sample.
     outputs : ndarray, shape (n, N_ALG)
         The kernel's algebraic outputs (``_kernel.OUTPUT_NAMES``) at each sample.
+    refinements : int
+        Times the run was integrated again with finer steps because its energy balance
+        did not close (0 in the paper's range; see :data:`BALANCE_RTOL`).
+    balance_residual : float
+        Energy-balance residual of the run, relative to the energy that flows.
     """
 
     k: float
@@ -109,6 +114,13 @@ class SimResult:
     outputs: np.ndarray
     wheel_inertia_kgm2: tuple[float, float] = field(default=(0.0, 0.0))
     mass_kg: float = 0.0
+    refinements: int = 0
+    balance_residual: float = math.nan
+
+    @property
+    def steps(self) -> int:
+        """Integrator steps taken (recorded samples less the final one)."""
+        return len(self.time_s) - 1
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -167,12 +179,13 @@ class SimResult:
                 + jf * self["omega_front_rad_s"]**2 + jr * self["omega_rear_rad_s"]**2)
 
 
-def _result(params, traj, k, t, y, alg) -> SimResult:
+def _result(params, traj, k, t, y, alg, refinements=0, residual=math.nan) -> SimResult:
     veh = params.vehicle
     return SimResult(k=k, trajectory=traj, time_s=t, states=y, outputs=alg,
                      wheel_inertia_kgm2=(veh.wheel_inertia_front_kgm2,
                                          veh.wheel_inertia_rear_kgm2),
-                     mass_kg=veh.mass_kg)
+                     mass_kg=veh.mass_kg, refinements=refinements,
+                     balance_residual=residual)
 
 
 def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
@@ -243,11 +256,78 @@ def _run(packed, record: bool):
     return offsets, t, y.reshape(total, kern.N_STATES), alg.reshape(total, kern.N_ALG), final
 
 
+BALANCE_RTOL = 1e-3
+"""Largest energy-balance residual of a run, relative to the energy that flows,
+before the run is integrated again with finer steps (see :func:`_run_checked`)."""
+REFINE_FACTOR = 4
+MAX_REFINEMENTS = 2
+
+
+def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.ndarray:
+    """Energy-balance residual of runs, relative to the energy that flows [–].
+
+    (KE0 − KE_end) − (W + copper + slip + resistance losses): zero for the exact solution
+    of the model, so it measures the integration error of each run (a posteriori). The
+    scale is the larger of KE0 and |W| + losses (the motors can pump in more than KE0).
+    """
+    def kinetic(y):
+        return (0.5 * p[:, kern.P_M] * y[:, kern.S_V] ** 2
+                + p[:, kern.P_JF] * y[:, kern.S_WF] ** 2 + p[:, kern.P_JR] * y[:, kern.S_WR] ** 2)
+
+    ke0 = kinetic(y0)
+    budget = (final[:, kern.S_EREG] + final[:, kern.S_ECU] + final[:, kern.S_ESLIP]
+              + final[:, kern.S_ERES])
+    flow = (np.abs(final[:, kern.S_EREG]) + final[:, kern.S_ECU] + final[:, kern.S_ESLIP]
+            + final[:, kern.S_ERES])
+    return (ke0 - kinetic(final) - budget) / np.maximum(np.maximum(ke0, flow), 1e-12)
+
+
+def _subset(packed, idx, factor: int):
+    p, tr, y0, n1, n2, hold = packed
+    return p[idx], tr[idx], y0[idx], n1[idx] * factor, n2[idx] * factor, hold[idx]
+
+
+def _run_checked(packed, record: bool):
+    """:func:`_run`, then every run whose energy balance does not close to
+    :data:`BALANCE_RTOL` again with :data:`REFINE_FACTOR` times more steps (twice at most).
+
+    The fixed steps suit the paper's range; at extreme settings (a light car on heavy
+    wheels whose slip still chatters at standstill) they do not, and the balance shows it.
+
+    Returns
+    -------
+    final : ndarray (n_runs, N_STATES)
+    series : list of (t, y, alg) per run (empty lists unless ``record``)
+    refinements, residual : ndarray (n_runs,)
+        Refinement rounds taken, and the balance residual of the run kept.
+    """
+    offsets, t, y, alg, final = _run(packed, record)
+    n_runs = len(final)
+    series = ([(t[a:b], y[a:b], alg[a:b]) for a, b in itertools.pairwise(offsets)]
+              if record else [])
+    refinements = np.zeros(n_runs, dtype=np.int64)
+    residual = balance_residual(packed[0], packed[2], final)
+    for round_ in range(1, MAX_REFINEMENTS + 1):
+        bad = np.flatnonzero(np.abs(residual) > BALANCE_RTOL)
+        if bad.size == 0:
+            break
+        sub = _subset(packed, bad, REFINE_FACTOR ** round_)
+        offsets, t, y, alg, sub_final = _run(sub, record)
+        sub_residual = balance_residual(sub[0], sub[2], sub_final)
+        for j, i in enumerate(bad):
+            final[i], residual[i], refinements[i] = sub_final[j], sub_residual[j], round_
+            if record:
+                a, b = offsets[j], offsets[j + 1]
+                series[i] = (t[a:b], y[a:b], alg[a:b])
+    return final, series, refinements, residual
+
+
 def simulate_many(runs: list[tuple[Parameters, Trajectory, float]]) -> list[SimResult]:
     """Simulate several runs ``(params, trajectory, k)`` in parallel, fully recorded."""
-    offsets, t, y, alg, _ = _run(_pack(runs), record=True)
-    return [_result(params, traj, k, t[a:b], y[a:b], alg[a:b])
-            for (params, traj, k), a, b in zip(runs, offsets[:-1], offsets[1:], strict=True)]
+    _, series, refinements, residual = _run_checked(_pack(runs), record=True)
+    return [_result(params, traj, k, t, y, alg, int(ref), float(res))
+            for (params, traj, k), (t, y, alg), ref, res
+            in zip(runs, series, refinements, residual, strict=True)]
 
 
 def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> np.ndarray:
@@ -257,7 +337,7 @@ def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> n
     regenerated energy [J] and ``_kernel.S_X`` the distance [m]. Nothing but the end
     state is kept, which makes this the entry point for parameter sweeps.
     """
-    return _run(_pack(runs), record=False)[4]
+    return _run_checked(_pack(runs), record=False)[0]
 
 
 def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: float = 1e-9,
