@@ -41,13 +41,24 @@ Transcription (trapezoidal, N intervals, h = t1/N): the state and the controls l
 the N + 1 nodes tᵢ = i h, the acceleration Aᵢ is the algebraic expression above at node i,
 the dynamics are the N defects Vᵢ₊₁ − Vᵢ − h (Aᵢ + Aᵢ₊₁)/2 = 0, the integrals of Pin and V
 are trapezoidal sums, and every path constraint is imposed at every node. The NLP has
-5 (N + 1) variables and 5 N + 4 (+1 for "E") constraints. It is scaled (V by V0, torques
+5 (N + 1) variables and 7 N + 6 (+1 for "E") constraints. It is scaled (V by V0, torques
 by Tmax, brake forces by ¼ D M g, the energy by ½ Meq V0²) and built once per (N,
 problem) with all vehicle and scenario quantities as NLP parameters, so a new parameter
 set costs only a solve (``load_transfer`` enters as the CG height, 0 when off). The
 variables' bounds (V0, Tmax, ωmax) are passed at solve time. The initial guess is the
 closed-form trajectory 2 or 3 at kopt, its torques clipped to the envelope, the rest on
-the friction brakes.
+the friction brakes. ``friction_brakes=False`` fixes Bf = Br = 0 through the bounds.
+
+What the optimum does. Without friction brakes and with no limit binding, the exact
+optimum is known in closed form (:func:`torque_split_coefficients`): the torques split as
+Tr = kopt (Tf + Tr) at every instant, so the tire-force share k(t) sits slightly below
+kopt (by the wheel-inertia term, about −0.018 at the default) and the energy exceeds case
+E's by only ~10 J (0.05 %). With friction brakes (the default) the optimum is different
+in kind: near the stop the closed form's motors draw battery power to brake (Pin > 0 as
+V → 0), so E* and F* regenerate more gently and end with a short friction stop at the
+grip limit, gaining about 4.6 % (E) and 2.6 % (F) over the paper's cases. A tiny penalty
+(:data:`FRICTION_REGULARISATION`) splits the friction force equally where only its sum
+matters.
 
 Discretisation error: the trapezoidal rule is second order, the energies and V(t) converge
 as O(h²) while the solution is smooth; where a bound switches on or off (friction at the
@@ -56,11 +67,12 @@ On the discrete solution the energy balance above holds up to the exact identity
 ½ Meq V0² + trapz(Meq V A) = (Meq h/4) Σ ΔVᵢ ΔAᵢ (from the defects), an O(h²) term
 reported as ``balance_defect_j``.
 
-Solver (chosen by measurement, ``benchmarks/optimum.py``): CasADi with IPOPT (MUMPS,
-exact Hessian). With N = 100 on this project's 2-core machine a warm solve of the default
-E* takes about 30 ms (some 15 iterations); scipy's SLSQP on the same NLP, with CasADi's
-exact sparse gradients and Jacobians, takes a few seconds (its QP is dense), and
-trust-constr is slower still. See the benchmark for the current ratio.
+Solver (chosen by measurement, ``benchmarks/optimum.py``, N = 100, 2 shared cores): CasADi
+with IPOPT (MUMPS, exact Hessian) solves the default E* warm in about 0.03 s (21
+iterations; cold, with the NLP build, 0.13 s). The same NLP with CasADi's exact sparse
+derivatives takes 0.6 s in scipy's trust-constr (exact Hessians, ~20–35× slower, and it
+stops 0.3 J short of IPOPT's optimum) and 35–60 s in SLSQP (dense QP, ~150 iterations,
+over 1000×), both from the same initial guess.
 """
 
 from __future__ import annotations
