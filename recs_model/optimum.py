@@ -86,7 +86,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .params import Parameters
-from .units import GRAVITY_MPS2, mps_to_kmh, rpm_to_rad_s
+from .units import GRAVITY_MPS2, KMH_PER_MPS, rpm_to_rad_s
 
 Problem = Literal["E", "F"]
 PROBLEMS = ("E", "F")
@@ -494,7 +494,7 @@ def _precheck(params: Parameters, problem: str, t1: float, t1_field: str) -> str
         if sc.distance_m > v_cap * t1:
             return (f"scenario.distance_m: X = {sc.distance_m:g} m in t1 = {t1:.3g} s needs "
                     f"a mean speed above the motors' maximum speed "
-                    f"({mps_to_kmh(v_cap):.0f} km/h)")
+                    f"({v_cap * KMH_PER_MPS:.0f} km/h)")
     return ""
 
 
@@ -711,42 +711,6 @@ def torque_split_coefficients(params: Parameters):
                            a0=0.5 * q * f0 * f0)
 
 
-def parameters_without_case_checks(changes: dict[str, Any],
-                                   base: Parameters | None = None) -> Parameters:
-    """Parameters with dotted-path ``changes``, each group validated, the case plan skipped.
-
-    :class:`~recs_model.params.Parameters` validation rejects a scenario that any of the
-    cases A–F (constant k) cannot drive, e.g. 100 km/h in 70 m, which needs more than the
-    front tires transmit at kopt. With k free the optimum may still exist; this builds such
-    a parameter set for :func:`solve_optimum` (``compare_cases`` cannot use it).
-
-    Examples
-    --------
-    >>> p = parameters_without_case_checks({"scenario.v0_kmh": 100, "scenario.distance_m": 70})
-    >>> p.scenario.distance_m
-    70.0
-    """
-    base = Parameters() if base is None else base
-    data = base.model_dump()
-    for path, value in changes.items():
-        node = data
-        *groups, name = path.split(".")
-        for group in groups:
-            if not isinstance(node.get(group), dict):
-                raise ValueError(f"{path}: no such parameter group {group!r}")
-            node = node[group]
-        if name not in node:
-            raise ValueError(f"{path}: no such parameter {name!r}")
-        node[name] = value
-    fields = Parameters.model_fields
-    groups = {name: fields[name].annotation for name in fields}
-    built = {}
-    for name, cls in groups.items():
-        cls = cls if isinstance(cls, type) else type(getattr(base, name))
-        built[name] = cls.model_validate(data[name])
-    return Parameters.model_construct(**built)
-
-
 __all__ = ["DEFAULT_INTERVALS", "OptimumResult", "build_nlp", "default_t1_s",
-           "parameters_without_case_checks", "shortest_stop", "solve_optimum",
+           "shortest_stop", "solve_optimum",
            "torque_split_coefficients"]

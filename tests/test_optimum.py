@@ -15,7 +15,6 @@ from recs_model import Parameters, compare_cases
 from recs_model.losses import pin_coefficients
 from recs_model.optimum import (
     build_nlp,
-    parameters_without_case_checks,
     shortest_stop,
     solve_optimum,
     torque_split_coefficients,
@@ -183,14 +182,14 @@ def constraint_violations(params, res, load_transfer=False):
 
 @pytest.fixture(scope="module")
 def binding():
-    params = parameters_without_case_checks(BINDING)
+    params = Parameters().updated(BINDING)
     return params, {prob: solve_optimum(params, prob) for prob in "EF"}
 
 
 def test_the_binding_scenario_is_one_the_cases_cannot_drive():
-    # the plan's constant-kopt check rejects it (front tires), hence the helper
-    with pytest.raises(ValueError, match="front tires"):
-        Parameters().updated(BINDING)
+    # with the whole force split at the constant kopt, the front tires cannot transmit it
+    table = compare_cases(Parameters().updated(BINDING))
+    assert "front tires" in table["D"].reason
 
 
 @pytest.mark.parametrize("problem", ["E", "F"])
@@ -229,7 +228,7 @@ def test_binding_energy_balance_closes(binding, problem):
 
 
 def test_infeasible_scenario_is_a_result_not_an_exception():
-    params = parameters_without_case_checks({"scenario.v0_kmh": 120, "scenario.distance_m": 20,
+    params = Parameters().updated({"scenario.v0_kmh": 120, "scenario.distance_m": 20,
                                              "tire.d_peak": 0.3})
     for problem in "EF":
         res = solve_optimum(params, problem)
@@ -248,12 +247,11 @@ def test_solver_reported_infeasibility_names_the_limit():
 
 
 def test_the_shortest_stop_is_sharp():
-    params = parameters_without_case_checks(BINDING)
+    params = Parameters().updated(BINDING)
     x_min, t_min = shortest_stop(params)
-    assert not solve_optimum(parameters_without_case_checks(
-        {"scenario.distance_m": 0.99 * x_min}, params), "E").feasible
-    assert solve_optimum(parameters_without_case_checks(
-        {"scenario.distance_m": 1.05 * x_min}, params), "E").success
+    assert not solve_optimum(params.updated({"scenario.distance_m": 0.99 * x_min}),
+                             "E").feasible
+    assert solve_optimum(params.updated({"scenario.distance_m": 1.05 * x_min}), "E").success
     late = solve_optimum(params, "F", t1_s=0.99 * t_min)
     assert not late.feasible and late.reason.startswith("t1_s:")
     assert solve_optimum(params, "F", t1_s=1.02 * t_min).success
@@ -262,8 +260,8 @@ def test_the_shortest_stop_is_sharp():
 def test_load_transfer_changes_a_grip_bound_result_and_uses_the_transferred_loads():
     # on snow (D = 0.3) at about 1.9 m/s² the front grip binds: the motors want 75 % of the
     # force at the front (kopt ≈ 0.25), the front carries 41 % of the static load
-    params = parameters_without_case_checks({"scenario.v0_kmh": 50, "scenario.distance_m": 50,
-                                             "tire.d_peak": 0.3})
+    params = Parameters().updated({"scenario.v0_kmh": 50, "scenario.distance_m": 50,
+                                   "tire.d_peak": 0.3})
     veh = params.vehicle
     m, wb = veh.mass_kg, veh.wheelbase_m
     static = solve_optimum(params, "E")
