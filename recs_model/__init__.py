@@ -14,6 +14,7 @@ from .cases import CaseResult, CaseTable, compare_cases, plan_cases, reference_e
 from .losses import PinCoefficients, pin_coefficients
 from .params import (
     Controller,
+    Losses,
     Motor,
     Motors,
     Parameters,
@@ -36,6 +37,7 @@ __all__ = [
     "CaseResult",
     "CaseTable",
     "Controller",
+    "Losses",
     "Motor",
     "Motors",
     "Parameters",

@@ -3,22 +3,28 @@
 Everything here works on flat float arrays so that numba can compile it once and cache
 the machine code on disk (``cache=True``; set ``NUMBA_CACHE_DIR`` where the package folder
 is read-only). :mod:`recs_model.simulation` builds the arrays from
-:class:`~recs_model.params.Parameters` and wraps the results.
+:class:`~recs_model.params.Parameters` and wraps the results. The layouts of the arrays
+are the name tuples below (:data:`STATE_NAMES`, :data:`OUTPUT_NAMES`, ...).
 
-State vector ``y`` (SI):
+The states are the vehicle speed V, the wheel speeds ωf, ωr, the integral z of the speed
+error, the position x, the friction-brake torques of a front and a rear wheel (first-order
+lag), and the cumulative energies: regenerated −∫Pin dt, copper, tire slip,
+driving-resistance, friction (front and rear), inverter, iron and mechanical losses.
 
-    0 V      vehicle speed                    5 E_reg   regenerated energy −∫Pin dt
-    1 ωf     front wheel speed                6 E_cu    copper loss ∫Pc dt
-    2 ωr     rear wheel speed                 7 E_slip  tire slip loss ∫Σ F (rω − V) dt
-    3 z      integral of the speed error      8 E_res   driving-resistance loss ∫FDR V dt
-    4 x      position
+Brake blending. The speed controller's force command is split by k; an axle whose tires
+would be asked more than η D N moves the rest to the other axle; a motor beyond its
+envelope (|T| ≤ Tmax, |T ω| ≤ Pmax) hands its deficit to the other axle's motor where
+that has torque and grip to spare, and what remains of a braking deficit goes to the
+friction brake of its own wheel, through the brake's lag. With no limit reached this is
+the paper's controller, operation for operation.
 
 The stiff part is (V, ωf, ωr, z): at low speed the slip ratio makes the wheel modes fast
 (thousands of 1/s). The integrator is ROS2 (Verwer et al. 1999), a two-stage, L-stable,
 linearly implicit Rosenbrock–W method whose order 2 does not depend on the Jacobian used,
-so the exact 4×4 Jacobian of the stiff part is enough and the energy and position
-quadratures ride along explicitly. The explicit time dependence (the reference) enters
-through ∂f/∂t, which cut the error about a hundredfold against leaving it out.
+so the 4×4 Jacobian of the stiff part is enough (exact where no limit is reached; where a
+motor is at its envelope its torque's dependence on V and z is left out) and the other
+states ride along explicitly. The explicit time dependence (the reference) enters through
+∂f/∂t, which cut the error about a hundredfold against leaving it out.
 """
 
 from __future__ import annotations
@@ -33,23 +39,34 @@ from numba import njit
 PARAM_NAMES = ("mass", "radius", "inertia_front", "inertia_rear", "load_front", "load_rear",
                "c_front", "c_rear", "rolling_force", "viscous", "mf_b", "mf_c", "mf_d",
                "mf_e", "kp", "ki", "nominal_slip", "resistance_ff", "k", "slip_floor",
-               "rolling_smoothing")
+               "rolling_smoothing", "load_transfer", "grip_utilisation", "brake_tau",
+               "tmax_front", "tmax_rear", "pmax_front", "pmax_rear", "kt_front", "kt_rear",
+               "inverter_v", "inverter_r", "iron_h", "iron_e", "drag_torque")
 (P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B, P_MFB, P_MFC, P_MFD, P_MFE, P_KP,
- P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH) = range(len(PARAM_NAMES))
+ P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH, P_DN, P_ETA, P_TAUB, P_TMAXF, P_TMAXR,
+ P_PMAXF, P_PMAXR, P_KTF, P_KTR, P_INVV, P_INVR, P_FEH, P_FEE, P_DRAG) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
+# P_DN = M hg / (2 l): the load moved per wheel per m/s² (0 without load transfer)
 # trajectory vector layout (see Trajectory.as_array)
 TRAJECTORY_NAMES = ("v0", "t1", "alpha", "c_up", "c_down", "beta", "slope")
 T_V0, T_T1, T_ALPHA, T_CU, T_CD, T_BETA, T_SLOPE = range(len(TRAJECTORY_NAMES))
 STATE_NAMES = ("v", "omega_front", "omega_rear", "speed_error_integral", "position",
-               "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss")
-(S_V, S_WF, S_WR, S_Z, S_X, S_EREG, S_ECU, S_ESLIP, S_ERES) = range(len(STATE_NAMES))
+               "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss",
+               "brake_torque_front", "brake_torque_rear", "friction_loss_front",
+               "friction_loss_rear", "inverter_loss", "iron_loss", "mechanical_loss")
+(S_V, S_WF, S_WR, S_Z, S_X, S_EREG, S_ECU, S_ESLIP, S_ERES, S_TBF, S_TBR, S_EFF, S_EFR,
+ S_EINV, S_EFE, S_EMECH) = range(len(STATE_NAMES))
 N_STATES = len(STATE_NAMES)
 N_STIFF = 4  # V, ωf, ωr, z: the first four states
+LOSS_STATES = (S_ECU, S_ESLIP, S_ERES, S_EFF, S_EFR, S_EINV, S_EFE, S_EMECH)
+"""Every dissipated energy: KE0 − KE = W + the sum of these (the energy balance)."""
 # algebraic outputs
 OUTPUT_NAMES = ("v_ref", "a_ref", "slip_front", "slip_rear", "force_front", "force_rear",
-                "torque_front", "torque_rear", "power_front", "power_rear")
-(A_VREF, A_AREF, A_SLIP_F, A_SLIP_R, A_FX_F, A_FX_R, A_T_F, A_T_R, A_P_F,
- A_P_R) = range(len(OUTPUT_NAMES))
+                "torque_front", "torque_rear", "power_front", "power_rear",
+                "friction_force_front", "friction_force_rear", "load_front", "load_rear",
+                "torque_limit_front", "torque_limit_rear")
+(A_VREF, A_AREF, A_SLIP_F, A_SLIP_R, A_FX_F, A_FX_R, A_T_F, A_T_R, A_P_F, A_P_R, A_FB_F,
+ A_FB_R, A_N_F, A_N_R, A_TL_F, A_TL_R) = range(len(OUTPUT_NAMES))
 N_ALG = len(OUTPUT_NAMES)
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -107,6 +124,35 @@ def _slip(v, w, r, vfloor):
 
 
 @njit(cache=True)
+def torque_capacity(tmax, pmax, w):
+    """Largest torque magnitude of a motor at wheel speed ``w`` [N m]: min(Tmax, Pmax/|ω|)."""
+    aw = abs(w)
+    if aw * tmax > pmax:
+        return pmax / aw
+    return tmax
+
+
+@njit(cache=True)
+def _move(deficit, own, other, cap_other, room_grip_other):
+    """Hand a motor's torque ``deficit`` (signed) to the other axle's motor, within that
+    motor's envelope and the other axle's spare grip (both as torque magnitudes).
+
+    Returns the deficit left and the other motor's new torque.
+    """
+    if deficit < 0.0:
+        room = min(other + cap_other, room_grip_other)
+        move = min(-deficit, room)
+        if move > 0.0:
+            return deficit + move, other - move
+    elif deficit > 0.0:
+        room = min(cap_other - other, room_grip_other)
+        move = min(deficit, room)
+        if move > 0.0:
+            return deficit - move, other + move
+    return deficit, other
+
+
+@njit(cache=True)
 def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     """Time derivative ``dy`` of the state, the algebraic outputs ``alg``, the Jacobian
     ``jac`` (4×4) and the time derivative ``dfdt`` (4) of the stiff part.
@@ -133,30 +179,114 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
         lam = p[P_SLIP]
     else:
         lam = 0.0
-    # torque reference (26), per motor; the motors track it exactly
-    tq_f = r * 0.5 * (1.0 - k) * f_all + p[P_JF] * a_ref * (1.0 + lam) / r
-    tq_r = r * 0.5 * k * f_all + p[P_JR] * a_ref * (1.0 + lam) / r
+    # split by k into the tire-force part of each motor's torque reference (26)
+    uf = r * 0.5 * (1.0 - k) * f_all
+    ur = r * 0.5 * k * f_all
+    # grip: the loads the controller expects at the commanded deceleration
+    nf_ref = max(p[P_NF] - a_ref * p[P_DN], 0.0)
+    nr_ref = max(p[P_NR] + a_ref * p[P_DN], 0.0)
+    gf = p[P_ETA] * p[P_MFD] * nf_ref * r
+    gr = p[P_ETA] * p[P_MFD] * nr_ref * r
+    grip_f = abs(uf) <= gf
+    grip_r = abs(ur) <= gr
+    if not (grip_f and grip_r):
+        total = uf + ur
+        sign = 1.0 if total >= 0.0 else -1.0
+        mag = abs(total)
+        if not grip_f:
+            af = gf
+            ar = min(mag - gf, gr)
+        else:
+            ar = gr
+            af = min(mag - gr, gf)
+        uf = sign * af
+        ur = sign * ar
+    # the motors: envelope, then the other axle's motor, then the friction brake
+    tq_f = uf + p[P_JF] * a_ref * (1.0 + lam) / r
+    tq_r = ur + p[P_JR] * a_ref * (1.0 + lam) / r
+    cap_f = torque_capacity(p[P_TMAXF], p[P_PMAXF], wf)
+    cap_r = torque_capacity(p[P_TMAXR], p[P_PMAXR], wr)
+    free_f = abs(tq_f) <= cap_f
+    free_r = abs(tq_r) <= cap_r
+    brake_cmd_f = 0.0
+    brake_cmd_r = 0.0
+    if not (free_f and free_r):
+        want_f, want_r = tq_f, tq_r
+        tq_f = min(max(tq_f, -cap_f), cap_f)
+        tq_r = min(max(tq_r, -cap_r), cap_r)
+        def_f = want_f - tq_f
+        def_r = want_r - tq_r
+        def_f, tq_r = _move(def_f, tq_f, tq_r, cap_r, max(gr - abs(ur), 0.0))
+        def_r, tq_f = _move(def_r, tq_r, tq_f, cap_f, max(gf - abs(uf), 0.0))
+        # friction brakes take what is left of a braking deficit (not of a driving one)
+        brake_cmd_f = max(-def_f, 0.0)
+        brake_cmd_r = max(-def_r, 0.0)
+    # friction brakes: first-order lag, torque opposing the rotation
+    tb_f = y[S_TBF]
+    tb_r = y[S_TBR]
+    sw_f = _tanh(r * wf / p[P_VSMOOTH])
+    sw_r = _tanh(r * wr / p[P_VSMOOTH])
     # tires
     sf, dsf_dv, dsf_dw = _slip(v, wf, r, p[P_VFLOOR])
     sr, dsr_dv, dsr_dw = _slip(v, wr, r, p[P_VFLOOR])
     muf, dmuf = magic_formula(sf, p[P_MFB], p[P_MFC], p[P_MFD], p[P_MFE])
     mur, dmur = magic_formula(sr, p[P_MFB], p[P_MFC], p[P_MFD], p[P_MFE])
-    fx_f = p[P_NF] * muf
-    fx_r = p[P_NR] * mur
     th = _tanh(v / p[P_VSMOOTH])
     f_dr = p[P_F0] * th + p[P_B] * v
+    nf = p[P_NF]
+    nr = p[P_NR]
+    fx_f = nf * muf
+    fx_r = nr * mur
+    if p[P_DN] > 0.0:
+        # the loads follow the actual deceleration: M V' = 2 (Nf μf + Nr μr) − FDR with
+        # Nf = Nf0 − V' ΔN, Nr = Nr0 + V' ΔN is linear in V', solved here
+        acc = (2.0 * (fx_f + fx_r) - f_dr) / (m + 2.0 * p[P_DN] * (muf - mur))
+        nf = nf - acc * p[P_DN]
+        nr = nr + acc * p[P_DN]
+        fx_f = nf * muf
+        fx_r = nr * mur
+    else:
+        acc = (2.0 * (fx_f + fx_r) - f_dr) / m
+    drag_f = 0.0
+    drag_r = 0.0
+    if p[P_DRAG] > 0.0:
+        drag_f = p[P_DRAG] * sw_f
+        drag_r = p[P_DRAG] * sw_r
     p_f = 2.0 * (tq_f * wf + p[P_CF] * tq_f * tq_f)
     p_r = 2.0 * (tq_r * wr + p[P_CR] * tq_r * tq_r)
+    p_inv = 0.0
+    if p[P_INVV] > 0.0 or p[P_INVR] > 0.0:
+        i_f = abs(tq_f) / p[P_KTF]
+        i_r = abs(tq_r) / p[P_KTR]
+        p_inv_f = 2.0 * (p[P_INVV] * i_f + p[P_INVR] * i_f * i_f)
+        p_inv_r = 2.0 * (p[P_INVV] * i_r + p[P_INVR] * i_r * i_r)
+        p_f += p_inv_f
+        p_r += p_inv_r
+        p_inv = p_inv_f + p_inv_r
+    p_fe = 0.0
+    if p[P_FEH] > 0.0 or p[P_FEE] > 0.0:
+        p_fe_f = 2.0 * (p[P_FEH] * abs(wf) + p[P_FEE] * wf * wf)
+        p_fe_r = 2.0 * (p[P_FEH] * abs(wr) + p[P_FEE] * wr * wr)
+        p_f += p_fe_f
+        p_r += p_fe_r
+        p_fe = p_fe_f + p_fe_r
 
-    dy[S_V] = (2.0 * (fx_f + fx_r) - f_dr) / m
-    dy[S_WF] = (tq_f - r * fx_f) / p[P_JF]
-    dy[S_WR] = (tq_r - r * fx_r) / p[P_JR]
+    dy[S_V] = acc
+    dy[S_WF] = (tq_f - tb_f * sw_f - drag_f - r * fx_f) / p[P_JF]
+    dy[S_WR] = (tq_r - tb_r * sw_r - drag_r - r * fx_r) / p[P_JR]
     dy[S_Z] = v_ref - v
     dy[S_X] = v
     dy[S_EREG] = -(p_f + p_r)
     dy[S_ECU] = 2.0 * (p[P_CF] * tq_f * tq_f + p[P_CR] * tq_r * tq_r)
     dy[S_ESLIP] = 2.0 * (fx_f * (r * wf - v) + fx_r * (r * wr - v))
     dy[S_ERES] = f_dr * v
+    dy[S_TBF] = (brake_cmd_f - tb_f) / p[P_TAUB]
+    dy[S_TBR] = (brake_cmd_r - tb_r) / p[P_TAUB]
+    dy[S_EFF] = 2.0 * tb_f * sw_f * wf
+    dy[S_EFR] = 2.0 * tb_r * sw_r * wr
+    dy[S_EINV] = p_inv
+    dy[S_EFE] = p_fe
+    dy[S_EMECH] = 2.0 * (drag_f * wf + drag_r * wr)
 
     alg[A_VREF] = v_ref
     alg[A_AREF] = a_ref
@@ -168,27 +298,42 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     alg[A_T_R] = tq_r
     alg[A_P_F] = p_f
     alg[A_P_R] = p_r
+    alg[A_FB_F] = -tb_f * sw_f / r  # as a tire force: negative when braking forward
+    alg[A_FB_R] = -tb_r * sw_r / r
+    alg[A_N_F] = nf
+    alg[A_N_R] = nr
+    alg[A_TL_F] = cap_f
+    alg[A_TL_R] = cap_r
 
-    dfxf_dv = p[P_NF] * dmuf * dsf_dv
-    dfxf_dw = p[P_NF] * dmuf * dsf_dw
-    dfxr_dv = p[P_NR] * dmur * dsr_dv
-    dfxr_dw = p[P_NR] * dmur * dsr_dw
+    # The Jacobian of the stiff part (load transfer's dependence of N on V' left out).
+    # A motor at its envelope no longer follows the controller: its torque's terms in
+    # V and z vanish (the W-method keeps its order with such an approximation).
+    cf_on = 1.0 if free_f else 0.0
+    cr_on = 1.0 if free_r else 0.0
+    m_eff = m + 2.0 * p[P_DN] * (muf - mur)
+    dfxf_dv = nf * dmuf * dsf_dv
+    dfxf_dw = nf * dmuf * dsf_dw
+    dfxr_dv = nr * dmur * dsr_dv
+    dfxr_dw = nr * dmur * dsr_dw
     dfdr_dv = p[P_F0] * (1.0 - th * th) / p[P_VSMOOTH] + p[P_B]
-    dtf_dv = -r * 0.5 * (1.0 - k) * p[P_KP]
-    dtr_dv = -r * 0.5 * k * p[P_KP]
-    dtf_dz = r * 0.5 * (1.0 - k) * p[P_KI]
-    dtr_dz = r * 0.5 * k * p[P_KI]
-    jac[0, 0] = (2.0 * (dfxf_dv + dfxr_dv) - dfdr_dv) / m
-    jac[0, 1] = 2.0 * dfxf_dw / m
-    jac[0, 2] = 2.0 * dfxr_dw / m
+    dtf_dv = -r * 0.5 * (1.0 - k) * p[P_KP] * cf_on
+    dtr_dv = -r * 0.5 * k * p[P_KP] * cr_on
+    dtf_dz = r * 0.5 * (1.0 - k) * p[P_KI] * cf_on
+    dtr_dz = r * 0.5 * k * p[P_KI] * cr_on
+    jac[0, 0] = (2.0 * (dfxf_dv + dfxr_dv) - dfdr_dv) / m_eff
+    jac[0, 1] = 2.0 * dfxf_dw / m_eff
+    jac[0, 2] = 2.0 * dfxr_dw / m_eff
     jac[0, 3] = 0.0
     jac[1, 0] = (dtf_dv - r * dfxf_dv) / p[P_JF]
-    jac[1, 1] = -r * dfxf_dw / p[P_JF]
+    # the friction and drag torques switch sign steeply at standstill (tanh of r ω / v)
+    dsw_f = (tb_f + p[P_DRAG]) * (1.0 - sw_f * sw_f) * r / p[P_VSMOOTH]
+    dsw_r = (tb_r + p[P_DRAG]) * (1.0 - sw_r * sw_r) * r / p[P_VSMOOTH]
+    jac[1, 1] = (-r * dfxf_dw - dsw_f) / p[P_JF]
     jac[1, 2] = 0.0
     jac[1, 3] = dtf_dz / p[P_JF]
     jac[2, 0] = (dtr_dv - r * dfxr_dv) / p[P_JR]
     jac[2, 1] = 0.0
-    jac[2, 2] = -r * dfxr_dw / p[P_JR]
+    jac[2, 2] = (-r * dfxr_dw - dsw_r) / p[P_JR]
     jac[2, 3] = dtr_dz / p[P_JR]
     jac[3, 0] = -1.0
     jac[3, 1] = 0.0
@@ -198,8 +343,10 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     if p[P_FF] > 0.0:
         dfall_dt += (p[P_F0] * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]) * a_ref
     dfdt[0] = 0.0
-    dfdt[1] = (r * 0.5 * (1.0 - k) * dfall_dt + p[P_JF] * j_ref * (1.0 + lam) / r) / p[P_JF]
-    dfdt[2] = (r * 0.5 * k * dfall_dt + p[P_JR] * j_ref * (1.0 + lam) / r) / p[P_JR]
+    dfdt[1] = (r * 0.5 * (1.0 - k) * dfall_dt * cf_on
+               + p[P_JF] * j_ref * (1.0 + lam) / r * cf_on) / p[P_JF]
+    dfdt[2] = (r * 0.5 * k * dfall_dt * cr_on
+               + p[P_JR] * j_ref * (1.0 + lam) / r * cr_on) / p[P_JR]
     dfdt[3] = a_ref
 
 
@@ -266,8 +413,8 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
     first step of each segment is split (:data:`FIRST_STEP_FRACTIONS`). The final states
     go to ``final_out``; with ``record`` run i writes the time, state and algebraic
     outputs at every step boundary from row offsets[i] on into the flat arrays ``t_out``,
-    ``y_out`` (N_STATES per row) and ``alg_out`` (N_ALG per row), :func:`rows_needed` rows. Releases
-    the GIL, so that threads can share the runs out. (One function rather than a loop
+    ``y_out`` (N_STATES per row) and ``alg_out`` (N_ALG per row), :func:`rows_needed`
+    rows. Releases the GIL, so that threads can share the runs out. (One function rather than a loop
     around a per-run one: numba compiles each function separately, and the cold start
     is what a user waits for.)
     """

@@ -68,13 +68,11 @@ class PlannedCase:
         return not self.reason
 
 
-def _tire_limit_mps2(params: Parameters, k: float) -> tuple[float, str]:
-    """Deceleration at which the more loaded axle reaches the tire's peak force [m/s²]."""
-    veh = params.vehicle
-    peak = params.tire.d_peak * GRAVITY_MPS2
-    front = peak * veh.lr_m / veh.wheelbase_m / max(1.0 - k, 1e-12)
-    rear = peak * veh.lf_m / veh.wheelbase_m / max(k, 1e-12)
-    return (front, "front") if front <= rear else (rear, "rear")
+def tire_limit_mps2(params: Parameters) -> float:
+    """Largest deceleration the brake controller can ask of the tires [m/s²]: every axle
+    at η D N, i.e. η D g for the whole car, with static loads or with load transfer (the
+    load moves between the axles, the total stays M g)."""
+    return params.controller.grip_utilisation * params.tire.d_peak * GRAVITY_MPS2
 
 
 def case_k(params: Parameters, spec: CaseSpec) -> float:
@@ -145,7 +143,7 @@ def plan_case(params: Parameters, spec: CaseSpec) -> PlannedCase:
         traj = _reference(params, spec, coeffs)
     except InfeasibleTrajectoryError as err:
         return PlannedCase(spec=spec, k=k, trajectory=None, reason=str(err))
-    limit, axle = _tire_limit_mps2(params, k)
+    limit = tire_limit_mps2(params)
     need = traj.max_deceleration()
     if need > limit:
         sc = params.scenario
@@ -155,8 +153,9 @@ def plan_case(params: Parameters, spec: CaseSpec) -> PlannedCase:
                  }[spec.trajectory]
         return PlannedCase(spec=spec, k=k, trajectory=traj, reason=(
             f"{field}: case {spec.name} needs a deceleration of {need:.2f} m/s², more than "
-            f"the {axle} tires can transmit at k = {k:.3f} (about {limit:.2f} m/s² with "
-            f"tire D = {params.tire.d_peak:g}); lengthen X or lower V0"))
+            f"the tires can transmit ({limit:.2f} m/s² = η D g with η = "
+            f"{params.controller.grip_utilisation:g}, tire D = {params.tire.d_peak:g}); "
+            "lengthen X or lower V0"))
     return PlannedCase(spec=spec, k=k, trajectory=traj)
 
 
@@ -201,7 +200,7 @@ class CaseResult:
     gain_kws : float or None
         Simulated energy minus the baseline case's [kWs].
     warnings : tuple of str
-        Motor ratings (Table II) exceeded during the run.
+        Where the limits shaped the run (motor envelope, friction brakes, speed rating).
     """
 
     spec: CaseSpec
@@ -292,21 +291,23 @@ class CaseTable:
         return figures.figure(which, self)
 
 
-def _motor_warnings(params: Parameters, sim: SimResult) -> tuple[str, ...]:
+def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
+    """Where the limits shaped the run: a motor at its envelope, friction braking, a wheel
+    beyond the motor's rated maximum speed (not enforced by the envelope)."""
     found = []
     for axle, motor in (("front", params.motors.front), ("rear", params.motors.rear)):
-        t_peak = float(np.max(np.abs(sim[f"t_{axle}_nm"])))
-        p_peak = float(np.max(np.abs(sim[f"p_{axle}_w"]))) / 2.0  # per motor
+        at_limit = np.abs(sim[f"t_{axle}_nm"]) >= 0.999 * sim[f"t_limit_{axle}_nm"]
+        if np.any(at_limit):
+            held = float(np.sum(np.diff(sim.time_s)[at_limit[:-1]]))
+            found.append(f"{axle} motors at their envelope (min(Tmax, Pmax/ω)) for "
+                         f"{held:.2f} s")
         w_peak = float(np.max(np.abs(sim[f"omega_{axle}_rad_s"])))
-        if t_peak > motor.max_torque_nm:
-            found.append(f"{axle} motor torque {t_peak:.0f} N m exceeds its maximum "
-                         f"{motor.max_torque_nm:.0f} N m")
-        if p_peak > motor.max_power_w:
-            found.append(f"{axle} motor power {p_peak / 1e3:.1f} kW exceeds its maximum "
-                         f"{motor.max_power_w / 1e3:.1f} kW")
         if w_peak > rpm_to_rad_s(motor.max_speed_rpm):
             found.append(f"{axle} wheel speed {w_peak * 60 / (2 * np.pi):.0f} rpm exceeds the "
                          f"motor's maximum {motor.max_speed_rpm:.0f} rpm")
+    friction = sim.final("friction_loss_j")
+    if friction > 1.0:
+        found.append(f"friction brakes took {friction / 1e3:.2f} kWs")
     return tuple(found)
 
 
@@ -379,5 +380,5 @@ def compare_cases(params: Parameters | None = None, reference: bool = False) -> 
             spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
             energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
             gain_percent=gain_percent, gain_kws=gain_kws,
-            warnings=_motor_warnings(params, sim)))
+            warnings=_motor_notes(params, sim)))
     return CaseTable(params=params, k_opt=params.k_opt, cases=tuple(cases))

@@ -163,6 +163,28 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("slip_loss_j", "J", "Eslip", "Cumulative tire slip loss", state="slip_loss"),
     Signal("resistance_loss_j", "J", "Eres", "Cumulative driving-resistance loss",
            state="resistance_loss"),
+    Signal("f_friction_front_n", "N", "Fb,f", "Friction-brake force of one front wheel, "
+           "referred to the tire (negative braking)", output="friction_force_front"),
+    Signal("f_friction_rear_n", "N", "Fb,r", "Friction-brake force of one rear wheel",
+           output="friction_force_rear"),
+    Signal("friction_loss_front_j", "J", "Efric,f", "Cumulative friction-brake loss of the "
+           "front axle", state="friction_loss_front"),
+    Signal("friction_loss_rear_j", "J", "Efric,r", "Cumulative friction-brake loss of the "
+           "rear axle", state="friction_loss_rear"),
+    Signal("friction_loss_j", "J", "Efric", "Cumulative friction-brake loss, both axles",
+           derive=lambda get: get("friction_loss_front_j") + get("friction_loss_rear_j")),
+    Signal("n_front_n", "N", "Nf", "Normal load of one front wheel", output="load_front"),
+    Signal("n_rear_n", "N", "Nr", "Normal load of one rear wheel", output="load_rear"),
+    Signal("t_limit_front_nm", "N m", "Tmax,f(ω)", "Torque envelope of a front motor at "
+           "its speed, min(Tmax, Pmax/ω)", output="torque_limit_front"),
+    Signal("t_limit_rear_nm", "N m", "Tmax,r(ω)", "Torque envelope of a rear motor",
+           output="torque_limit_rear"),
+    Signal("inverter_loss_j", "J", "Einv", "Cumulative inverter loss (when switched on)",
+           state="inverter_loss"),
+    Signal("iron_loss_j", "J", "Efe", "Cumulative iron loss (when switched on)",
+           state="iron_loss"),
+    Signal("mechanical_loss_j", "J", "Emech", "Cumulative mechanical drag loss (when "
+           "switched on)", state="mechanical_loss"),
 )
 """Every recorded time series, in CSV column order (forces and torques per wheel,
 powers summed over the axle)."""
@@ -251,16 +273,50 @@ def _kws(joules: float | None) -> float | None:
     return None if joules is None else joules / 1000.0
 
 
-def _sim(attr: str) -> Callable[[Any, Any], Any]:
-    return lambda case, _t: None if case.sim is None else getattr(case.sim, attr)
+def _sim(signal_name: str) -> Callable[[Any, Any], Any]:
+    """The last sample of a signal (a cumulative energy: the run's total)."""
+    return lambda case, _t: None if case.sim is None else case.sim.final(signal_name)
 
 
-def _sim_kws(attr: str) -> Callable[[Any, Any], Any]:
-    return lambda case, _t: None if case.sim is None else _kws(getattr(case.sim, attr))
+def _sim_kws(signal_name: str) -> Callable[[Any, Any], Any]:
+    """:func:`_sim` of an energy in J, as kWs."""
+    return lambda case, _t: None if case.sim is None else _kws(case.sim.final(signal_name))
 
 
 def _traj(fn: Callable[[Any], Any]) -> Callable[[Any, Any], Any]:
     return lambda case, _t: None if case.trajectory is None else fn(case.trajectory)
+
+
+def _peak(name: str) -> Callable[[Any, Any], Any]:
+    """Largest magnitude of a signal over the run."""
+    def value(case, _t):
+        if case.sim is None:
+            return None
+        return float(max(abs(case.sim[name].max()), abs(case.sim[name].min())))
+    return value
+
+
+def _peak_power(axle: str) -> Callable[[Any, Any], Any]:
+    """Largest mechanical power |T ω| of one motor of ``axle`` [W]."""
+    def value(case, _t):
+        if case.sim is None:
+            return None
+        sim = case.sim
+        return float(abs(sim[f"t_{axle}_nm"] * sim[f"omega_{axle}_rad_s"]).max())
+    return value
+
+
+def _use(axle: str, what: str) -> Callable[[Any, Any], Any]:
+    """Peak torque or power of one motor of ``axle`` as a fraction of its Table II limit."""
+    peak = _peak(f"t_{axle}_nm") if what == "torque" else _peak_power(axle)
+
+    def value(case, table):
+        got = peak(case, table)
+        if got is None:
+            return None
+        motor = getattr(table.params.motors, axle)
+        return got / (motor.max_torque_nm if what == "torque" else motor.max_power_w)
+    return value
 
 
 _CLI_APP = frozenset({"cli", "app"})
@@ -276,15 +332,30 @@ COLUMNS: tuple[Column, ...] = (
     Column("distance_m", "m", "X ref", _traj(lambda tr: tr.distance()), views=frozenset({"app"})),
     Column("energy_kws", "kWs", "W ref", lambda c, _t: _kws(c.energy_j), views=_CLI_APP),
     Column("sim_energy_kws", "kWs", "W sim", _sim_kws("energy_j"), views=_CLI_APP),
-    Column("sim_distance_m", "m", "X sim", _sim("distance_m"), views=_CLI_APP),
+    Column("sim_distance_m", "m", "X sim", _sim("position_m"), views=_CLI_APP),
     Column("gain_percent", "%", "gain", lambda c, _t: c.gain_percent, display="+.2f",
            views=_CLI_APP),
     Column("gain_kws", "kWs", "gain", lambda c, _t: c.gain_kws, display="+.2f"),
     Column("copper_loss_kws", "kWs", "copper", _sim_kws("copper_loss_j")),
     Column("slip_loss_kws", "kWs", "slip", _sim_kws("slip_loss_j")),
     Column("resistance_loss_kws", "kWs", "resistance", _sim_kws("resistance_loss_j")),
+    Column("friction_energy_kws", "kWs", "W fric", _sim_kws("friction_loss_j"),
+           views=frozenset({"cli", "app"})),
+    Column("inverter_loss_kws", "kWs", "inverter", _sim_kws("inverter_loss_j")),
+    Column("iron_loss_kws", "kWs", "iron", _sim_kws("iron_loss_j")),
+    Column("mechanical_loss_kws", "kWs", "mechanical", _sim_kws("mechanical_loss_j")),
     Column("max_deceleration_mps2", "m/s²", "max decel.",
            _traj(lambda tr: tr.max_deceleration())),
+    Column("peak_torque_front_nm", "N m", "Tf peak", _peak("t_front_nm"), display=".0f"),
+    Column("peak_torque_rear_nm", "N m", "Tr peak", _peak("t_rear_nm"), display=".0f"),
+    Column("peak_power_front_w", "W", "Pf peak", _peak_power("front"), display=".0f"),
+    Column("peak_power_rear_w", "W", "Pr peak", _peak_power("rear"), display=".0f"),
+    Column("torque_use_front", "–", "Tf/Tmax", _use("front", "torque"), display=".0%"),
+    Column("torque_use_rear", "–", "Tr/Tmax", _use("rear", "torque"), display=".0%"),
+    Column("power_use_front", "–", "Pf/Pmax", _use("front", "power"), display=".0%",
+           views=frozenset({"app"})),
+    Column("power_use_rear", "–", "Pr/Pmax", _use("rear", "power"), display=".0%",
+           views=frozenset({"app"})),
     Column("paper_t1_s", "s", "paper t1", lambda c, _t: c.spec.paper_t1_s,
            views=frozenset({"cli"}), paper=True),
     Column("paper_sim_energy_kws", "kWs", "paper W", lambda c, _t: c.spec.paper_sim_energy_kws,

@@ -49,9 +49,12 @@ class Vehicle(_Frozen):
                         description="Distance from the centre of gravity to the rear axle",
                         json_schema_extra=_unit("m", "lr"))
     cg_height_m: float = Field(0.51, ge=0.0, le=3.0, title="CG height hg",
-                               description="Height of the centre of gravity (informational: the "
-                               "simulation uses static axle loads)",
-                               json_schema_extra=_unit("m", "hg"))
+                               description="Height of the centre of gravity (used with load "
+                               "transfer)", json_schema_extra=_unit("m", "hg"))
+    load_transfer: bool = Field(False, title="Load transfer",
+                                description="Axle loads follow the deceleration d: "
+                                "Nf = M (g lr + d hg)/l, Nr = M (g lf − d hg)/l (off: static "
+                                "loads, the paper's assumption)")
     wheel_inertia_front_kgm2: float = Field(1.24, gt=0.0, le=50.0, title="Front wheel inertia Jωf",
                                             description="Rotational inertia of one front wheel "
                                             "with its motor rotor",
@@ -224,10 +227,71 @@ class Controller(_Frozen):
                                 json_schema_extra=_unit("–", "λ*"))
     resistance_feedforward: bool = Field(True, title="Driving-resistance feedforward",
                                          description="Add FDR(V*) to the feedforward force")
+    grip_utilisation: float = Field(0.9, gt=0.1, le=1.0, title="Grip utilisation η",
+                                    description="Share of an axle's peak tire force D·N the "
+                                    "brake controller asks of it before it moves force to the "
+                                    "other axle (assumed; keeps the tires short of their peak)",
+                                    json_schema_extra=_unit("–", "η"))
+    brake_time_constant_s: float = Field(0.1, ge=0.005, le=1.0,
+                                         title="Friction-brake time constant τb",
+                                         description="First-order lag of the hydraulic friction "
+                                         "brakes from command to torque (assumed)",
+                                         json_schema_extra=_unit("s", "τb"))
 
     def pi_gains(self, mass_kg: float) -> tuple[float, float]:
         """PI gains (Kp [N s/m], Ki [N/m]) placing both poles of M s² + Kp s + Ki at −p."""
         return 2.0 * self.pole_rad_s * mass_kg, self.pole_rad_s**2 * mass_kg
+
+
+class Losses(_Frozen):
+    """The losses the paper neglects (its eq. 8), each optional and off by default.
+
+    Per motor, with the q-axis current i = T/Kt and the wheel speed ω:
+
+    - inverter: conduction and switching, P = (v_ce + k_sw Vdc) |i| + r_on i²;
+    - iron: hysteresis and eddy currents, P = k_h |ω| + k_e ω²;
+    - mechanical: a drag torque T_d on each wheel (bearings, seals, reduction), opposing
+      the rotation.
+
+    The inverter and iron losses are drawn at the inverter (they lower the regenerated
+    energy W); the mechanical drag brakes the wheel. The default coefficients are those
+    fitted to the paper's experiment (Table V) by ``recs calibrate --target experiment``;
+    they count only where switched on.
+    """
+
+    inverter: bool = Field(False, title="Inverter loss",
+                           description="Conduction and switching loss of the four inverters")
+    inverter_drop_v: float = Field(1.5, ge=0.0, le=20.0, title="Conduction drop v_ce",
+                                   description="Forward voltage of a switch and its diode",
+                                   json_schema_extra=_unit("V", "v_ce"))
+    inverter_resistance_ohm: float = Field(0.01, ge=0.0, le=2.0, title="On-resistance r_on",
+                                           description="Conduction resistance of a phase leg",
+                                           json_schema_extra=_unit("Ω", "r_on"))
+    switching_coefficient: float = Field(0.002, ge=0.0, le=0.1, title="Switching k_sw",
+                                         description="Switching loss per volt of DC link and "
+                                         "ampere of current, lumped over the switching "
+                                         "frequency", json_schema_extra=_unit("W/(V A)", "k_sw"))
+    dc_link_v: float = Field(320.0, ge=12.0, le=1000.0, title="DC-link voltage Vdc",
+                             description="Battery/DC-link voltage of the inverters",
+                             json_schema_extra=_unit("V", "Vdc"))
+    iron: bool = Field(False, title="Iron loss",
+                       description="Hysteresis and eddy-current loss of the four motors")
+    iron_hysteresis_w_s: float = Field(0.5, ge=0.0, le=100.0, title="Hysteresis k_h",
+                                       description="Iron loss per rad/s of wheel speed",
+                                       json_schema_extra=_unit("W s", "k_h"))
+    iron_eddy_w_s2: float = Field(0.005, ge=0.0, le=10.0, title="Eddy current k_e",
+                                  description="Iron loss per (rad/s)² of wheel speed",
+                                  json_schema_extra=_unit("W s²", "k_e"))
+    mechanical: bool = Field(False, title="Mechanical loss",
+                             description="Drag torque of bearings, seals and reduction")
+    drag_torque_nm: float = Field(1.0, ge=0.0, le=100.0, title="Drag torque T_d",
+                                  description="Mechanical drag torque of one wheel with its "
+                                  "motor", json_schema_extra=_unit("N m", "T_d"))
+
+    @property
+    def any(self) -> bool:
+        """True if any of the neglected losses counts."""
+        return self.inverter or self.iron or self.mechanical
 
 
 class Scenario(_Frozen):
@@ -299,6 +363,7 @@ class Parameters(_Frozen):
     resistance: Resistance = Field(default_factory=Resistance)
     tire: Tire = Field(default_factory=Tire)
     controller: Controller = Field(default_factory=Controller)
+    losses: Losses = Field(default_factory=Losses)
     scenario: Scenario = Field(default_factory=Scenario)
     simulation: Simulation = Field(default_factory=Simulation)
 

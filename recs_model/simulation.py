@@ -57,6 +57,22 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
     p[kern.P_K] = k
     p[kern.P_VFLOOR] = params.simulation.slip_speed_floor_mps
     p[kern.P_VSMOOTH] = params.simulation.rolling_smoothing_mps
+    p[kern.P_DN] = (veh.mass_kg * veh.cg_height_m / (2.0 * veh.wheelbase_m)
+                    if veh.load_transfer else 0.0)
+    p[kern.P_ETA] = params.controller.grip_utilisation
+    p[kern.P_TAUB] = params.controller.brake_time_constant_s
+    front, rear = params.motors.front, params.motors.rear
+    p[kern.P_TMAXF], p[kern.P_TMAXR] = front.max_torque_nm, rear.max_torque_nm
+    p[kern.P_PMAXF], p[kern.P_PMAXR] = front.max_power_w, rear.max_power_w
+    p[kern.P_KTF] = front.torque_constant_nm_per_a
+    p[kern.P_KTR] = rear.torque_constant_nm_per_a
+    loss = params.losses
+    p[kern.P_INVV] = (loss.inverter_drop_v + loss.switching_coefficient * loss.dc_link_v
+                      if loss.inverter else 0.0)
+    p[kern.P_INVR] = loss.inverter_resistance_ohm if loss.inverter else 0.0
+    p[kern.P_FEH] = loss.iron_hysteresis_w_s if loss.iron else 0.0
+    p[kern.P_FEE] = loss.iron_eddy_w_s2 if loss.iron else 0.0
+    p[kern.P_DRAG] = loss.drag_torque_nm if loss.mechanical else 0.0
     return p
 
 
@@ -172,6 +188,17 @@ class SimResult:
         """Energy dissipated by the driving resistance [J]."""
         return self.final("resistance_loss_j")
 
+    @property
+    def friction_loss_j(self) -> float:
+        """Energy dissipated in the friction brakes, both axles [J]."""
+        return self.final("friction_loss_j")
+
+    @property
+    def other_losses_j(self) -> float:
+        """Inverter, iron and mechanical losses (zero unless switched on) [J]."""
+        return (self.final("inverter_loss_j") + self.final("iron_loss_j")
+                + self.final("mechanical_loss_j"))
+
     def kinetic_energy_j(self) -> np.ndarray:
         """Kinetic energy of body and four wheels at each sample [J]."""
         jf, jr = self.wheel_inertia_kgm2
@@ -266,7 +293,7 @@ MAX_REFINEMENTS = 2
 def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.ndarray:
     """Energy-balance residual of runs, relative to the energy that flows [–].
 
-    (KE0 − KE_end) − (W + copper + slip + resistance losses): zero for the exact solution
+    (KE0 − KE_end) − (W + every loss of ``_kernel.LOSS_STATES``): zero for the exact solution
     of the model, so it measures the integration error of each run (a posteriori). The
     scale is the larger of KE0 and |W| + losses (the motors can pump in more than KE0).
     """
@@ -275,10 +302,9 @@ def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.nda
                 + p[:, kern.P_JF] * y[:, kern.S_WF] ** 2 + p[:, kern.P_JR] * y[:, kern.S_WR] ** 2)
 
     ke0 = kinetic(y0)
-    budget = (final[:, kern.S_EREG] + final[:, kern.S_ECU] + final[:, kern.S_ESLIP]
-              + final[:, kern.S_ERES])
-    flow = (np.abs(final[:, kern.S_EREG]) + final[:, kern.S_ECU] + final[:, kern.S_ESLIP]
-            + final[:, kern.S_ERES])
+    losses = final[:, list(kern.LOSS_STATES)].sum(axis=1)
+    budget = final[:, kern.S_EREG] + losses
+    flow = np.abs(final[:, kern.S_EREG]) + losses
     return (ke0 - kinetic(final) - budget) / np.maximum(np.maximum(ke0, flow), 1e-12)
 
 

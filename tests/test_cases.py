@@ -86,10 +86,11 @@ def test_an_infeasible_case_is_a_result_with_its_reason(changes, infeasible, fie
 
 
 def test_gain_is_not_a_percentage_of_a_base_that_regenerates_nothing():
-    # at 60 km/h with k = 1 (rear only) the rear motors' copper loss exceeds what they
-    # recover: A's energy is negative, and a percentage of it would read backwards
-    table = compare_cases(Parameters().updated({"scenario.v0_kmh": 60,
-                                                "scenario.k_baseline": 1.0}))
+    # braking on the rear only (k = 1) with a lossy rear motor (c = 20/5.88² ≈ 0.58
+    # W/(N m)²): at ~160 N m its copper loss (~15 kW) exceeds what it recovers (~4.5 kW),
+    # A's energy is negative, and a percentage of it would read backwards
+    table = compare_cases(Parameters().updated({"scenario.k_baseline": 1.0,
+                                                "motors.rear.resistance_ohm": 20.0}))
     base = table["A"].sim.energy_j
     assert base < 0
     for case in table.cases:

@@ -186,10 +186,14 @@ def binding():
     return params, {prob: solve_optimum(params, prob) for prob in "EF"}
 
 
-def test_the_binding_scenario_is_one_the_cases_cannot_drive():
-    # with the whole force split at the constant kopt, the front tires cannot transmit it
-    table = compare_cases(Parameters().updated(BINDING))
-    assert "front tires" in table["D"].reason
+@pytest.mark.parametrize("problem", ["E", "F"])
+def test_where_limits_bind_the_optimum_is_never_below_the_case_with_blending(binding,
+                                                                            problem):
+    # the cases drive it with blending (motor envelope reached, friction brakes on)
+    params, results = binding
+    case = compare_cases(params)[problem]
+    assert case.feasible and case.sim.friction_loss_j > 0
+    assert results[problem].energy_j >= case.sim.energy_j
 
 
 @pytest.mark.parametrize("problem", ["E", "F"])

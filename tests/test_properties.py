@@ -65,6 +65,10 @@ def accepted_changes(draw):
     return changes
 
 
+LOSSES = ("copper_loss_j", "slip_loss_j", "resistance_loss_j", "friction_loss_j",
+          "inverter_loss_j", "iron_loss_j", "mechanical_loss_j")
+
+
 def _kinetic_energy_j(sim) -> float:
     return float(sim.kinetic_energy_j()[0] - sim.kinetic_energy_j()[-1])
 
@@ -82,10 +86,10 @@ def test_every_accepted_input_gives_finite_results_and_closes_the_energy_balance
         sim = case.sim
         for name in sim.signals:
             assert np.all(np.isfinite(sim[name])), (case.name, name)
-        # kinetic energy of body and wheels = regenerated + copper + resistance + slip,
+        # kinetic energy of body and wheels = regenerated + every loss (friction too),
         # within 0.5 % of the energy that flows (W itself can be near zero or negative,
         # and the motors can put in more than the kinetic energy)
-        losses = sim.copper_loss_j + sim.resistance_loss_j + sim.slip_loss_j
+        losses = sum(sim.final(name) for name in LOSSES)
         budget = sim.energy_j + losses
         flow = max(sim.kinetic_energy_j()[0], abs(sim.energy_j) + losses)
         assert abs(_kinetic_energy_j(sim) - budget) <= 5e-3 * flow, case.name
