@@ -6,7 +6,10 @@ motor constants under this model (see README, "Calibration"):
 
 - ``energy`` (default): the simulated energies of cases A and D (Table IV);
 - ``times``: the braking times of cases C and F (Table III), i.e. the t1 at which
-  trajectory 3 reaches X.
+  trajectory 3 reaches X;
+- ``experiment``: with the motor constants fixed, the losses the paper neglects
+  (inverter conduction drop and mechanical drag, :class:`~recs_model.params.Losses`)
+  fitted to the experiment's energies (Table V, weighted by their standard deviations).
 """
 
 from __future__ import annotations
@@ -126,3 +129,54 @@ def calibrate(params: Parameters | None = None, target: str = "energy",
     residuals = dict(zip(targets, residual_of(fitted, targets).tolist(), strict=True))
     return Calibration(target=target, targets=dict(targets), params=fitted,
                        table=compare_cases(fitted), residuals=residuals)
+
+
+EXPERIMENT_FIELDS = ("losses.inverter_drop_v", "losses.drag_torque_nm")
+"""The loss coefficients ``target="experiment"`` fits (the others keep their values)."""
+
+
+def _switched_on(params: Parameters) -> Parameters:
+    return params.updated({"losses.inverter": True, "losses.iron": True,
+                           "losses.mechanical": True})
+
+
+def calibrate_experiment(params: Parameters | None = None) -> Calibration:
+    """Fit the neglected losses to Table V with the motor constants fixed.
+
+    The inverter, iron and mechanical losses are switched on; the conduction drop v_ce
+    (a loss ∝ |i|, which moves kopt) and the wheels' drag torque (∝ ω) are fitted by
+    weighted least squares, (W_sim − W_exp)/σ over the six cases; the on-resistance, the
+    switching coefficient and the iron coefficients keep their values (two parameters
+    are what six energies with 1 % scatter determine).
+
+    Returns
+    -------
+    Calibration
+        ``targets`` are Table V's means [kWs], ``residuals`` simulated minus those [kWs].
+    """
+    base = _switched_on(Parameters() if params is None else params)
+    targets = {spec.name: spec.paper_exp_energy_kws[0] for spec in _paper_cases()}
+    sigma = np.array([spec.paper_exp_energy_kws[1] for spec in _paper_cases()])
+
+    def fitted(x):
+        return base.updated(dict(zip(EXPERIMENT_FIELDS, map(float, x), strict=True)))
+
+    def fun(x):
+        try:
+            return _energy_residuals(fitted(x), targets) / sigma
+        except ValueError:
+            return np.full(len(targets), 1e3)
+
+    x0 = [base.losses.inverter_drop_v, base.losses.drag_torque_nm]
+    x = least_squares(fun, x0, bounds=([0.0, 0.0], [20.0, 100.0]), xtol=1e-10,
+                      ftol=1e-10).x
+    result = fitted(np.round(x, 4))
+    residuals = dict(zip(targets, _energy_residuals(result, targets).tolist(), strict=True))
+    return Calibration(target="experiment", targets=targets, params=result,
+                       table=compare_cases(result), residuals=residuals)
+
+
+def _paper_cases():
+    from .catalogue import CASES
+
+    return [spec for spec in CASES if spec.paper_exp_energy_kws is not None]

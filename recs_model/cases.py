@@ -13,15 +13,21 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import _kernel as kern
 from . import catalogue
 from .catalogue import CaseSpec
 from .losses import PinCoefficients, pin_coefficients
 from .params import Parameters
 from .simulation import SimResult, simulate_many, simulate_reference
+
+if TYPE_CHECKING:
+    from .optimum import OptimumResult
 from .trajectories import (
     InfeasibleTrajectoryError,
     Trajectory,
@@ -102,7 +108,8 @@ def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> T
     traj1 = constant_deceleration(v0, x)
     if spec.trajectory == 1:
         return traj1
-    if coeffs.a2 <= 0.0:  # a20 > 0 always (R > 0); a2 = b + 2 b² Σ c q² vanishes with b
+    # a20 > 0 always (R > 0); a2 = b + 2 b² Σ c q² vanishes with b (or underflows: α = 0)
+    if not math.sqrt(max(coeffs.a2, 0.0) / coeffs.a20) > 0.0:
         raise InfeasibleTrajectoryError(
             f"resistance.viscous_n_s_per_m: trajectory {spec.trajectory} needs a "
             "speed-proportional resistance b > 0 (a2 > 0 in eq. 14)")
@@ -160,8 +167,9 @@ def plan_case(params: Parameters, spec: CaseSpec) -> PlannedCase:
 
 
 def plan_cases(params: Parameters) -> tuple[PlannedCase, ...]:
-    """Every case of :data:`~recs_model.catalogue.CASES`, planned (see :func:`plan_case`)."""
-    return tuple(plan_case(params, spec) for spec in catalogue.CASES)
+    """Every closed-form case of :data:`~recs_model.catalogue.CASES`, planned (see
+    :func:`plan_case`); the numerical optima are solved, not planned."""
+    return tuple(plan_case(params, spec) for spec in catalogue.CASES if not spec.optimum)
 
 
 def reference_energy_j(params: Parameters, k: float, traj: Trajectory) -> float:
@@ -201,10 +209,13 @@ class CaseResult:
         Simulated energy minus the baseline case's [kWs].
     warnings : tuple of str
         Where the limits shaped the run (motor envelope, friction brakes, speed rating).
+    optimum : OptimumResult or None
+        For a numerical optimum (E*, F*): the solver's result; ``sim`` is then the
+        optimum on its grid (no slip), and ``energy_j`` its loss-model energy.
     """
 
     spec: CaseSpec
-    k: float
+    k: float | None
     trajectory: Trajectory | None
     reason: str = ""
     energy_j: float | None = None
@@ -212,6 +223,7 @@ class CaseResult:
     gain_percent: float | None = None
     gain_kws: float | None = None
     warnings: tuple[str, ...] = ()
+    optimum: OptimumResult | None = None
 
     @property
     def name(self) -> str:
@@ -226,12 +238,24 @@ class CaseResult:
     @property
     def t1_s(self) -> float | None:
         """Braking time [s]."""
+        if self.optimum is not None:
+            return self.optimum.t1_s if self.optimum.feasible else None
         return None if self.trajectory is None else self.trajectory.t1_s
 
     @property
     def distance_m(self) -> float | None:
-        """Distance of the reference trajectory [m]."""
+        """Distance of the reference trajectory (of the optimum's solution) [m]."""
+        if self.optimum is not None:
+            return self.optimum.distance_m if self.optimum.feasible else None
         return None if self.trajectory is None else self.trajectory.distance()
+
+    @property
+    def max_deceleration_mps2(self) -> float | None:
+        """Largest deceleration of the reference [m/s²]."""
+        if self.optimum is not None:
+            return float(max(0.0, -np.min(self.optimum.a_mps2))) if self.optimum.feasible \
+                else None
+        return None if self.trajectory is None else self.trajectory.max_deceleration()
 
 
 @functools.cache
@@ -246,6 +270,9 @@ class CaseTable:
     params: Parameters
     k_opt: float
     cases: tuple[CaseResult, ...]
+    k_best: float | None = None
+    """The numerically best constant k (:func:`best_constant_k`), computed where kopt is
+    no longer exact: with load transfer or the inverter and iron losses on."""
 
     def __getitem__(self, name: str) -> CaseResult:
         for case in self.cases:
@@ -275,8 +302,13 @@ class CaseTable:
         return [catalogue.row(case, self, cols) for case in self.cases]
 
     def to_dict(self) -> dict:
-        """``{"k_opt": …, "cases": [{"case": "A", …}, …]}``, the CLI's JSON output."""
-        return {"k_opt": self.k_opt, "cases": self.rows()}
+        """``{"k_opt": …, "cases": [{"case": "A", …}, …]}``, the CLI's JSON output (with
+        ``"k_best"`` where it was computed)."""
+        out = {"k_opt": self.k_opt}
+        if self.k_best is not None:
+            out["k_best"] = self.k_best
+        out["cases"] = self.rows()
+        return out
 
     def to_pandas(self):
         """The summary as a pandas DataFrame, one row per case (needs pandas)."""
@@ -331,7 +363,70 @@ def tracking_failure(pc: PlannedCase, sim: SimResult) -> str:
             f"{x_ref:.2f} m at rest); the speed controller or the tires cannot hold this car")
 
 
-def compare_cases(params: Parameters | None = None, reference: bool = False) -> CaseTable:
+def best_constant_k(params: Parameters, xatol: float = 1e-4) -> tuple[float, float]:
+    """The constant k whose closed loop regenerates most on trajectory 1 (cases A and D's
+    constant deceleration, which does not depend on k) [–, J].
+
+    kopt (eq. 19) is optimal for the paper's loss model; with load transfer (slip now
+    depends on the axle loads) or with the inverter and iron losses (not quadratic in the
+    current) it is not, and this is the numerical answer: a grid of 21 values in one
+    batch, then a bounded scalar search (simulated energy, slip loss included) to
+    ``xatol``.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from .simulation import simulate_final_states
+    from .trajectories import constant_deceleration
+
+    sc = params.scenario
+    traj = constant_deceleration(sc.v0_mps, sc.distance_m)
+
+    def energies(ks):
+        final = simulate_final_states([(params, traj, float(k)) for k in ks])
+        return final[:, kern.S_EREG]
+
+    grid = np.linspace(0.0, 1.0, 21)
+    values = energies(grid)
+    i = int(np.argmax(values))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    found = minimize_scalar(lambda k: -energies([k])[0], bounds=(lo, hi), method="bounded",
+                            options={"xatol": xatol})
+    if -found.fun >= values[i]:
+        return float(found.x), float(-found.fun)
+    return float(grid[i]), float(values[i])
+
+
+def _optimum_cases(params: Parameters) -> list[CaseResult]:
+    """E* and F*: the numerical optima of E's and F's problems (:mod:`recs_model.optimum`),
+    with load transfer where the vehicle has it."""
+    from .optimum import as_sim_result, solve_optimum
+
+    out = []
+    for spec in catalogue.CASES:
+        if not spec.optimum:
+            continue
+        problem = "E" if spec.trajectory == 2 else "F"
+        res = solve_optimum(params, problem, load_transfer=params.vehicle.load_transfer)
+        if not res.feasible:
+            out.append(CaseResult(spec=spec, k=None, trajectory=None, reason=res.reason,
+                                  optimum=res))
+            continue
+        sim = as_sim_result(params, res)
+        notes = [f"solved by IPOPT in {res.iterations} iterations ({res.message}), "
+                 f"{res.n_intervals} intervals, on the loss model (no slip)"]
+        if params.losses.any:
+            notes.append("the inverter, iron and mechanical losses are not in the optimum")
+        x = params.scenario.distance_m
+        if res.distance_m > x * (1.0 + STOP_RTOL):
+            notes.append(f"stops {res.distance_m - x:.1f} m past X: F's problem leaves the "
+                         "distance free")
+        out.append(CaseResult(spec=spec, k=None, trajectory=None, energy_j=res.energy_j,
+                              sim=sim, optimum=res, warnings=tuple(notes)))
+    return out
+
+
+def compare_cases(params: Parameters | None = None, reference: bool = False,
+                  optimum: bool = False) -> CaseTable:
     """Simulate every feasible case and tabulate their energies (Tables III–IV).
 
     Parameters
@@ -340,6 +435,9 @@ def compare_cases(params: Parameters | None = None, reference: bool = False) -> 
         Defaults to the paper's set-up, ``Parameters()``.
     reference : bool
         Simulate with the slow Radau oracle instead of the compiled path (for checks).
+    optimum : bool
+        Add the numerical optima E* and F* (k(t), friction brakes and the motor limits
+        free; CasADi/IPOPT, tens of milliseconds each).
 
     Returns
     -------
@@ -381,4 +479,16 @@ def compare_cases(params: Parameters | None = None, reference: bool = False) -> 
             energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
             gain_percent=gain_percent, gain_kws=gain_kws,
             warnings=_motor_notes(params, sim)))
-    return CaseTable(params=params, k_opt=params.k_opt, cases=tuple(cases))
+    if optimum:
+        for case in _optimum_cases(params):
+            if case.sim is not None and base is not None:
+                gain_kws = (case.sim.energy_j - base.energy_j) / 1000.0
+                gain_percent = (100.0 * (case.sim.energy_j / base.energy_j - 1.0)
+                                if base.energy_j > 0.0 else None)
+                case = dataclasses.replace(case, gain_kws=gain_kws, gain_percent=gain_percent)
+            cases.append(case)
+    k_best = None
+    if not reference and (params.vehicle.load_transfer or params.losses.inverter
+                          or params.losses.iron) and "D" in sim_of:
+        k_best = best_constant_k(params)[0]
+    return CaseTable(params=params, k_opt=params.k_opt, cases=tuple(cases), k_best=k_best)

@@ -33,7 +33,7 @@ class CaseSpec:
         ``baseline``: k = ``scenario.k_baseline``; ``optimal``: kopt of eq. (19).
     trajectory : {1, 2, 3}
         Constant deceleration (6–7), optimal for given t1 and X (21), optimal for given
-        t1 (24).
+        t1 (24); for a numerical optimum, the problem it solves (2: t1 and X given).
     role : str
         What the paper calls it ("conventional", "proposed 1", …), or ``""``.
     color : str
@@ -42,20 +42,31 @@ class CaseSpec:
         Table III braking time [s] and Table IV simulated energy [kWs].
     paper_exp_energy_kws : (float, float)
         Table V experimental energy [kWs]: mean and standard deviation of 7 runs.
+    optimum : bool
+        A numerical optimum (:mod:`recs_model.optimum`): k(t), friction and the motor
+        limits free; computed only on request (``compare_cases(..., optimum=True)``).
     """
 
     name: str
-    k_rule: Literal["baseline", "optimal"]
+    k_rule: Literal["baseline", "optimal", "free"]
     trajectory: Literal[1, 2, 3]
     role: str
     color: str
-    paper_t1_s: float
-    paper_sim_energy_kws: float
-    paper_exp_energy_kws: tuple[float, float]
+    paper_t1_s: float | None = None
+    paper_sim_energy_kws: float | None = None
+    paper_exp_energy_kws: tuple[float, float] | None = None
+    optimum: bool = False
+
+    @property
+    def slug(self) -> str:
+        """The name as it may stand in a file name or a scene path (``E*`` → ``E_opt``)."""
+        return self.name.replace("*", "_opt")
 
     @property
     def label(self) -> str:
         """E.g. ``"E (kopt, traj. 2, proposed 1)"``."""
+        if self.optimum:
+            return f"{self.name} (k(t) free, {self.role})"
         k = "k base" if self.k_rule == "baseline" else "kopt"
         role = f", {self.role}" if self.role else ""
         return f"{self.name} ({k}, traj. {self.trajectory}{role})"
@@ -72,16 +83,20 @@ CASES: tuple[CaseSpec, ...] = (
     CaseSpec("D", "optimal", 1, "", "#ef553b", 6.57, 21.18, (19.95, 0.24)),
     CaseSpec("E", "optimal", 2, "proposed 1", "#ffa15a", 6.57, 21.20, (19.97, 0.19)),
     CaseSpec("F", "optimal", 3, "proposed 2", "#19d3f3", 10.0, 22.08, (20.80, 0.25)),
+    CaseSpec("E*", "free", 2, "numerical optimum of E's problem", "#b8860b", optimum=True),
+    CaseSpec("F*", "free", 3, "numerical optimum of F's problem", "#2e8b57", optimum=True),
 )
-"""The six cases of the paper (Tables III–V), V0 = 30 km/h, X = 27.38 m."""
+"""The six cases of the paper (Tables III–V), V0 = 30 km/h, X = 27.38 m, and the two
+numerical optima (computed on request)."""
 
 BASELINE_CASE = "A"
 """The case every gain is measured against."""
 
 
-def case_names() -> tuple[str, ...]:
-    """Names of the cases in :data:`CASES`, in order."""
-    return tuple(spec.name for spec in CASES)
+def case_names(optimum: bool = False) -> tuple[str, ...]:
+    """Names of the cases in :data:`CASES`, in order; the numerical optima with
+    ``optimum``."""
+    return tuple(spec.name for spec in CASES if optimum or not spec.optimum)
 
 
 def case_spec(name: str) -> CaseSpec:
@@ -283,10 +298,6 @@ def _sim_kws(signal_name: str) -> Callable[[Any, Any], Any]:
     return lambda case, _t: None if case.sim is None else _kws(case.sim.final(signal_name))
 
 
-def _traj(fn: Callable[[Any], Any]) -> Callable[[Any, Any], Any]:
-    return lambda case, _t: None if case.trajectory is None else fn(case.trajectory)
-
-
 def _peak(name: str) -> Callable[[Any, Any], Any]:
     """Largest magnitude of a signal over the run."""
     def value(case, _t):
@@ -328,8 +339,8 @@ COLUMNS: tuple[Column, ...] = (
            views=_CLI_APP),
     Column("feasible", "", "feasible", lambda c, _t: c.feasible),
     Column("reason", "", "reason", lambda c, _t: c.reason),
-    Column("t1_s", "s", "t1", _traj(lambda tr: tr.t1_s), views=_CLI_APP),
-    Column("distance_m", "m", "X ref", _traj(lambda tr: tr.distance()), views=frozenset({"app"})),
+    Column("t1_s", "s", "t1", lambda c, _t: c.t1_s, views=_CLI_APP),
+    Column("distance_m", "m", "X ref", lambda c, _t: c.distance_m, views=frozenset({"app"})),
     Column("energy_kws", "kWs", "W ref", lambda c, _t: _kws(c.energy_j), views=_CLI_APP),
     Column("sim_energy_kws", "kWs", "W sim", _sim_kws("energy_j"), views=_CLI_APP),
     Column("sim_distance_m", "m", "X sim", _sim("position_m"), views=_CLI_APP),
@@ -345,7 +356,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("iron_loss_kws", "kWs", "iron", _sim_kws("iron_loss_j")),
     Column("mechanical_loss_kws", "kWs", "mechanical", _sim_kws("mechanical_loss_j")),
     Column("max_deceleration_mps2", "m/s²", "max decel.",
-           _traj(lambda tr: tr.max_deceleration())),
+           lambda c, _t: c.max_deceleration_mps2),
     Column("peak_torque_front_nm", "N m", "Tf peak", _peak("t_front_nm"), display=".0f"),
     Column("peak_torque_rear_nm", "N m", "Tr peak", _peak("t_rear_nm"), display=".0f"),
     Column("peak_power_front_w", "W", "Pf peak", _peak_power("front"), display=".0f"),

@@ -43,14 +43,17 @@ def _table_text(table) -> str:
     widths = [max(len(col.header), 6) for col in columns]
     head = " ".join(f"{col.header:>{w}}" if i else f"{col.header:<{w}}"
                     for i, (col, w) in enumerate(zip(columns, widths, strict=True)))
-    lines = [f"kopt = {table.k_opt:.4f}", head, "-" * len(head)]
+    kopt = f"kopt = {table.k_opt:.4f}"
+    if table.k_best is not None:
+        kopt += (f"   best constant k (simulated, trajectory 1) = {table.k_best:.4f}")
+    lines = [kopt, head, "-" * len(head)]
     for case, values in zip(table.cases, table.rows("cli"), strict=True):
         cells = [col.format(values[col.name]) for col in columns]
         lines.append(" ".join(f"{c:>{w}}" if i else f"{c:<{w}}"
                               for i, (c, w) in enumerate(zip(cells, widths, strict=True))))
         if case.reason:
             lines.append(f"     infeasible: {case.reason}")
-        lines.extend(f"     warning: {w}" for w in case.warnings)
+        lines.extend(f"     note: {w}" for w in case.warnings)
     return "\n".join(lines)
 
 
@@ -58,7 +61,7 @@ def cmd_cases(args) -> int:
     from .cases import compare_cases
     from .export import summary_csv_text
 
-    table = compare_cases(_params(args))
+    table = compare_cases(_params(args), optimum=args.optimum)
     if args.format == "json":
         print(json.dumps(table.to_dict(), indent=2))
     elif args.format == "csv":
@@ -72,7 +75,7 @@ def cmd_export(args) -> int:
     from .cases import compare_cases
     from .export import write_export
 
-    table = compare_cases(_params(args))
+    table = compare_cases(_params(args), optimum=args.optimum)
     try:
         paths = write_export(table, args.out)
     except OSError as err:
@@ -97,10 +100,43 @@ def _parse_targets(items) -> dict[str, float] | None:
     return targets
 
 
+def _experiment_text(result) -> str:
+    lines = ["target: experiment (Table V, mean ± std of 7 runs) with the motor constants "
+             "fixed", "fitted: " + ", ".join(
+                 f"{path} = {_get(result.params, path):.4g}" for path in _experiment_fields())]
+    lines.append(_table_text(result.table))
+    lines.append("against Table V (simulated − experiment, kWs):")
+    for c in result.table.cases:
+        mean, std = c.spec.paper_exp_energy_kws
+        got = c.sim.energy_j / 1000.0
+        lines.append(f"  {c.name}: {got:.2f} vs {mean:.2f} ± {std:.2f}: {got - mean:+.3f} "
+                     f"({(got - mean) / std:+.2f} σ)")
+    return "\n".join(lines)
+
+
+def _experiment_fields():
+    from .calibrate import EXPERIMENT_FIELDS
+
+    return EXPERIMENT_FIELDS
+
+
+def _get(params, path: str):
+    node = params
+    for part in path.split("."):
+        node = getattr(node, part)
+    return node
+
+
 def cmd_calibrate(args) -> int:
-    from .calibrate import calibrate
+    from .calibrate import calibrate, calibrate_experiment
 
     params = _params(args)
+    if args.target == "experiment":
+        result = calibrate_experiment(params)
+        print(_experiment_text(result))
+        if args.write:
+            _write_params(args.write, result.params)
+        return 0
     kt = {f"motors.{axle}.torque_constant_nm_per_a": value
           for axle, value in (("front", args.kt_front), ("rear", args.kt_rear))
           if value is not None}
@@ -136,12 +172,19 @@ def cmd_calibrate(args) -> int:
         print(f"  {c.name}: energy {w - paper_w:+.3f} ({100 * (w / paper_w - 1):+.2f} %), "
               f"t1 {c.t1_s - c.spec.paper_t1_s:+.2f}")
     if args.write:
-        from .export import parameters_json_text
-
-        with open(args.write, "w", encoding="utf-8") as fh:
-            fh.write(parameters_json_text(result.params))
-        print(f"wrote {args.write}")
+        _write_params(args.write, result.params)
     return 0
+
+
+def _write_params(path: str, params) -> None:
+    from .export import parameters_json_text
+
+    try:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(parameters_json_text(params))
+    except OSError as err:
+        raise UsageError(f"--write: cannot write {path}: {err.strerror}") from None
+    print(f"wrote {path}")
 
 
 def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
@@ -156,18 +199,26 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
                        "take their defaults; unknown fields are an error)")
         return p
 
-    p = with_config(sub.add_parser("cases", help="the A–F table (Tables III–IV)"))
+    def with_optimum(p):
+        p.add_argument("--optimum", action="store_true", help="add the numerical optima E* "
+                       "and F* (k(t), friction and the motor limits free)")
+        return p
+
+    p = with_optimum(with_config(sub.add_parser("cases", help="the A–F table "
+                                                "(Tables III–IV)")))
     p.add_argument("--format", choices=("table", "json", "csv"), default="table")
     p.set_defaults(func=cmd_cases)
 
-    p = with_config(sub.add_parser("export", help="CSV per case, summary, plots, parameters"))
+    p = with_optimum(with_config(sub.add_parser("export", help="CSV per case, summary, "
+                                                 "plots, parameters")))
     p.add_argument("--out", metavar="DIR", required=True)
     p.set_defaults(func=cmd_export)
 
     p = with_config(sub.add_parser("calibrate", help="fit the winding resistances"))
-    p.add_argument("--target", choices=("energy", "times"), default="energy",
+    p.add_argument("--target", choices=("energy", "times", "experiment"), default="energy",
                    help="energy: simulated energies of A and D (Table IV); times: braking "
-                   "times of C and F (Table III)")
+                   "times of C and F (Table III); experiment: the neglected losses to the "
+                   "measured energies (Table V), motor constants fixed")
     p.add_argument("--set", nargs="+", metavar="CASE=VALUE",
                    help="targets, e.g. A=18.99 D=21.18 [kWs] or C=7.87 F=10.0 [s]")
     p.add_argument("--kt-front", type=float, help="front torque constant [N m/A]")

@@ -72,7 +72,7 @@ def plots_html_text(table: CaseTable) -> str:
 
 def export_files(table: CaseTable, include_html: bool = True) -> dict[str, str]:
     """File name to content of a full export of ``table``."""
-    files = {f"case_{case.name}.csv": case_csv_text(case) for case in table.cases
+    files = {f"case_{case.spec.slug}.csv": case_csv_text(case) for case in table.cases
              if case.feasible}
     files["summary.csv"] = summary_csv_text(table)
     files["parameters.json"] = parameters_json_text(table.params)

@@ -672,6 +672,73 @@ def _result(params: Parameters, problem: str, setup: _Setup, n: int, load_transf
         load_transfer=load_transfer, friction_brakes=friction_brakes)
 
 
+# ------------------------------------------------------------------ as a run
+
+
+def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Cumulative trapezoid of ``y`` over ``t``, starting at 0."""
+    out = np.zeros_like(y)
+    out[1:] = np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))
+    return out
+
+
+def as_sim_result(params: Parameters, res: OptimumResult):
+    """The optimum as a :class:`~recs_model.simulation.SimResult` on its grid nodes, so
+    that every consumer of runs (signals, CSV, plots, the 3D lanes) takes it as it is.
+
+    No slip (ω = V/r), the reference is the optimum itself, the energies are the
+    trapezoidal integrals the solver maximised; losses the optimum does not model
+    (inverter, iron, mechanical) are zero.
+    """
+    from . import _kernel as kern
+    from .simulation import SimResult
+
+    veh = params.vehicle
+    r = veh.wheel_radius_m
+    t, v = res.time_s, res.v_mps
+    n = len(t)
+    w = v / r
+    cf = params.motors.front.loss_coefficient
+    cr = params.motors.rear.loss_coefficient
+    tf, tr = res.torque_front_nm, res.torque_rear_nm
+    f_dr = (params.resistance.rolling_coefficient * veh.mass_kg * GRAVITY_MPS2
+            + params.resistance.viscous_n_s_per_m * v)
+    y = np.zeros((n, kern.N_STATES))
+    y[:, kern.S_V] = v
+    y[:, kern.S_WF] = y[:, kern.S_WR] = w
+    y[:, kern.S_X] = _cumulative(v, t)
+    y[:, kern.S_EREG] = _cumulative(-res.power_w, t)
+    y[:, kern.S_ECU] = _cumulative(2.0 * (cf * tf**2 + cr * tr**2), t)
+    y[:, kern.S_ERES] = _cumulative(f_dr * v, t)
+    y[:, kern.S_TBF] = res.friction_front_n * r
+    y[:, kern.S_TBR] = res.friction_rear_n * r
+    y[:, kern.S_EFF] = _cumulative(2.0 * res.friction_front_n * v, t)
+    y[:, kern.S_EFR] = _cumulative(2.0 * res.friction_rear_n * v, t)
+    alg = np.zeros((n, kern.N_ALG))
+    alg[:, kern.A_VREF] = v
+    alg[:, kern.A_AREF] = res.a_mps2
+    alg[:, kern.A_FX_F] = res.tire_force_front_n
+    alg[:, kern.A_FX_R] = res.tire_force_rear_n
+    alg[:, kern.A_T_F] = tf
+    alg[:, kern.A_T_R] = tr
+    alg[:, kern.A_P_F] = 2.0 * (tf * w + cf * tf**2)
+    alg[:, kern.A_P_R] = 2.0 * (tr * w + cr * tr**2)
+    alg[:, kern.A_FB_F] = -res.friction_front_n
+    alg[:, kern.A_FB_R] = -res.friction_rear_n
+    alg[:, kern.A_N_F] = res.normal_load_front_n
+    alg[:, kern.A_N_R] = res.normal_load_rear_n
+    front, rear = params.motors.front, params.motors.rear
+    alg[:, kern.A_TL_F] = np.minimum(front.max_torque_nm,
+                                     front.max_power_w / np.maximum(w, 1e-9))
+    alg[:, kern.A_TL_R] = np.minimum(rear.max_torque_nm,
+                                     rear.max_power_w / np.maximum(w, 1e-9))
+    return SimResult(k=math.nan, trajectory=None, time_s=t, states=y, outputs=alg,
+                     wheel_inertia_kgm2=(veh.wheel_inertia_front_kgm2,
+                                         veh.wheel_inertia_rear_kgm2),
+                     mass_kg=veh.mass_kg, balance_residual=res.balance_defect_j / max(
+                         0.5 * _meq(params) * params.scenario.v0_mps**2, 1e-12))
+
+
 # ------------------------------------------------------------------ helpers
 
 
@@ -711,6 +778,6 @@ def torque_split_coefficients(params: Parameters):
                            a0=0.5 * q * f0 * f0)
 
 
-__all__ = ["DEFAULT_INTERVALS", "OptimumResult", "build_nlp", "default_t1_s",
+__all__ = ["DEFAULT_INTERVALS", "OptimumResult", "as_sim_result", "build_nlp", "default_t1_s",
            "shortest_stop", "solve_optimum",
            "torque_split_coefficients"]

@@ -261,7 +261,7 @@ class Losses(_Frozen):
 
     inverter: bool = Field(False, title="Inverter loss",
                            description="Conduction and switching loss of the four inverters")
-    inverter_drop_v: float = Field(1.5, ge=0.0, le=20.0, title="Conduction drop v_ce",
+    inverter_drop_v: float = Field(0.6681, ge=0.0, le=20.0, title="Conduction drop v_ce",
                                    description="Forward voltage of a switch and its diode",
                                    json_schema_extra=_unit("V", "v_ce"))
     inverter_resistance_ohm: float = Field(0.01, ge=0.0, le=2.0, title="On-resistance r_on",
@@ -284,7 +284,7 @@ class Losses(_Frozen):
                                   json_schema_extra=_unit("W s²", "k_e"))
     mechanical: bool = Field(False, title="Mechanical loss",
                              description="Drag torque of bearings, seals and reduction")
-    drag_torque_nm: float = Field(1.0, ge=0.0, le=100.0, title="Drag torque T_d",
+    drag_torque_nm: float = Field(1.7826, ge=0.0, le=100.0, title="Drag torque T_d",
                                   description="Mechanical drag torque of one wheel with its "
                                   "motor", json_schema_extra=_unit("N m", "T_d"))
 
@@ -292,6 +292,15 @@ class Losses(_Frozen):
     def any(self) -> bool:
         """True if any of the neglected losses counts."""
         return self.inverter or self.iron or self.mechanical
+
+
+LOSS_PRESETS: dict[str, dict[str, bool]] = {
+    "paper": {"inverter": False, "iron": False, "mechanical": False},
+    "experiment": {"inverter": True, "iron": True, "mechanical": True},
+}
+"""``paper``: the paper's model (copper loss only, Tables III–IV); ``experiment``: every
+neglected loss on, with the coefficients fitted to Table V (``recs calibrate --target
+experiment``; the field defaults of :class:`Losses` are that fit)."""
 
 
 class Scenario(_Frozen):

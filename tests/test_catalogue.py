@@ -56,7 +56,7 @@ def test_csv_json_and_tables_iterate_the_columns():
 
 
 def test_cases_come_from_the_catalogue():
-    assert [c.name for c in TABLE.cases] == [s.name for s in catalogue.CASES]
+    assert [c.name for c in TABLE.cases] == list(catalogue.case_names())
     for case in TABLE.cases:
         spec = case.spec
         assert case.trajectory.number == spec.trajectory
