@@ -25,7 +25,7 @@ import plotly.graph_objects as go
 import plotly.io as pio
 
 from . import catalogue
-from .units import KMH_PER_MPS
+from .units import GRAVITY_MPS2, KMH_PER_MPS
 
 if TYPE_CHECKING:  # figures read results, they never compute them
     from .cases import CaseTable
@@ -99,6 +99,10 @@ class Plot:
     build : callable, optional
         ``build(table, cases, max_points)`` for a plot that is not a time plot; it
         returns the figure dict.
+    limits : callable, optional
+        ``limits(table)`` → [(label, y)] horizontal limit lines in the display unit,
+        drawn where some case comes within half of one (elsewhere they would only
+        squash the curves).
     """
 
     name: str
@@ -107,6 +111,7 @@ class Plot:
     series: tuple[Series, ...] = ()
     convert: Callable[[np.ndarray], np.ndarray] | None = None
     build: Callable[..., dict] | None = None
+    limits: Callable[[CaseTable], list[tuple[str, float]]] | None = None
 
     @property
     def time_axis(self) -> bool:
@@ -131,6 +136,15 @@ class Plot:
                                "mode": "lines", "name": f"{case.name}{line.suffix}",
                                "legendgroup": case.name,
                                "line": {"color": colors[case.name], "dash": line.dash}})
+        if self.limits is not None and traces:
+            t_end = max(trace["x"][-1] for trace in traces)
+            peak = max(max(abs(min(tr["y"])), abs(max(tr["y"]))) for tr in traces)
+            for label, y in self.limits(table):
+                if peak >= 0.5 * abs(y):
+                    traces.append({"type": "scatter", "x": [0.0, t_end], "y": [y, y],
+                                   "mode": "lines", "name": label, "legendgroup": "limits",
+                                   "hoverinfo": "name+y",
+                                   "line": {"color": "#7f7f7f", "dash": "dot", "width": 1.5}})
         return {"data": traces, "layout": _layout(self.title, "time [s]", self.y_title)}
 
 
@@ -169,15 +183,35 @@ def to_kilo(values: np.ndarray) -> np.ndarray:
     return values / 1000.0
 
 
+def _grip_limit(axle: str) -> Callable[[CaseTable], list[tuple[str, float]]]:
+    """The tire's peak force on one wheel of ``axle``, −D·N with the static load [N]."""
+    def limits(table: CaseTable) -> list[tuple[str, float]]:
+        veh, tire = table.params.vehicle, table.params.tire
+        share = veh.lr_m if axle == "front" else veh.lf_m
+        load = 0.5 * veh.mass_kg * GRAVITY_MPS2 * share / veh.wheelbase_m
+        return [(f"tire peak −D·N ({axle}, static load)", -tire.d_peak * load)]
+    return limits
+
+
+def _power_limit(table: CaseTable) -> list[tuple[str, float]]:
+    """The four motors' power limit 2 (Pmax,f + Pmax,r), regenerating [kW]."""
+    m = table.params.motors
+    return [("motor power limit, 4 motors", -2.0 * (m.front.max_power_w + m.rear.max_power_w)
+             / 1000.0)]
+
+
 PLOTS: tuple[Plot, ...] = (
     Plot("energy_bar", "Regenerated energy, gain over A", "energy [kWs]",
          build=energy_bar_spec),
     Plot("velocity", "Velocity", "speed [km/h]",
          series=(Series("v_ref_mps", " reference", "dash"), Series("v_mps")),
          convert=to_kmh),
-    Plot("force_front", "Front force (per wheel)", "force [N]", series=(Series("f_front_n"),)),
-    Plot("force_rear", "Rear force (per wheel)", "force [N]", series=(Series("f_rear_n"),)),
-    Plot("power", "Inverter input power", "Pin [kW]", series=(Series("p_in_w"),), convert=to_kilo),
+    Plot("force_front", "Front force (per wheel)", "force [N]", series=(Series("f_front_n"),),
+         limits=_grip_limit("front")),
+    Plot("force_rear", "Rear force (per wheel)", "force [N]", series=(Series("f_rear_n"),),
+         limits=_grip_limit("rear")),
+    Plot("power", "Inverter input power", "Pin [kW]", series=(Series("p_in_w"),),
+         convert=to_kilo, limits=_power_limit),
     Plot("energy", "Regenerated energy", "energy [kWs]", series=(Series("energy_j"),),
          convert=to_kilo),
 )
