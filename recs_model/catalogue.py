@@ -337,3 +337,141 @@ def lookup(entries: Mapping[str, Any], name: str, what: str) -> Any:
     except KeyError:
         raise KeyError(f"{what} {name!r}: no such {what}; known: "
                        f"{', '.join(entries)}") from None
+
+
+# --------------------------------------------------------------------------------------
+# drive cycles
+
+
+@dataclass(frozen=True)
+class CycleStrategy:
+    """One way of driving a cycle (:mod:`recs_model.cycles`).
+
+    Attributes
+    ----------
+    name : str
+        Key in JSON and CSV (``"baseline"``, ``"k_opt"``, ``"optimal"``).
+    label : str
+        Legend text.
+    k_rule : {"baseline", "optimal"}
+        ``baseline``: k = ``scenario.k_baseline``; ``optimal``: kopt of eq. (19).
+    optimise_phases : bool
+        Replace every acceleration and deceleration phase by the energy-optimal profile
+        between the same speeds, in the same time and distance.
+    color : str
+        sRGB hex colour in the plots (those of cases A, D and E).
+    """
+
+    name: str
+    label: str
+    k_rule: Literal["baseline", "optimal"]
+    optimise_phases: bool
+    color: str
+
+
+CYCLE_STRATEGIES: tuple[CycleStrategy, ...] = (
+    CycleStrategy("baseline", "k base, as driven", "baseline", False, "#636efa"),
+    CycleStrategy("k_opt", "kopt, as driven", "optimal", False, "#ef553b"),
+    CycleStrategy("optimal", "kopt, optimal phases", "optimal", True, "#ffa15a"),
+)
+"""The strategies compared on a drive cycle, in output order; the first is the baseline
+every range gain is measured against."""
+
+
+def cycle_strategy_names() -> tuple[str, ...]:
+    """Names of the strategies in :data:`CYCLE_STRATEGIES`, in order."""
+    return tuple(s.name for s in CYCLE_STRATEGIES)
+
+
+def _cycle_value(attr: str, scale: float | None = None) -> Callable[[Any, Any], Any]:
+    def value(strategy: Any, _result: Any) -> Any:
+        raw = getattr(strategy, attr)
+        return raw if raw is None or scale is None else raw * scale
+    return value
+
+
+_CLI = frozenset({"cli"})
+
+CYCLE_COLUMNS: tuple[Column, ...] = (
+    Column("strategy", "", "strategy", lambda s, _r: s.name, views=_CLI),
+    Column("k", "–", "k", lambda s, _r: s.k, display=".3f", views=_CLI),
+    Column("consumed_kwh", "kWh", "consumed", _cycle_value("consumed_j", 1 / 3.6e6),
+           display=".4f", views=_CLI),
+    Column("regenerated_kwh", "kWh", "regen.", _cycle_value("regenerated_j", 1 / 3.6e6),
+           display=".4f", views=_CLI),
+    Column("net_kwh", "kWh", "net", _cycle_value("net_j", 1 / 3.6e6), display=".4f"),
+    Column("net_wh_per_km", "Wh/km", "net", lambda s, r: r.net_wh_per_km(s.name),
+           display=".2f", views=_CLI),
+    Column("range_gain_percent", "%", "range gain", lambda s, r: r.range_gain_percent(s.name),
+           display="+.2f", views=_CLI),
+    Column("range_km", "km", "range", lambda s, r: r.range_km(s.name), display=".1f",
+           views=_CLI),
+    Column("phases_optimised", "", "optimised", _cycle_value("phases_optimised"), display="d",
+           views=_CLI),
+    Column("phases_kept", "", "kept", lambda s, _r: None if s.phases_optimised is None
+           else len(s.kept), display="d", views=_CLI),
+    Column("outside_envelope_s", "s", "outside envelope", _cycle_value("outside_envelope_s"),
+           display=".1f", views=_CLI),
+    Column("kept_phases", "", "kept phases", lambda s, _r: [k.to_dict() for k in s.kept],
+           csv=False),
+)
+"""Every summary value of a strategy on a drive cycle, in JSON and CSV order (energies
+in kWh). ``phases_*`` are None for the strategies that drive the cycle as it is;
+``range_km`` is None without a usable battery energy."""
+
+
+def cycle_columns(view: str | None = None, *, csv: bool = False) -> tuple[Column, ...]:
+    """The drive-cycle columns of one consumer (see :func:`columns_for`)."""
+    if view is not None and view not in VIEWS:
+        raise ValueError(f"view: must be one of {sorted(VIEWS)}, not {view!r}")
+    return tuple(col for col in CYCLE_COLUMNS
+                 if (view is None or view in col.views) and (not csv or col.csv))
+
+
+@dataclass(frozen=True)
+class CycleSample:
+    """One column of the per-sample drive-cycle CSV.
+
+    Attributes
+    ----------
+    name : str
+        CSV header; the unit is in the name.
+    unit, label, description : str
+        SI unit, short label, and a sentence.
+    value : callable
+        ``value(result)`` for a :class:`~recs_model.cycles.CycleResult`: an array on
+        its time grid.
+    strategy : str
+        The strategy the column belongs to, ``""`` for the shared ones.
+    """
+
+    name: str
+    unit: str
+    label: str
+    description: str
+    value: Callable[[Any], Any]
+    strategy: str = ""
+
+
+def _strategy_samples(strategy: CycleStrategy) -> tuple[CycleSample, ...]:
+    name = strategy.name
+    return (
+        CycleSample(f"p_{name}_w", "W", f"Pin {name}", "Inverter input power (negative "
+                    "regenerating; 0 at standstill)",
+                    lambda r: r.strategy(name).power_w, name),
+        CycleSample(f"e_{name}_j", "J", f"E {name}", "Cumulative net energy ∫Pin dt "
+                    "(consumed minus regenerated)", lambda r: r.strategy(name).energy_j, name),
+    )
+
+
+CYCLE_SAMPLES: tuple[CycleSample, ...] = (
+    CycleSample("time_s", "s", "t", "Time of the grid (cycle samples, each interval cut "
+                "into steps of at most the grid step)", lambda r: r.time_s),
+    CycleSample("v_cycle_mps", "m/s", "V cycle", "The cycle's speed, linear between its "
+                "samples", lambda r: r.v_cycle_mps),
+    CycleSample("v_optimal_mps", "m/s", "V optimal", "Speed of the optimal strategy: the "
+                "optimal profile in every optimised phase, the cycle elsewhere",
+                lambda r: r.v_optimal_mps),
+    *(sample for strategy in CYCLE_STRATEGIES for sample in _strategy_samples(strategy)),
+)
+"""Every column of the per-sample drive-cycle CSV, in order (SI units)."""

@@ -1,4 +1,4 @@
-"""The model's commands of ``recs``: the cases table, exports and calibration.
+"""The model's commands of ``recs``: the cases table, exports, calibration, drive cycles.
 
 The ``recs`` console script itself is :func:`app.cli.main`, which adds the dashboard's
 ``serve`` and ``health`` to the parser built here (the model knows nothing of the app).
@@ -10,6 +10,8 @@ Examples
     recs cases --format json
     recs export --out results/ && recs cases --config results/parameters.json
     recs calibrate --target energy
+    recs cycle wltc --out results/wltc/
+    recs cycle --trace my_drive.csv --format json
 """
 
 from __future__ import annotations
@@ -144,6 +146,72 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def _cycle_table_text(result, max_kept_lines: int = 12) -> str:
+    """The CLI table of a drive cycle: one line per strategy with the catalogue's ``cli``
+    columns (a column with no value in any row is left out), then the kept phases."""
+    from .units import KMH_PER_MPS
+
+    rows = result.rows("cli")
+    columns = [col for col in result.columns("cli")
+               if any(values[col.name] is not None for values in rows)]
+    widths = [max(len(col.header), 6) for col in columns]
+    head = " ".join(f"{col.header:>{w}}" if i else f"{col.header:<{w}}"
+                    for i, (col, w) in enumerate(zip(columns, widths, strict=True)))
+    cycle = result.cycle
+    lines = [f"{cycle.title} ({cycle.source}): {cycle.duration_s:g} s, "
+             f"{result.distance_km:.2f} km, top {cycle.max_speed_mps * KMH_PER_MPS:.1f} km/h, "
+             f"{len(result.phases)} phases; kopt = {result.k_opt:.4f}", head, "-" * len(head)]
+    for values in rows:
+        cells = [col.format(values[col.name]) for col in columns]
+        lines.append(" ".join(f"{c:>{w}}" if i else f"{c:<{w}}"
+                              for i, (c, w) in enumerate(zip(cells, widths, strict=True))))
+    for strategy in result.strategies:
+        for kept in strategy.kept[:max_kept_lines]:
+            p = kept.phase
+            lines.append(f"     {strategy.name} keeps phase {p.index} ({p.kind}, "
+                         f"{p.start_s:g}–{p.end_s:g} s): {kept.reason}")
+        if len(strategy.kept) > max_kept_lines:
+            lines.append(f"     … and {len(strategy.kept) - max_kept_lines} more kept phases "
+                         "(see --format json)")
+    return "\n".join(lines)
+
+
+def cmd_cycle(args) -> int:
+    from .cycles import cycle_names, evaluate_cycle, load_cycle, load_trace
+
+    if (args.name is None) == (args.trace is None):
+        raise UsageError("cycle: give a cycle NAME or --trace FILE, not both or neither; "
+                         f"names: {', '.join(cycle_names())}, wltc")
+    params = _params(args)
+    try:
+        cycle = load_cycle(args.name) if args.trace is None else load_trace(args.trace)
+    except ValueError as err:
+        raise UsageError(f"{'cycle' if args.trace is None else 'trace'} error: {err}") from None
+    try:
+        result = evaluate_cycle(params, cycle, battery_usable_kwh=args.battery_kwh)
+    except ValueError as err:
+        raise UsageError(f"cycle error: {err}") from None
+    if args.out is not None:
+        from .export import write_cycle_export
+
+        try:
+            paths = write_cycle_export(result, args.out)
+        except OSError as err:
+            raise UsageError(f"export error: cannot write to {args.out}: "
+                             f"{err.strerror}") from None
+        for path in paths:  # stdout stays the chosen format
+            print(f"wrote {path}", file=sys.stderr)
+    if args.format == "json":
+        print(json.dumps(result.to_dict(), indent=2))
+    elif args.format == "csv":
+        from .export import cycle_summary_csv_text
+
+        sys.stdout.write(cycle_summary_csv_text(result))
+    else:
+        print(_cycle_table_text(result))
+    return 0
+
+
 def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     """The parser of the model's commands; ``extra(subparsers)`` may add more."""
     parser = argparse.ArgumentParser(
@@ -174,6 +242,19 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     p.add_argument("--kt-rear", type=float, help="rear torque constant [N m/A]")
     p.add_argument("--write", metavar="FILE", help="write the fitted parameters as JSON")
     p.set_defaults(func=cmd_calibrate)
+
+    p = with_config(sub.add_parser(
+        "cycle", help="energy and range gain on a drive cycle (baseline, kopt, optimal)"))
+    p.add_argument("name", nargs="?", metavar="NAME",
+                   help="a shipped cycle: wltc (= wltc_class3b), udds, hwfet, us06, nedc")
+    p.add_argument("--trace", metavar="FILE", help="CSV speed trace instead: header with "
+                   "time_s and speed_kmh or speed_mps")
+    p.add_argument("--format", choices=("table", "json", "csv"), default="table")
+    p.add_argument("--battery-kwh", type=float, metavar="KWH",
+                   help="usable battery energy [kWh], for the range column (default none)")
+    p.add_argument("--out", metavar="DIR", help="write cycle.csv (per sample), cycle.html "
+                   "(plots, offline) and parameters.json")
+    p.set_defaults(func=cmd_cycle)
 
     if extra is not None:
         extra(sub)

@@ -102,3 +102,57 @@ def export_zip_bytes(table: CaseTable, include_html: bool = False) -> bytes:
             info.compress_type = zipfile.ZIP_DEFLATED
             zf.writestr(info, text.encode("utf-8"))
     return buf.getvalue()
+
+
+# --------------------------------------------------------------------------------------
+# drive cycles (recs cycle --out)
+
+
+def cycle_summary_csv_text(result) -> str:
+    """One row per strategy of a :class:`~recs_model.cycles.CycleResult` with the
+    catalogue's drive-cycle columns (energies in kWh)."""
+    columns = result.columns(csv=True)
+    lines = [",".join(col.name for col in columns)]
+    for values in result.rows(csv=True):
+        lines.append(",".join(_fmt(values[col.name]) for col in columns))
+    return "\n".join(lines) + "\n"
+
+
+def cycle_samples_csv_text(result) -> str:
+    """The per-sample output of a drive cycle, one column per entry of
+    :data:`~recs_model.catalogue.CYCLE_SAMPLES` (SI units)."""
+    samples = result.samples()
+    data = np.column_stack(list(samples.values()))
+    buf = io.StringIO()
+    buf.write(",".join(samples) + "\n")
+    np.savetxt(buf, data, fmt="%.10g", delimiter=",")
+    return buf.getvalue()
+
+
+def cycle_html_text(result) -> str:
+    """The drive-cycle plots in one self-contained HTML page (plotly.js embedded)."""
+    from .cycle_figures import cycle_figure
+
+    # a fixed div id: equal inputs give byte-equal files
+    return cycle_figure(result).to_html(include_plotlyjs=True, full_html=True,
+                                        div_id="recs-cycle-plots")
+
+
+def cycle_export_files(result) -> dict[str, str]:
+    """File name to content of ``recs cycle --out``: ``cycle.csv`` (per sample),
+    ``cycle.html`` (plots) and ``parameters.json``."""
+    return {"cycle.csv": cycle_samples_csv_text(result),
+            "cycle.html": cycle_html_text(result),
+            "parameters.json": parameters_json_text(result.params)}
+
+
+def write_cycle_export(result, out_dir: str | Path) -> list[Path]:
+    """Write :func:`cycle_export_files` into ``out_dir`` (created if missing)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, text in cycle_export_files(result).items():
+        path = out / name
+        path.write_text(text, encoding="utf-8", newline="")
+        paths.append(path)
+    return paths
