@@ -820,10 +820,10 @@ def _phase_reason(params: Parameters, profile: PhaseProfile, tau: np.ndarray,
         worst = float(np.max(ratio))
         if worst > 1.0 + _ENVELOPE_RTOL:
             text = (f"the optimum exceeds the {name} limit ({limits[name]}) by "
-                    f"{100 * (worst - 1):.1f} %")
+                    f"{100 * (worst - 1):.3g} %")
             cycle_worst = float(np.max(own[name]))
             if cycle_worst > 1.0 + _ENVELOPE_RTOL:
-                text += f" (the cycle itself by {100 * (cycle_worst - 1):.1f} %)"
+                text += f" (the cycle itself by {100 * (cycle_worst - 1):.3g} %)"
             return text
     return None
 
