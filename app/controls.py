@@ -18,7 +18,7 @@ import annotated_types as at
 from pydantic import BaseModel
 
 from recs_model import Parameters, catalogue
-from recs_model.params import TIRE_PRESETS
+from recs_model.params import LOSS_PRESETS, TIRE_PRESETS
 
 CUSTOM_PRESET = "custom"
 T1_PATHS = {2: ("scenario", "t1_trajectory2_s"), 3: ("scenario", "t1_trajectory3_s")}
@@ -147,6 +147,14 @@ def merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, An
     return out
 
 
+def matching_loss_preset(values: Mapping[str, Any]) -> str:
+    """Name of the loss preset whose switches these are, else ``"custom"``."""
+    for name, switches in LOSS_PRESETS.items():
+        if all(bool(values[key]) == on for key, on in switches.items()):
+            return name
+    return CUSTOM_PRESET
+
+
 def matching_preset(values: Mapping[str, float]) -> str:
     """Name of the tire preset with exactly these coefficients, else ``"custom"``."""
     for name, preset in TIRE_PRESETS.items():
@@ -157,10 +165,12 @@ def matching_preset(values: Mapping[str, float]) -> str:
 
 @dataclass(frozen=True)
 class ControlState:
-    """A snapshot of every widget: parameter overrides and the visible cases."""
+    """A snapshot of every widget: parameter overrides, the visible cases, and whether
+    the numerical optima E*, F* are asked for."""
 
     overrides: dict[str, Any]
     visible: tuple[str, ...]
+    optimum: bool = False
 
 
 SLIDER_FIELDS = (("scenario", "v0_kmh"), ("scenario", "distance_m"),
@@ -168,6 +178,9 @@ SLIDER_FIELDS = (("scenario", "v0_kmh"), ("scenario", "distance_m"),
 MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a")
 TIRE_FIELDS = ("b_stiffness", "c_shape", "d_peak", "e_curvature")
 CONTROLLER_FIELDS = ("pole_rad_s", "nominal_slip")
+LIMIT_FIELDS = (("controller", "grip_utilisation"), ("controller", "brake_time_constant_s"))
+LOSS_SWITCHES = ("inverter", "iron", "mechanical")
+TOGGLE_FIELDS = (("vehicle", "load_transfer"),)
 
 
 class Controls:
@@ -241,12 +254,36 @@ class Controls:
                     path = ("controller", name)
                     self._numbers[path] = self._add_input(path, values)
 
+        with gui.add_folder("Limits and losses", expand_by_default=False):
+            self._toggles: dict[tuple[str, ...], Any] = {}
+            for path in TOGGLE_FIELDS:
+                info = _model_at(path[:-1]).model_fields[path[-1]]
+                box = gui.add_checkbox(info.title or path[-1], bool(get_path(values, path)),
+                                       hint=f"{info.description} [{'.'.join(path)}]")
+                box.on_update(self._user_event)
+                self._toggles[path] = box
+            self.loss_preset = gui.add_dropdown(
+                "Losses", (*LOSS_PRESETS, CUSTOM_PRESET), initial_value=matching_loss_preset(
+                    values["losses"]),
+                hint="paper: copper loss only (Tables III–IV); experiment: inverter, iron "
+                "and mechanical losses on, fitted to the measured energies (Table V)")
+            self.loss_preset.on_update(self._user_event)
+            for path in LIMIT_FIELDS:
+                self._numbers[path] = self._add_input(path, values)
+
         with gui.add_folder("Cases shown"):
             self._visible = {}
             for spec in catalogue.CASES:
+                if spec.optimum:
+                    continue
                 box = gui.add_checkbox(spec.name, True, hint=spec.label)
                 box.on_update(self._user_event)
                 self._visible[spec.name] = box
+            self.optimum = gui.add_checkbox(
+                "Optimum E*, F*", False,
+                hint="Add the numerical optima of E's and F's problems: k(t), friction "
+                "brakes and the motor limits free (direct transcription, IPOPT)")
+            self.optimum.on_update(self._user_event)
 
     # -- building ------------------------------------------------------------------
     def _add_input(self, path, values, *, slider=False, default=None, disabled=False,
@@ -306,15 +343,23 @@ class Controls:
         for number, box in self._auto.items():
             if box.value:
                 set_path(out, T1_PATHS[number], None)
+        for path, box in self._toggles.items():
+            set_path(out, path, bool(box.value))
+        for name, on in LOSS_PRESETS.get(self.loss_preset.value, {}).items():
+            set_path(out, ("losses", name), on)
         return out
 
     def visible(self) -> tuple[str, ...]:
-        """Names of the cases ticked in "Cases shown"."""
-        return tuple(name for name, box in self._visible.items() if box.value)
+        """Names of the cases ticked in "Cases shown" (with E*, F* when asked for)."""
+        names = tuple(name for name, box in self._visible.items() if box.value)
+        if self.optimum.value:
+            names += tuple(spec.name for spec in catalogue.CASES if spec.optimum)
+        return names
 
     def snapshot(self) -> ControlState:
         """Everything the worker needs from the widgets, read at once."""
-        return ControlState(overrides=self.overrides(), visible=self.visible())
+        return ControlState(overrides=self.overrides(), visible=self.visible(),
+                            optimum=bool(self.optimum.value))
 
     def set_values(self, params: Parameters) -> None:
         """Show ``params`` in the widgets (without calling ``on_change``)."""
@@ -329,6 +374,9 @@ class Controls:
                     continue
             handle.value = float(value)
         self.preset.value = matching_preset(values["tire"])
+        for path, box in self._toggles.items():
+            box.value = bool(get_path(values, path))
+        self.loss_preset.value = matching_loss_preset(values["losses"])
 
     def note_auto_t1(self, t1_trajectory2_s: float | None,
                      t1_trajectory3_s: float | None) -> None:

@@ -28,6 +28,15 @@ from recs_model import SimResult, catalogue
 from recs_model.figures import case_colors
 
 CASE_NAMES = catalogue.case_names()
+"""The cases on the road by default (the paper's six)."""
+SCENE_CASES = catalogue.case_names(optimum=True)
+"""Every case that can get a vehicle: the six, and the numerical optima when asked for."""
+SLUGS = {spec.name: spec.slug for spec in catalogue.CASES}
+ARROW_M_PER_N = 1.0 / 2500.0
+"""Length of a force arrow over the vehicle [m per N of axle braking force]."""
+REGEN_RGB = (40, 170, 70)
+FRICTION_RGB = (215, 45, 35)
+BLOCKED_RGB = (120, 120, 120)
 LANE_WIDTH_M = 3.5
 ROAD_BEFORE_START_M = 8.0
 ROAD_AFTER_STOP_M = 10.0
@@ -115,10 +124,12 @@ def _wheel_quaternions(angles_rad: np.ndarray) -> np.ndarray:
 
 
 def _same_pose(sent, pose) -> bool:
-    """Whether ``pose`` (x, wheel wxyz) would look the same as the one ``sent``."""
+    """Whether ``pose`` (x, wheel wxyz, forces) would look the same as the one ``sent``
+    (forces within 20 N: under 1 cm of arrow)."""
     if sent is None:
         return False
-    return abs(sent[0] - pose[0]) < 1e-4 and bool(np.allclose(sent[1], pose[1], atol=1e-5))
+    return (abs(sent[0] - pose[0]) < 1e-4 and bool(np.allclose(sent[1], pose[1], atol=1e-5))
+            and float(np.max(np.abs(sent[2] - pose[2]))) <= 20.0)
 
 
 @dataclass(frozen=True)
@@ -137,16 +148,31 @@ class Kinematics:
     position_m: np.ndarray
     angle_front_rad: np.ndarray
     angle_rear_rad: np.ndarray
+    forces_n: np.ndarray | None = None
+    """(n, 4) braking forces of the axles [N], positive braking: regenerative front,
+    friction front, regenerative rear, friction rear."""
 
     @classmethod
-    def from_sim(cls, sim: SimResult) -> Kinematics:
-        """Integrate the wheel speeds once (trapezoid rule on the simulation's steps)."""
+    def from_sim(cls, sim: SimResult, wheel_radius_m: float) -> Kinematics:
+        """Integrate the wheel speeds once (trapezoid rule on the simulation's steps); the
+        regenerative force of an axle is its two motors' torque over the wheel radius."""
         t = np.asarray(sim.time_s, dtype=float)
+        forces = np.column_stack([
+            -2.0 * sim["t_front_nm"] / wheel_radius_m, -2.0 * sim["f_friction_front_n"],
+            -2.0 * sim["t_rear_nm"] / wheel_radius_m, -2.0 * sim["f_friction_rear_n"]])
         return cls(time_s=t, position_m=np.asarray(sim["position_m"], dtype=float),
                    angle_front_rad=cumulative_trapezoid(sim["omega_front_rad_s"], t,
                                                         initial=0.0),
                    angle_rear_rad=cumulative_trapezoid(sim["omega_rear_rad_s"], t,
-                                                       initial=0.0))
+                                                       initial=0.0),
+                   forces_n=np.maximum(forces, 0.0))
+
+    def forces_at(self, time_s: float) -> np.ndarray:
+        """The four axle braking forces at ``time_s`` [N] (zeros without forces)."""
+        if self.forces_n is None:
+            return np.zeros(4)
+        return np.array([np.interp(time_s, self.time_s, self.forces_n[:, j])
+                         for j in range(4)])
 
     @property
     def duration_s(self) -> float:
@@ -244,15 +270,39 @@ class RoadScene:
                                    ground_color=(120, 112, 100), intensity=1.2)
         self._geometry = vehicle_geometry()
         self._road_nodes: list = []
+        self._blocked_nodes: dict[str, list] = {}
         self._distance_m: float | None = None
+        self._lanes: tuple[str, ...] = CASE_NAMES
+        self._road_lanes = 0
         self._kinematics: dict[str, Kinematics] = {}
         self._visible: tuple[str, ...] = CASE_NAMES
-        self._sent: dict[str, tuple[float, np.ndarray]] = {}
+        self._sent: dict[str, tuple] = {}
         self.vehicles: dict = {}
         self.wheels: dict = {}
+        self.arrows: dict = {}
         self._build_vehicles()
 
     # -- static parts ------------------------------------------------------------------
+    def lane_y_m(self, name: str) -> float:
+        """Lateral position of the lane of case ``name`` [m] (left to right in order)."""
+        lanes = self._lanes
+        index = lanes.index(name) if name in lanes else len(lanes)
+        return lane_y_m(index, max(len(lanes), 1))
+
+    def _arrow_points(self, forces_n: np.ndarray) -> np.ndarray:
+        """(4, 2, 3) arrows over the axles, pointing backwards (a braking force on the
+        car), length ∝ force: regenerative (left) and friction (right) side by side."""
+        height = self._geometry["height_m"] + 0.15
+        xs = (self._geometry["front_axle_x_m"], self._geometry["rear_axle_x_m"])
+        points = np.zeros((4, 2, 3), dtype=np.float32)
+        for j, force in enumerate(forces_n):
+            x = xs[j // 2]
+            y = 0.22 if j % 2 == 0 else -0.22
+            length = max(float(force) * ARROW_M_PER_N, 1e-3)
+            points[j, 0] = (x, y, height)
+            points[j, 1] = (x - length, y, height)
+        return points
+
     def _build_vehicles(self) -> None:
         body = asset_path(self._geometry["files"]["body"]).read_bytes()
         wheel = asset_path(self._geometry["files"]["wheel"]).read_bytes()
@@ -261,32 +311,74 @@ class RoadScene:
         self._wheel_offsets = np.array([positions[key] for key in (
             "front_left", "front_right", "rear_left", "rear_right")], dtype=float)
         colors = case_colors()
-        for index, name in enumerate(CASE_NAMES):
-            frame = self._scene.add_frame(f"/vehicles/{name}", show_axes=False,
-                                          position=(0.0, lane_y_m(index), 0.0))
-            self._scene.add_glb(f"/vehicles/{name}/body",
-                                tint_glb(body, "paint", colors[name]))
+        arrow_colors = np.array([REGEN_RGB, FRICTION_RGB, REGEN_RGB, FRICTION_RGB],
+                                dtype=np.uint8)
+        for name in SCENE_CASES:
+            path = f"/vehicles/{SLUGS[name]}"
+            frame = self._scene.add_frame(path, show_axes=False,
+                                          position=(0.0, self.lane_y_m(name), 0.0),
+                                          visible=name in self._visible)
+            self._scene.add_glb(f"{path}/body", tint_glb(body, "paint", colors[name]))
             # One batched node per vehicle: its four wheels in one message per frame.
             self.wheels[name] = self._scene.add_batched_glb(
-                f"/vehicles/{name}/wheels", wheel,
-                batched_wxyzs=_wheel_quaternions(np.zeros(4)),
+                f"{path}/wheels", wheel, batched_wxyzs=_wheel_quaternions(np.zeros(4)),
                 batched_positions=self._wheel_offsets, lod="off")
-            self._scene.add_label(f"/vehicles/{name}/label", name,
+            self._scene.add_label(f"{path}/label", name,
                                   position=(0.2, 0.0, self._geometry["height_m"] + 0.45),
                                   anchor="bottom-center", font_screen_scale=LABEL_SCALE)
+            # Braking force per axle: regenerative (green) and friction (red) arrows.
+            self.arrows[name] = self._scene.add_arrows(
+                f"{path}/forces", self._arrow_points(np.zeros(4)), arrow_colors,
+                shaft_radius=0.05, head_radius=0.12, head_length=0.18)
             self.vehicles[name] = frame
-            self._sent[name] = (0.0, _wheel_quaternions(np.zeros(4)))
+            self._sent[name] = (0.0, _wheel_quaternions(np.zeros(4)), np.zeros(4))
+
+    def set_lanes(self, names: Iterable[str]) -> None:
+        """Put the cases ``names`` on the road, one lane each, in this order."""
+        names = tuple(names)
+        if names == self._lanes:
+            return
+        self._lanes = names
+        self._sent = {}  # every vehicle moves to its new lane at the next frame
+        if self._distance_m is not None:
+            distance, self._distance_m = self._distance_m, None
+            self.build_road(distance)
+
+    def set_blocked(self, reasons: Mapping[str, str]) -> None:
+        """Grey out the lanes of the infeasible cases, each with its reason."""
+        for name in set(self._blocked_nodes) - set(reasons):
+            for node in self._blocked_nodes.pop(name):
+                node.remove()
+        length = (self._distance_m or 10.0) + ROAD_AFTER_STOP_M
+        for name, reason in reasons.items():
+            if name in self._blocked_nodes or name not in self._lanes:
+                continue
+            y = self.lane_y_m(name)
+            slug = SLUGS[name]
+            short = reason.split(";")[0]
+            if len(short) > 90:
+                short = short[:87] + "…"
+            self._blocked_nodes[name] = [
+                self._scene.add_box(f"/lanes/{slug}/blocked", color=BLOCKED_RGB,
+                                    dimensions=(length, LANE_WIDTH_M * 0.9, 0.03),
+                                    position=(0.5 * length - 2.0, y, 0.0), opacity=0.75,
+                                    cast_shadow=False, material=FLAT_MATERIAL),
+                self._scene.add_label(f"/lanes/{slug}/reason", f"{name} not computed: {short}",
+                                      position=(1.0, y, 0.05), anchor="center-left",
+                                      font_screen_scale=LABEL_SCALE * 0.8)]
 
     def build_road(self, distance_m: float) -> None:
         """(Re)draw the road, its distance marks and the stop line at ``distance_m``."""
-        if self._distance_m is not None and math.isclose(distance_m, self._distance_m):
+        lanes = len(self._lanes)
+        if (self._distance_m is not None and math.isclose(distance_m, self._distance_m)
+                and lanes == self._road_lanes):
             return
         for node in self._road_nodes:
             node.remove()
         self._road_nodes = []
         self._distance_m = distance_m
+        self._road_lanes = lanes
         add = self._road_nodes.append
-        lanes = len(CASE_NAMES)
         width = lanes * LANE_WIDTH_M
         x0, x1 = -ROAD_BEFORE_START_M, distance_m + ROAD_AFTER_STOP_M
         length = x1 - x0
@@ -354,19 +446,21 @@ class RoadScene:
         """Longest simulated time of the cases [s] (0 before any result)."""
         return max((k.duration_s for k in self._kinematics.values()), default=0.0)
 
-    def poses(self, time_s: float) -> dict[str, tuple[float, np.ndarray]]:
-        """Per visible case: vehicle position [m] and the wheels' wxyz (4, 4) at ``time_s``."""
+    def poses(self, time_s: float) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
+        """Per visible case: vehicle position [m], the wheels' wxyz (4, 4) and the four
+        axle braking forces [N] at ``time_s``."""
         out = {}
         for name in self._visible:
             kin = self._kinematics.get(name)
             if kin is None:
                 continue
             x, front, rear = kin.at(time_s)
-            out[name] = (x, _wheel_quaternions(np.array([front, front, rear, rear])))
+            out[name] = (x, _wheel_quaternions(np.array([front, front, rear, rear])),
+                         kin.forces_at(time_s))
         return out
 
     def draw(self, time_s: float, atomic) -> None:
-        """Move the vehicles and turn the wheels to ``time_s``.
+        """Move the vehicles, turn the wheels and size the force arrows to ``time_s``.
 
         ``atomic`` is the client's ``atomic()`` context: the poses of one frame reach the
         browser together, so no vehicle is drawn a frame ahead of its wheels.
@@ -379,8 +473,12 @@ class RoadScene:
         if not changed:
             return
         with atomic():
-            for name, (x, wheel_wxyzs) in changed.items():
-                index = CASE_NAMES.index(name)
-                self.vehicles[name].position = (x, lane_y_m(index), 0.0)
+            for name, (x, wheel_wxyzs, forces) in changed.items():
+                self.vehicles[name].position = (x, self.lane_y_m(name), 0.0)
                 self.wheels[name].batched_wxyzs = wheel_wxyzs
-                self._sent[name] = (x, wheel_wxyzs)
+                sent = self._sent.get(name)
+                if sent is None or np.max(np.abs(sent[2] - forces)) > 20.0:
+                    self.arrows[name].points = self._arrow_points(forces)
+                else:
+                    forces = sent[2]
+                self._sent[name] = (x, wheel_wxyzs, forces)

@@ -84,7 +84,9 @@ def default_start() -> tuple[CaseTable, dict[str, Kinematics], dict]:
 
 def kinematics_of(table: CaseTable) -> dict[str, Kinematics]:
     """The scene's kinematics of every feasible case of ``table``."""
-    return {case.name: Kinematics.from_sim(case.sim) for case in table.cases if case.feasible}
+    radius = table.params.vehicle.wheel_radius_m
+    return {case.name: Kinematics.from_sim(case.sim, radius) for case in table.cases
+            if case.feasible}
 
 
 @dataclass(frozen=True)
@@ -164,7 +166,7 @@ class Session:
         self._build_files(gui)
         state = self.controls.snapshot()
         with self._lock:
-            self._data = merge(self._base, state.overrides)
+            self._data = (merge(self._base, state.overrides), state.optimum)
             self._table, self._kinematics, self._rev = table, kinematics, 1
         panel = gui.add_panel()
         tab = panel.add_tab("Results")
@@ -314,7 +316,8 @@ class Session:
         """
         with self._lock:
             data = merge(self._base, state.overrides)
-            if data == self._data and self._table is not None:
+            key = (data, state.optimum)
+            if key == self._data and self._table is not None:
                 return self._table, *self._ok_message(self._table, None)
         try:
             params = Parameters.model_validate(data)
@@ -322,7 +325,7 @@ class Session:
             return None, (f"{describe_validation_error(err)} — the results shown are the "
                           "last valid ones."), "error"
         started = time.perf_counter()
-        table = compare_cases(params)
+        table = compare_cases(params, optimum=state.optimum)
         elapsed_s = time.perf_counter() - started
         if not any(case.feasible for case in table.cases):
             reasons = "; ".join(f"case {c.name}: {c.reason}" for c in table.cases)
@@ -330,7 +333,7 @@ class Session:
                           "last valid ones."), "error"
         kinematics = kinematics_of(table)
         with self._lock:
-            self._data, self._table, self._kinematics = data, table, kinematics
+            self._data, self._table, self._kinematics = key, table, kinematics
         return table, *self._ok_message(table, elapsed_s)
 
     @staticmethod
@@ -345,7 +348,8 @@ class Session:
         notes = [f"Case {case.name} not computed: {case.reason}." for case in table.infeasible]
         warned = [case.name for case in table.cases if case.warnings]
         if warned:
-            notes.append(f"Case(s) {', '.join(warned)} exceed a motor rating (see the table).")
+            notes.append(f"Limits shaped case(s) {', '.join(warned)}: motor envelope or "
+                         "friction brakes (see under the table).")
         return " ".join([text, *notes]), ("warn" if notes else "ok")
 
     def _process(self, state: ControlState) -> None:
@@ -385,7 +389,9 @@ class Session:
             if prepared is not None:
                 self.views.apply(prepared)
             if new_table:
+                self.scene.set_lanes(case.name for case in table.cases)
                 self.scene.build_road(distance_m)
+                self.scene.set_blocked({c.name: c.reason for c in table.infeasible})
                 self.scene.set_results(kinematics)
                 self.controls.show_k_opt(table.k_opt)
                 self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
@@ -437,7 +443,9 @@ class Session:
         """Point this client's camera at all lanes and the road up to the stop line."""
         camera = self.client.camera
         fov_rad, aspect = _camera_shape(camera)
-        pose = overview_camera(distance_m, fov_rad, aspect, lanes=len(CASE_NAMES))
+        table = self.table
+        lanes = len(table.cases) if table is not None else len(CASE_NAMES)
+        pose = overview_camera(distance_m, fov_rad, aspect, lanes=lanes)
         with self.client.atomic():
             camera.up_direction = pose.up
             camera.position = pose.position

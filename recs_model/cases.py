@@ -412,8 +412,7 @@ def _optimum_cases(params: Parameters) -> list[CaseResult]:
                                   optimum=res))
             continue
         sim = as_sim_result(params, res)
-        notes = [f"solved by IPOPT in {res.iterations} iterations ({res.message}), "
-                 f"{res.n_intervals} intervals, on the loss model (no slip)"]
+        notes = []
         if params.losses.any:
             notes.append("the inverter, iron and mechanical losses are not in the optimum")
         x = params.scenario.distance_m

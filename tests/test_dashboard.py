@@ -239,6 +239,59 @@ def test_an_infeasible_case_is_greyed_with_its_reason_and_the_rest_computed(dash
     page.get_by_text("not computed: scenario.distance_m").first.wait_for()
 
 
+def _trace_names(page, kind: str) -> list[str]:
+    return page.evaluate(f"""() => [...document.querySelectorAll('.js-plotly-plot')]
+        .filter(e => e._fullLayout.meta && e._fullLayout.meta.recs === '{kind}')[0]
+        ._fullData.map(t => t.name)""")
+
+
+def test_a_fast_stop_blends_friction_and_draws_the_limits(browser, dashboard_server):
+    context, page, record = open_page(browser, dashboard_server.url)
+    messages = record_messages(page)
+    try:
+        state = wait_loaded(page)
+        set_value(page, "X [m]", 70)  # first: at 100 km/h, 27.38 m would be no stop at all
+        state = wait_update(page, state["rev"])
+        set_value(page, "V0 [km/h]", 100)
+        wait_update(page, state["rev"])
+        page.locator(".recs-status-warn").wait_for(timeout=UPDATE_TIMEOUT_MS)
+        rows = table_rows(page)
+        assert list(rows) == list(CASES)  # every lane computes: the friction brakes help
+        for case in CASES:
+            assert float(rows[case]["W fric [kWs]"]) > 10.0, case
+            assert float(rows[case]["X sim [m]"]) == pytest.approx(70.0, rel=0.01)
+        assert page.locator(".recs-table tr.recs-infeasible").count() == 0
+        assert "friction brakes took" in page.locator(".recs-table").inner_text()
+        # the limits are drawn where the cases reach them
+        assert any(name.startswith("tire peak") for name in _trace_names(page, "force_front"))
+        assert any(name.startswith("motor power limit") for name in _trace_names(page, "power"))
+        # the force arrows of every vehicle were sent
+        names = {m.get("name") for m in messages}
+        assert all(f"/vehicles/{case}/forces" in names for case in CASES)
+        assert record.console_errors == []
+    finally:
+        context.close()
+
+
+def test_the_numerical_optimum_adds_its_lanes(browser, dashboard_server):
+    context, page, _ = open_page(browser, dashboard_server.url)
+    messages = record_messages(page)
+    try:
+        state = wait_loaded(page)
+        field_input(page, "Optimum E*, F*").check()
+        wait_update(page, state["rev"])
+        rows = table_rows(page)
+        assert list(rows) == [*CASES, "E*", "F*"]
+        # E* regenerates at least as much as E (k(t) and the friction brakes free)
+        assert float(rows["E*"]["W sim [kWs]"]) >= float(rows["E"]["W sim [kWs]"])
+        shown = [m for m in messages if m.get("type") == "SetSceneNodeVisibilityMessage"
+                 and m.get("name") == "/vehicles/E_opt"]
+        assert shown and shown[-1]["visible"] is True
+        assert "E*" in _trace_names(page, "velocity")
+    finally:
+        context.close()
+
+
 def test_exported_csv_is_byte_for_byte_the_cli_export(dashboard, tmp_path):
     page, _ = dashboard
     state = wait_loaded(page)

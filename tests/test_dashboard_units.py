@@ -210,7 +210,7 @@ def test_tint_changes_only_the_paint():
 
 def test_kinematics_follow_the_simulation():
     case = compare_cases(Parameters())["F"]
-    kin = scene.Kinematics.from_sim(case.sim)
+    kin = scene.Kinematics.from_sim(case.sim, Parameters().vehicle.wheel_radius_m)
     x, front, rear = kin.at(kin.duration_s + 5.0)
     assert x == pytest.approx(case.sim["position_m"][-1])
     # Rolling: the wheel angle times the radius is about the distance (small slip).
@@ -348,10 +348,10 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
 
     calls = []
 
-    def slow_compare(params):
+    def slow_compare(params, **options):
         calls.append(params.scenario.v0_kmh)
         time.sleep(0.1)
-        return compare_cases(params)
+        return compare_cases(params, **options)
 
     monkeypatch.setattr(app_session, "compare_cases", slow_compare)
     session = app_session.Session(_Client(viser_server), Config())
@@ -379,9 +379,9 @@ def test_session_rate_limit(viser_server, monkeypatch):
     starts = []
     real = app_session.compare_cases
 
-    def timed(params):
+    def timed(params, **options):
         starts.append((time.monotonic(), params.scenario.v0_kmh))
-        return real(params)
+        return real(params, **options)
 
     monkeypatch.setattr(app_session, "compare_cases", timed)
     session = app_session.Session(_Client(viser_server), Config(min_recompute_interval_s=0.3))
