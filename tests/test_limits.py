@@ -161,5 +161,10 @@ def test_the_experiment_preset_is_the_table_v_fit():
         {f"losses.{k}": v for k, v in LOSS_PRESETS["experiment"].items()}))
     for a, b in zip(preset.cases, fit.table.cases, strict=True):
         assert a.sim.energy_j == pytest.approx(b.sim.energy_j, rel=2e-4), a.name
-    # a loss in |i| makes the copper-optimal kopt no longer the best constant k
-    assert fit.table.k_best < fit.table.k_opt - 0.003
+    # a loss in |i| (not R i²) moves the best constant k: the linear conduction loss
+    # 2 v (|Tf|/Ktf + |Tr|/Ktr) is least with more torque on the larger Kt (rear), so k
+    # rises from where slip and wheel inertia alone put it (kopt 0.247 → 0.237 already)
+    from recs_model.cases import best_constant_k
+
+    k_none, _ = best_constant_k(Parameters())
+    assert fit.table.k_best > k_none + 0.002
