@@ -29,13 +29,45 @@ class UsageError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
-def _params(args) -> Parameters:
-    if getattr(args, "config", None) is None:
-        return Parameters()
+def parse_assignment(item: str) -> tuple[str, object]:
+    """``PATH=VALUE`` → (``PATH``, value): a JSON literal (number, true, false, null) or
+    else the text itself.
+
+    Raises
+    ------
+    UsageError
+        Naming the item, when it has no ``=`` or no path.
+    """
+    path, sep, text = item.partition("=")
+    path = path.strip()
+    if not sep or not path:
+        raise UsageError(f"--set: expected PATH=VALUE such as scenario.v0_kmh=40, got {item!r}")
     try:
-        return load_parameters(args.config)
-    except ValueError as err:
-        raise UsageError(f"config error: {err}") from None
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        value = text.strip()
+    return path, value
+
+
+def _params(args) -> Parameters:
+    """The parameters of a command: ``--config FILE`` (or the defaults), then every
+    ``--set PATH=VALUE`` in order."""
+    params = Parameters()
+    if getattr(args, "config", None) is not None:
+        try:
+            params = load_parameters(args.config)
+        except ValueError as err:
+            raise UsageError(f"config error: {err}") from None
+    assignments = getattr(args, "assign", None) or []
+    if assignments:
+        from .params import describe_validation_error
+
+        changes = dict(parse_assignment(item) for item in assignments)
+        try:
+            params = params.updated(changes)
+        except ValueError as err:
+            raise UsageError(f"--set: {describe_validation_error(err)}") from None
+    return params
 
 
 def _table_text(table) -> str:
@@ -262,9 +294,13 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
         "(Harada & Fujimoto, AMC 2014): cases A–F, exports, calibration, dashboard.")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def with_config(p):
+    def with_config(p, what_if: bool = True):
         p.add_argument("--config", metavar="FILE", help="JSON parameters (fields left out "
                        "take their defaults; unknown fields are an error)")
+        if what_if:
+            p.add_argument("--set", dest="assign", action="append", metavar="PATH=VALUE",
+                           help="change one parameter by its dotted path, e.g. --set "
+                           "scenario.v0_kmh=40 (repeatable; after --config)")
         return p
 
     def with_optimum(p):
@@ -282,7 +318,8 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", required=True)
     p.set_defaults(func=cmd_export)
 
-    p = with_config(sub.add_parser("calibrate", help="fit the winding resistances"))
+    p = with_config(sub.add_parser("calibrate", help="fit the winding resistances"),
+                    what_if=False)
     p.add_argument("--target", choices=("energy", "times", "experiment"), default="energy",
                    help="energy: simulated energies of A and D (Table IV); times: braking "
                    "times of C and F (Table III); experiment: the neglected losses to the "
@@ -321,6 +358,11 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     except UsageError as err:
         print(f"recs: {err}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # `recs cases | head`: the reader left, nothing is wrong
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -396,9 +396,13 @@ class Parameters(_Frozen):
         for path, value in changes.items():
             node = data
             *groups, name = path.split(".")
-            for group in groups:
+            for depth, group in enumerate(groups):
                 if not isinstance(node.get(group), dict):
-                    raise ValueError(f"{path}: no such parameter group {group!r}")
+                    known = [k for k, v in node.items() if isinstance(v, dict)]
+                    where = ".".join(groups[:depth + 1])
+                    raise ValueError(f"{path}: no such parameter group {where}"
+                                     f"{did_you_mean(group, known)} (groups: "
+                                     f"{', '.join(known)})")
                 node = node[group]
             node[name] = value
         return Parameters.model_validate(data)
@@ -411,22 +415,49 @@ class Parameters(_Frozen):
         return cf / (cf + cr)
 
 
+def _fields_at(loc: tuple) -> list[str]:
+    """The field names of the model at ``loc`` (the group holding the last entry)."""
+    model: Any = Parameters
+    for name in loc[:-1]:
+        field = getattr(model, "model_fields", {}).get(name)
+        if field is None:
+            return []
+        model = field.annotation
+    return list(getattr(model, "model_fields", {}))
+
+
+def did_you_mean(name: str, known: list[str]) -> str:
+    """`` — did you mean X?`` for the closest of ``known`` to ``name``, or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    return f" — did you mean {close[0]}?" if close else ""
+
+
 def describe_validation_error(err: Exception) -> str:
     """One readable line per problem, each naming the field: ``field: reason (got value)``.
 
-    Accepts a pydantic ``ValidationError`` or a plain ``ValueError``.
+    An unknown field reads ``unknown field v0_kph — did you mean v0_kmh?``. Accepts a
+    pydantic ``ValidationError`` or a plain ``ValueError``.
     """
     errors = getattr(err, "errors", None)
     if errors is None:
         return str(err)
     parts = []
     for item in errors():
-        loc = ".".join(str(x) for x in item.get("loc", ()))
+        loc_parts = tuple(item.get("loc", ()))
+        loc = ".".join(str(x) for x in loc_parts)
         msg = item.get("msg", "")
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
         if ":" in msg.split(" ", 1)[0]:  # the message names its own field already
             parts.append(msg)
+            continue
+        if item.get("type") == "extra_forbidden" and loc_parts:
+            name = str(loc_parts[-1])
+            known = _fields_at(loc_parts)
+            parts.append(f"{loc}: unknown field {name}{did_you_mean(name, known)}"
+                         + (f" (known: {', '.join(known)})" if known else ""))
             continue
         text = f"{loc}: {msg}" if loc else msg
         if "input" in item and item.get("type") not in ("missing",) and not isinstance(

@@ -76,6 +76,28 @@ def test_bad_config_is_one_line_exit_2(tmp_path, config, field):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize("command", [["cases"], ["export", "--out", "OUT"], ["cycle", "nedc"]])
+def test_set_changes_one_parameter_on_every_command(tmp_path, command):
+    command = [str(tmp_path / "out") if c == "OUT" else c for c in command]
+    fmt = ["--format", "json"] if command[0] != "export" else []
+    out = run(*command, "--set", "scenario.k_baseline=0.3", *fmt).stdout
+    if command[0] == "cases":
+        assert json.loads(out)["cases"][0]["k"] == 0.3
+    elif command[0] == "cycle":
+        baseline = json.loads(out)["strategies"][0]
+        assert baseline["strategy"] == "baseline" and baseline["k"] == 0.3
+    else:
+        written = json.loads((tmp_path / "out" / "parameters.json").read_text())
+        assert written["scenario"]["k_baseline"] == 0.3
+    # a bad path exits 2 with one line naming it (and what was meant)
+    proc = run(*command, "--set", "scenario.v0_kph=40", check=False)
+    assert proc.returncode == 2 and proc.stdout == ""
+    line, = proc.stderr.strip().splitlines()
+    assert "scenario.v0_kph" in line and "did you mean v0_kmh?" in line
+    proc = run(*command, "--set", "scenario.v0_kmh", check=False)
+    assert proc.returncode == 2 and "PATH=VALUE" in proc.stderr
+
+
 def test_missing_and_malformed_config(tmp_path):
     proc = run("cases", "--config", str(tmp_path / "nope.json"), check=False)
     assert proc.returncode == 2 and "cannot read" in proc.stderr

@@ -23,8 +23,11 @@ def _error(config: dict) -> str:
     ({"scenario": {"v0_kmh": math.nan}}, "scenario.v0_kmh", "finite"),
     ({"scenario": {"v0_kmh": math.inf}}, "scenario.v0_kmh", "finite"),
     ({"scenario": {"v0_kmh": "fast"}}, "scenario.v0_kmh", "valid number"),
-    ({"scenario": {"unknown": 1}}, "scenario.unknown", "Extra inputs are not permitted"),
-    ({"warp": {}}, "warp", "Extra inputs are not permitted"),
+    ({"scenario": {"unknown": 1}}, "scenario.unknown", "unknown field unknown"),
+    ({"warp": {}}, "warp", "unknown field warp"),
+    ({"scenario": {"v0_kph": 40}}, "scenario.v0_kph", "did you mean v0_kmh?"),
+    ({"motors": {"rear": {"resistanceohm": 1}}}, "motors.rear.resistanceohm",
+     "did you mean resistance_ohm?"),
     ({"motors": {"front": {"resistance_ohm": 0}}}, "motors.front.resistance_ohm",
      "greater than or equal to"),
     ({"vehicle": {"lf_m": 1.2}}, "vehicle.lr_m", "must equal the wheelbase"),
@@ -98,6 +101,14 @@ def test_every_field_has_bounds_unit_and_title():
         bounds = [m for m in info.metadata if hasattr(m, "ge") or hasattr(m, "gt")
                   or hasattr(m, "le") or hasattr(m, "lt")]
         assert bounds, path
+
+
+def test_a_mistyped_path_gets_a_suggestion_in_python_too():
+    with pytest.raises(ValueError, match=r"scenaro.*did you mean scenario\?"):
+        Parameters().updated({"scenaro.v0_kmh": 40})
+    with pytest.raises(ValidationError) as info:
+        Parameters().updated({"scenario.distance": 40})
+    assert "did you mean distance_m?" in describe_validation_error(info.value)
 
 
 def test_tire_presets():
