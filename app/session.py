@@ -42,7 +42,7 @@ from .config import Config
 from .controls import Controls, ControlState, merge
 from .playback import SPEEDS, Player
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
-from .views import ResultViews, build_figures, status_html
+from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html
 from .worker import LatestWins
 
 logger = logging.getLogger(__name__)
@@ -79,7 +79,8 @@ def default_start() -> tuple[CaseTable, dict[str, Kinematics], dict]:
     mutated after they are built.
     """
     table = compare_cases(Parameters())
-    return table, kinematics_of(table), build_figures(table, CASE_NAMES, rev=1)
+    return table, kinematics_of(table), build_figures(table, CASE_NAMES, rev=1,
+                                                      kinds=SLOT_DEFAULTS)
 
 
 def kinematics_of(table: CaseTable) -> dict[str, Kinematics]:
@@ -172,7 +173,8 @@ class Session:
         tab = panel.add_tab("Results")
         panel.dock_right()
         panel.set_width(530)
-        self.views = ResultViews(gui, tab, table, state.visible, rev=1)
+        self.views = ResultViews(gui, tab, table, state.visible, rev=1,
+                                 on_select=self._plot_selected)
         client.flush()
         # Give the browser a moment to lay out the controls and the table before the
         # heavy part arrives (plotly.js, meshes, shaders), so they show up first.
@@ -221,6 +223,13 @@ class Session:
     def _controls_changed(self) -> None:
         if not self._closed:
             self.worker.submit(self.controls.snapshot())
+
+    def _plot_selected(self, slot: int) -> None:
+        """A slot's dropdown picked another plot: draw it for what is shown now."""
+        with self._lock:
+            shown, rev = self._shown, self._rev
+        if shown is not None and not self._closed:
+            self.views.show_slot(slot, shown.table, shown.visible, rev, self.player.time_s)
 
     @_guarded
     def _play_clicked(self, _event) -> None:

@@ -186,17 +186,24 @@ def status_html(message: str, kind: str = "ok") -> str:
             f"border:1px solid {border}'>{html.escape(message)}</div>")
 
 
+SLOT_DEFAULTS = ("energy_bar", "velocity", "power")
+"""The plots shown at first, one per slot; each slot's dropdown picks any plot of
+:data:`recs_model.figures.PLOTS`. Only the shown plots are built and sent: redrawing a
+plotly figure is most of an update's cost in the browser, and a hidden one would cost
+the same."""
+
+
 def build_figures(table: CaseTable, visible: Iterable[str], rev: int,
-                  cursor_s: float = 0.0) -> dict:
-    """Every plot of :data:`recs_model.figures.PLOTS` for one update (see
-    :func:`build_figure`)."""
+                  cursor_s: float = 0.0, kinds: Iterable[str] | None = None) -> dict:
+    """The plots ``kinds`` (default: every plot of :data:`recs_model.figures.PLOTS`) for
+    one update, by name (see :func:`build_figure`)."""
     visible = tuple(visible)
-    return {kind: build_figure(kind, table, visible, rev, cursor_s)
-            for kind in rf.plot_names()}
+    kinds = rf.plot_names() if kinds is None else tuple(kinds)
+    return {kind: build_figure(kind, table, visible, rev, cursor_s) for kind in kinds}
 
 
 class ResultViews:
-    """The table and the six plots of one session.
+    """The table and the plot slots of one session.
 
     Parameters
     ----------
@@ -206,43 +213,72 @@ class ResultViews:
         Where the table and plots go (a tab of the results panel).
     table, visible, rev
         First update to show in the table.
+    on_select : callable, optional
+        ``on_select(slot)``, called (from viser's thread pool) when the user picks
+        another plot for a slot; the caller sends that slot's figure.
 
     Notes
     -----
     The plots are added separately (:meth:`add_plots`) so that the session can send
     the controls and the table first: the first plot makes viser ship plotly.js
-    (~4.6 MB to evaluate), and the 3D scene is sent in between. They are drawn in the
-    order of :data:`recs_model.figures.PLOTS`.
+    (~4.6 MB to evaluate), and the 3D scene is sent in between.
     """
 
     def __init__(self, gui, container, table: CaseTable, visible: Iterable[str],
-                 rev: int) -> None:
+                 rev: int, on_select=None) -> None:
         self._gui = gui
         self._container = container
+        self._on_select = on_select
         with container:
             self.table = gui.add_html(table_html(table, visible, rev))
-        self.plots: dict = {}
+        self.kinds = list(SLOT_DEFAULTS)
+        self.selectors: list = []
+        self.plots: list = []
         self._cursor_ok = True
 
     def add_plots(self, figures: dict) -> None:
-        """Create the plots, showing ``figures`` (from :func:`build_figures`)."""
+        """Create the plot slots, showing ``figures`` (from :func:`build_figures` of
+        :attr:`kinds`), each under a dropdown that picks its plot."""
+        titles = {entry.title: entry.name for entry in rf.PLOTS}
+        names = {v: k for k, v in titles.items()}
         with self._container:
-            for kind, figure in figures.items():
-                self.plots[kind] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
+            for slot, kind in enumerate(self.kinds):
+                selector = self._gui.add_dropdown(
+                    f"Plot {slot + 1}", tuple(titles), initial_value=names[kind],
+                    hint="Which plot this slot shows (only the shown plots are drawn)")
+                selector.on_update(self._selected(slot, titles))
+                self.selectors.append(selector)
+                self.plots.append(self._gui.add_plotly(figures[kind], aspect=PLOT_ASPECT))
+
+    def _selected(self, slot: int, titles: dict):
+        def handler(event) -> None:
+            if event.client is None:
+                return
+            self.kinds[slot] = titles[self.selectors[slot].value]
+            if self._on_select is not None:
+                self._on_select(slot)
+        return handler
 
     def prepare(self, table: CaseTable, visible: Iterable[str], rev: int,
                 cursor_s: float) -> tuple[str, dict]:
-        """Build the table HTML and the figures of update ``rev`` (nothing is sent)."""
+        """Build the table HTML and the shown figures of update ``rev`` (nothing sent)."""
         visible = tuple(visible)
-        return table_html(table, visible, rev), build_figures(table, visible, rev, cursor_s)
+        return table_html(table, visible, rev), build_figures(table, visible, rev, cursor_s,
+                                                               set(self.kinds))
 
     def apply(self, prepared: tuple[str, dict]) -> None:
         """Send what :meth:`prepare` built."""
         content, figures = prepared
         self.table.content = content
-        for kind, fig in figures.items():
-            if kind in self.plots:
-                self.plots[kind].figure = fig
+        for slot, kind in enumerate(self.kinds):
+            if kind in figures and slot < len(self.plots):
+                self.plots[slot].figure = figures[kind]
+
+    def show_slot(self, slot: int, table: CaseTable, visible: Iterable[str], rev: int,
+                  cursor_s: float) -> None:
+        """Draw slot ``slot``'s plot of ``table`` (after its dropdown changed)."""
+        kind = self.kinds[slot]
+        self.plots[slot].figure = build_figure(kind, table, tuple(visible), rev, cursor_s)
 
     def move_cursor(self, time_s: float) -> None:
         """Move the plots' time cursor to ``time_s`` (cheap; see the module docstring)."""

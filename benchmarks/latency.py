@@ -3,9 +3,9 @@
 Measures, on the real page:
 
 * first load: from navigation to the controls and table shown ("interactive"), and to
-  the table, all six plots and the 3D view drawn ("complete");
+  the table, the shown plots and the 3D view drawn ("complete");
 * update latency: from a key press on the V0 slider (one step, 1 km/h) to the frame in
-  which the new table *and* all six plots are drawn, over ``--changes`` changes
+  which the new table *and* every shown plot are drawn, over ``--changes`` changes
   (median and 95th percentile);
 * data per update: websocket bytes the browser received for one change.
 
@@ -38,10 +38,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from app.views import SLOT_DEFAULTS
+
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                  "--enable-unsafe-swiftshader", "--disable-background-networking"]
-TARGETS = {"p95_ms": 150.0, "median_ms": 80.0, "load_s": 3.0, "update_kb": 300.0}
+TARGETS = {"p95_ms": 80.0, "median_ms": 50.0, "load_s": 2.0, "update_kb": 300.0}
 
 # Installed before the page's own scripts. Marks the first time each stage is in the DOM
 # and, every animation frame, whether the table and all plots show the same revision.
@@ -63,7 +65,8 @@ INSTRUMENT_JS = """
     const s = state();
     if (s.rev >= 1 && s.slider && marks.first.interactive === undefined)
       marks.first.interactive = now;
-    const complete = s.rev >= 1 && s.plots.length === 6 && s.plots.every(r => r === s.rev);
+    const complete = s.rev >= 1 && s.plots.length === __N_PLOTS__
+        && s.plots.every(r => r === s.rev);
     if (complete && s.canvas && marks.first.complete === undefined) marks.first.complete = now;
     if (complete && marks.drawn[s.rev] === undefined) marks.drawn[s.rev] = now;
     marks.rev = s.rev;
@@ -71,7 +74,7 @@ INSTRUMENT_JS = """
   };
   requestAnimationFrame(frame);
 })();
-"""
+""".replace("__N_PLOTS__", str(len(SLOT_DEFAULTS)))
 
 
 def _free_port() -> int:
@@ -166,7 +169,7 @@ def report(result: dict, playing: bool) -> bool:
         ("first load, navigation to interactive (controls + table)",
          f"{result['interactive_s']:.2f} s", result["interactive_s"] <= TARGETS["load_s"],
          f"≤ {TARGETS['load_s']:g} s"),
-        ("first load, navigation to complete (+ 6 plots, 3D view)",
+        ("first load, navigation to complete (+ plots, 3D view)",
          f"{result['complete_s']:.2f} s", None, ""),
         ("first load, websocket data", f"{result['load_bytes'] / 1024 / 1024:.2f} MiB", None,
          ""),

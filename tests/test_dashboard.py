@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from conftest import REPO, open_page, start_server
 
+from app import views
 from app.viser_client import decode_frame
 from recs_model import catalogue
 from recs_model import figures as rf
@@ -27,8 +28,8 @@ from recs_model import figures as rf
 pytestmark = pytest.mark.browser
 
 CASES = catalogue.case_names()
-N_PLOTS = len(rf.PLOTS)
-N_TIME_PLOTS = sum(entry.time_axis for entry in rf.PLOTS)
+N_PLOTS = len(views.SLOT_DEFAULTS)  # the plot slots shown (each picks any plot)
+N_TIME_PLOTS = sum(rf.plot(kind).time_axis for kind in views.SLOT_DEFAULTS)
 LOAD_TIMEOUT_MS = 60_000
 UPDATE_TIMEOUT_MS = 20_000
 
@@ -171,7 +172,9 @@ def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_s
         after = np.frombuffer(canvas.screenshot(type="png"), dtype=np.uint8)
         assert before.size != after.size or not np.array_equal(before, after), \
             "the 3D view did not change while playing"
-        page.get_by_role("button", name="Pause").click()
+        pause = page.get_by_role("button", name="Pause")
+        if pause.count():  # on a loaded machine the playback may have ended by now
+            pause.click()
         assert record.console_errors == []
     finally:
         context.close()
@@ -239,6 +242,29 @@ def test_an_infeasible_case_is_greyed_with_its_reason_and_the_rest_computed(dash
     page.get_by_text("not computed: scenario.distance_m").first.wait_for()
 
 
+def select_plot(page, slot: int, title: str) -> None:
+    """Pick the plot ``title`` in the dropdown of plot slot ``slot`` (1-based)."""
+    field_input(page, f"Plot {slot}").click()
+    page.get_by_role("option", name=title, exact=True).click()
+
+
+def test_a_hidden_plot_is_current_when_shown(dashboard):
+    page, _ = dashboard
+    state = wait_loaded(page)
+    set_value(page, "V0 [km/h]", 45)
+    state = wait_update(page, state["rev"])
+    # the regenerated-energy curve was not shown while V0 changed; picked now, it is the
+    # one of the current update (its meta revision), and ends at the table's energy of F
+    select_plot(page, 2, "Regenerated energy")
+    page.wait_for_function(f"""() => [...document.querySelectorAll('.js-plotly-plot')]
+        .some(e => e._fullLayout.meta && e._fullLayout.meta.recs === 'energy'
+                   && e._fullLayout.meta.rev === {state["rev"]})""", timeout=UPDATE_TIMEOUT_MS)
+    last = page.evaluate("""() => { const e = [...document.querySelectorAll('.js-plotly-plot')]
+        .find(e => e._fullLayout.meta && e._fullLayout.meta.recs === 'energy');
+        const t = e._fullData.find(t => t.name === 'F'); return t.y[t.y.length - 1]; }""")
+    assert last == pytest.approx(float(table_rows(page)["F"]["W sim [kWs]"]), abs=0.006)
+
+
 def _trace_names(page, kind: str) -> list[str]:
     return page.evaluate(f"""() => [...document.querySelectorAll('.js-plotly-plot')]
         .filter(e => e._fullLayout.meta && e._fullLayout.meta.recs === '{kind}')[0]
@@ -263,8 +289,12 @@ def test_a_fast_stop_blends_friction_and_draws_the_limits(browser, dashboard_ser
         assert page.locator(".recs-table tr.recs-infeasible").count() == 0
         assert "friction brakes took" in page.locator(".recs-table").inner_text()
         # the limits are drawn where the cases reach them
-        assert any(name.startswith("tire peak") for name in _trace_names(page, "force_front"))
         assert any(name.startswith("motor power limit") for name in _trace_names(page, "power"))
+        select_plot(page, 3, "Front force (per wheel)")
+        page.wait_for_function("""() => [...document.querySelectorAll('.js-plotly-plot')]
+            .some(e => e._fullLayout.meta && e._fullLayout.meta.recs === 'force_front')""",
+                               timeout=UPDATE_TIMEOUT_MS)
+        assert any(name.startswith("tire peak") for name in _trace_names(page, "force_front"))
         # the force arrows of every vehicle were sent
         names = {m.get("name") for m in messages}
         assert all(f"/vehicles/{case}/forces" in names for case in CASES)

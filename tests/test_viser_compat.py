@@ -57,7 +57,22 @@ def server():
 
 
 def _run(coro):
-    return asyncio.run(asyncio.wait_for(coro, 30))
+    """Run ``coro`` to completion on a fresh event loop in its own thread (Playwright's
+    sync API keeps a loop running in the main thread once the browser tests have run)."""
+    out: dict = {}
+
+    def target():
+        try:
+            out["value"] = asyncio.run(asyncio.wait_for(coro, 30))
+        except BaseException as err:  # re-raised in the test's thread
+            out["error"] = err
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    thread.join(60)
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
 
 
 def test_an_update_viser_cannot_cast_reaches_the_callback(server):
