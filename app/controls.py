@@ -175,7 +175,9 @@ class ControlState:
 
 SLIDER_FIELDS = (("scenario", "v0_kmh"), ("scenario", "distance_m"),
                  ("scenario", "k_baseline"))
-MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a")
+MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a", "max_torque_nm", "max_power_w")
+VEHICLE_FIELDS = ("mass_kg", "cg_height_m", "wheel_radius_m", "wheel_inertia_front_kgm2",
+                  "wheel_inertia_rear_kgm2")
 TIRE_FIELDS = ("b_stiffness", "c_shape", "d_peak", "e_curvature")
 CONTROLLER_FIELDS = ("pole_rad_s", "nominal_slip")
 LIMIT_FIELDS = (("controller", "grip_utilisation"), ("controller", "brake_time_constant_s"))
@@ -253,6 +255,11 @@ class Controls:
                 for name in CONTROLLER_FIELDS:
                     path = ("controller", name)
                     self._numbers[path] = self._add_input(path, values)
+
+        with gui.add_folder("Vehicle", expand_by_default=False):
+            for name in VEHICLE_FIELDS:
+                path = ("vehicle", name)
+                self._numbers[path] = self._add_input(path, values)
 
         with gui.add_folder("Limits and losses", expand_by_default=False):
             self._toggles: dict[tuple[str, ...], Any] = {}

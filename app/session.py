@@ -34,6 +34,7 @@ from recs_model.export import (
     export_zip_bytes,
     parameters_json_text,
     plots_html_text,
+    scenario_stem,
     summary_csv_text,
 )
 from recs_model.params import describe_validation_error, parameters_from_json
@@ -42,7 +43,8 @@ from .config import Config
 from .controls import Controls, ControlState, merge
 from .playback import SPEEDS, Player
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
-from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html
+from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
+from .wording import in_user_words
 from .worker import LatestWins
 
 logger = logging.getLogger(__name__)
@@ -146,6 +148,7 @@ class Session:
         self._camera_fit: CameraFit | None = None
         self._play_label = "Play"
         self._ready = False
+        self._stale = False  # the table shows an earlier input's results
         # Threads first, so that an early click finds them; the worker ignores states
         # until the session is built, and gets a fresh snapshot then.
         self.player = Player(self._render, name=f"recs-player-{client.client_id}")
@@ -292,22 +295,25 @@ class Session:
     @_guarded
     def _export_zip(self, _event) -> None:
         if (table := self.table) is not None:
-            self._send("recs_export.zip", export_zip_bytes(table))
+            self._send(f"{scenario_stem(table.params)}.zip", export_zip_bytes(table))
 
     @_guarded
     def _export_summary(self, _event) -> None:
         if (table := self.table) is not None:
-            self._send("summary.csv", summary_csv_text(table).encode("utf-8"))
+            self._send(f"{scenario_stem(table.params)}_summary.csv",
+                       summary_csv_text(table).encode("utf-8"))
 
     @_guarded
     def _export_html(self, _event) -> None:
         if (table := self.table) is not None:
-            self._send("plots.html", plots_html_text(table).encode("utf-8"))
+            self._send(f"{scenario_stem(table.params)}_plots.html",
+                       plots_html_text(table).encode("utf-8"))
 
     @_guarded
     def _export_json(self, _event) -> None:
         if (table := self.table) is not None:
-            self._send("parameters.json", parameters_json_text(table.params).encode("utf-8"))
+            self._send(f"{scenario_stem(table.params)}_parameters.json",
+                       parameters_json_text(table.params).encode("utf-8"))
 
     # -- worker thread ---------------------------------------------------------------------
     @property
@@ -367,11 +373,14 @@ class Session:
             return
         started = time.perf_counter()
         table, message, kind = self._compute(state)
-        if table is None:
+        invalid = table is None
+        if invalid:
             table = self.table
         shown = self._shown
-        if table is None or (shown is not None and shown.table is table
-                             and shown.visible == state.visible):
+        if invalid and shown is not None:
+            self._mark_stale(shown, message)
+        elif table is None or (shown is not None and shown.table is table
+                               and shown.visible == state.visible and not self._stale):
             self._show_status(message, kind)
         else:
             self._publish(table, state.visible, status=(message, kind))
@@ -411,17 +420,32 @@ class Session:
                 self.time_slider.max = slider_max
         self.player.set_duration(duration_s)
         self._shown = Shown(table=table, visible=visible)
+        self._stale = False
         fit = self._camera_fit
         if fit is not None and abs(math.log(distance_m / fit.distance_m)) > math.log(
                 REFIT_RATIO):
             self.fit_camera(distance_m)
+
+    def _mark_stale(self, shown: Shown, message: str) -> None:
+        """The controls hold an input that cannot be computed: say so in the status and
+        mark the table as the last valid input's, until a valid one arrives."""
+        with self._lock:
+            rev = self._rev
+        sc = shown.table.params.scenario
+        note = (f"Shown: the results of the last valid input (V0 = {sc.v0_kmh:g} km/h, "
+                f"X = {sc.distance_m:g} m), not of the controls.")
+        content = table_html(shown.table, shown.visible, rev, stale=note)
+        with self.client.atomic():
+            self._show_status(message, "error")
+            self.views.table.content = content
+        self._stale = True
 
     def reject_input(self, message: str) -> None:
         """Show why a widget update was refused; the last valid results stay."""
         self._show_status(f"{message} — the results shown are the last valid ones.", "error")
 
     def _show_status(self, message: str, kind: str) -> None:
-        content = status_html(message, kind)
+        content = status_html(in_user_words(message), kind)
         if content != self.status.content:
             self.status.content = content
 

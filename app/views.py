@@ -29,6 +29,7 @@ from recs_model import CaseTable
 from recs_model import figures as rf
 
 from .viser_compat import run_script
+from .wording import in_user_words
 
 DISPLAY_POINTS = 150
 """Samples per trace sent to the browser (the exports keep every step)."""
@@ -120,11 +121,30 @@ def cursor_script(time_s: float) -> str:
         f"({float(time_s):.4f});")
 
 
-def table_html(table: CaseTable, visible: Iterable[str], rev: int) -> str:
+def case_caption(table: CaseTable) -> str:
+    """What the rows are, in one line: the k rule and trajectory of the cases."""
+    sc = table.params.scenario
+    specs = [case.spec for case in table.cases]
+    base = "".join(s.name for s in specs if s.k_rule == "baseline")
+    opt = "".join(s.name for s in specs if s.k_rule == "optimal")
+    proposed = " and ".join(s.name for s in specs if s.role.startswith("proposed"))
+    text = (f"k = rear share of the braking force: {base[0]}–{base[-1]} k = "
+            f"{sc.k_baseline:g}, {opt[0]}–{opt[-1]} kopt = {table.k_opt:.3f} (eq. 19). "
+            "traj 1: constant deceleration, 2: optimal for t1 and X, 3: optimal for t1 "
+            f"(X free). {proposed}: the paper's proposals.")
+    if any(s.optimum for s in specs):
+        text += " E*, F*: numerical optima (k(t), friction, limits free; loss model)."
+    return (text + " W ref: eq. 14 along the reference, no limits; W sim: closed loop; "
+            "gain over A (in kWs where A regenerates nothing).")
+
+
+def table_html(table: CaseTable, visible: Iterable[str], rev: int,
+               stale: str | None = None) -> str:
     """The comparison as an HTML table of the catalogue's ``app`` columns.
 
     Rows of hidden cases are dimmed; an infeasible case's row is greyed and carries its
-    reason; motor warnings and reasons are listed under the table.
+    reason; motor warnings and reasons are listed under the table. ``stale``: a banner
+    saying the results are an earlier input's (the table is dimmed under it).
     """
     shown = set(visible)
     columns = table.columns("app")
@@ -145,12 +165,15 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int) -> str:
                         f"⚠ {len(value)}</span>") if value else "–"
             elif col.name == "sim_energy_kws":
                 text = f"<b>{col.format(value)}</b>"
+            elif col.name == "gain_percent" and value is None and case.gain_kws is not None:
+                text = f"{case.gain_kws:+.2f} kWs"  # a percentage of a base ≤ 0 misleads
             else:
                 text = html.escape(col.format(value))
             cells.append(f"<td>{text}</td>")
         if not case.feasible:
             style = " class='recs-infeasible' style='opacity:0.45;font-style:italic'"
-            notes.append(f"<li><b>{case.name}</b> not computed: {html.escape(case.reason)}</li>")
+            notes.append(f"<li><b>{case.name}</b> not computed: "
+                         f"{html.escape(in_user_words(case.reason))}</li>")
         elif case.name not in shown:
             style = " style='opacity:0.4'"
         else:
@@ -160,17 +183,23 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int) -> str:
     cell = "padding:3px 5px;text-align:right;border-bottom:1px solid #e3e5e8"
     warnings = (f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
                 f"color:#8a5a00'>{''.join(notes)}</ul>") if notes else ""
+    banner = (f"<div class='recs-stale' style='margin:0 0 4px 0;padding:4px 6px;"
+              f"border-radius:4px;background:#fdecea;color:#9b1c1c;font-weight:600'>"
+              f"{html.escape(stale)}</div>") if stale else ""
+    dim = ";opacity:0.55" if stale else ""
     return (
-        f"<div class='recs-table' data-rev='{rev}' style='font-size:12px;"
-        "font-variant-numeric:tabular-nums;padding:0 8px 4px 8px'>"
-        f"<div style='margin-bottom:4px;color:#555'>kopt = {table.k_opt:.4f} · "
-        "W ref: along the reference on the loss model (eq. 14) · W sim: closed loop</div>"
+        f"<div class='recs-table{' recs-table-stale' if stale else ''}' data-rev='{rev}' "
+        "style='font-size:12px;"
+        "font-variant-numeric:tabular-nums;padding:0 8px 4px 8px'>" + banner
+        + f"<div style='{dim.lstrip(';')}'>"
+        f"<div class='recs-caption' style='margin-bottom:4px;color:#555'>"
+        f"{html.escape(case_caption(table))}</div>"
         f"<style>.recs-table td,.recs-table th{{{cell}}}"
         ".recs-table th{font-weight:600;color:#333;background:#f4f5f7}"
         ".recs-table td:first-child,.recs-table th:first-child{text-align:left}</style>"
         "<table style='border-collapse:collapse;width:100%'>"
         f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
-        f"{warnings}</div>")
+        f"{warnings}</div></div>")
 
 
 def status_html(message: str, kind: str = "ok") -> str:

@@ -108,8 +108,9 @@ def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> T
     traj1 = constant_deceleration(v0, x)
     if spec.trajectory == 1:
         return traj1
-    # a20 > 0 always (R > 0); a2 = b + 2 b² Σ c q² vanishes with b (or underflows: α = 0)
-    if not math.sqrt(max(coeffs.a2, 0.0) / coeffs.a20) > 0.0:
+    # a20 > 0 always (R > 0); a2 = b + 2 b² Σ c q² vanishes with b; α below 1e-9 1/s (a
+    # time constant of decades) is no braking time scale (and underflows in e^{−α t})
+    if not math.sqrt(max(coeffs.a2, 0.0) / coeffs.a20) > 1e-9:
         raise InfeasibleTrajectoryError(
             f"resistance.viscous_n_s_per_m: trajectory {spec.trajectory} needs a "
             "speed-proportional resistance b > 0 (a2 > 0 in eq. 14)")

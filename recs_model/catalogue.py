@@ -373,6 +373,10 @@ COLUMNS: tuple[Column, ...] = (
            views=frozenset({"cli"}), paper=True),
     Column("warnings", "", "warn.", lambda c, _t: list(c.warnings), views=frozenset({"app"}),
            csv=False),
+    Column("notes", "", "notes", lambda c, _t: " | ".join(c.warnings)),
+    Column("v0_kmh", "km/h", "V0", lambda _c, t: t.params.scenario.v0_kmh),
+    Column("x_m", "m", "X", lambda _c, t: t.params.scenario.distance_m),
+    Column("k_opt", "–", "kopt", lambda _c, t: t.k_opt, display=".4f"),
 )
 """Every summary value of a case, in JSON and CSV order (energies in kWs, the paper's
 unit)."""

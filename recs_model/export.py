@@ -56,6 +56,12 @@ def summary_csv_text(table: CaseTable) -> str:
     return "\n".join(lines) + "\n"
 
 
+def scenario_stem(params: Parameters) -> str:
+    """A file-name stem that says the scenario, e.g. ``recs_v30_x27.38_k0.5``."""
+    sc = params.scenario
+    return f"recs_v{sc.v0_kmh:g}_x{sc.distance_m:g}_k{sc.k_baseline:g}"
+
+
 def parameters_json_text(params: Parameters) -> str:
     """Every parameter as JSON; ``--config`` of this file reproduces the run."""
     return params.model_dump_json(indent=2) + "\n"

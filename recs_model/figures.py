@@ -210,7 +210,8 @@ PLOTS: tuple[Plot, ...] = (
          limits=_grip_limit("front")),
     Plot("force_rear", "Rear force (per wheel)", "force [N]", series=(Series("f_rear_n"),),
          limits=_grip_limit("rear")),
-    Plot("power", "Inverter input power", "Pin [kW]", series=(Series("p_in_w"),),
+    Plot("power", "Inverter input power (negative: regenerating)", "Pin [kW]",
+         series=(Series("p_in_w"),),
          convert=to_kilo, limits=_power_limit),
     Plot("energy", "Regenerated energy", "energy [kWs]", series=(Series("energy_j"),),
          convert=to_kilo),
@@ -269,8 +270,22 @@ def dashboard_figure(table: CaseTable, cases: Iterable[str] | None = None,
         fig.update_xaxes(title_text=part["layout"]["xaxis"]["title"]["text"], row=row + 1,
                          col=col + 1)
     fig.update_layout(height=round(1000 * rows / 3), template="plotly_white",
-                      title=f"RECS cases A–F (kopt = {table.k_opt:.3f})")
+                      title=scenario_title(table))
     return fig
+
+
+def scenario_title(table: CaseTable) -> str:
+    """What a report figure shows: V0, X, k, kopt, and the cases the limits shaped."""
+    sc = table.params.scenario
+    text = (f"RECS cases, V0 = {sc.v0_kmh:g} km/h, X = {sc.distance_m:g} m, "
+            f"k = {sc.k_baseline:g}, kopt = {table.k_opt:.3f}")
+    shaped = [c.name for c in table.cases if c.warnings]
+    infeasible = [c.name for c in table.cases if not c.feasible]
+    if shaped:
+        text += f" · limits reached in {', '.join(shaped)}"
+    if infeasible:
+        text += f" · not computed: {', '.join(infeasible)}"
+    return text
 
 
 def figure(name: str, table: CaseTable, cases: Iterable[str] | None = None,

@@ -108,13 +108,13 @@ class Motor(_Frozen):
     rated_torque_nm: float = Field(..., gt=0.0, le=5000.0, title="Rated torque",
                                    json_schema_extra=_unit("N m"))
     max_torque_nm: float = Field(..., gt=0.0, le=5000.0, title="Maximum torque",
-                                 description="Torque beyond which a case is flagged",
-                                 json_schema_extra=_unit("N m"))
+                                 description="Torque limit of the envelope, in driving and "
+                                 "in regeneration", json_schema_extra=_unit("N m", "Tmax"))
     rated_power_w: float = Field(..., gt=0.0, le=1e6, title="Rated power",
                                  json_schema_extra=_unit("W"))
     max_power_w: float = Field(..., gt=0.0, le=1e6, title="Maximum power",
-                               description="Power beyond which a case is flagged",
-                               json_schema_extra=_unit("W"))
+                               description="Power limit of the envelope (torque ≤ Pmax/ω "
+                               "above base speed)", json_schema_extra=_unit("W", "Pmax"))
     rated_speed_rpm: float = Field(..., gt=0.0, le=20000.0, title="Rated speed",
                                    json_schema_extra=_unit("rpm"))
     max_speed_rpm: float = Field(..., gt=0.0, le=20000.0, title="Maximum speed",
@@ -315,7 +315,7 @@ class Scenario(_Frozen):
     k_baseline: float = Field(0.5, ge=0.0, le=1.0, title="Baseline distribution k",
                               description="Front-rear distribution ratio of cases A–C "
                               "(0 front only, 1 rear only; eqs. 4–5)",
-                              json_schema_extra=_unit("–", "k"))
+                              json_schema_extra=_unit("–", "k (rear share)"))
     t1_trajectory2_s: float | None = Field(None, gt=0.0, le=120.0,
                                            title="Braking time t1, trajectory 2",
                                            description="None: 2X/V0, as trajectory 1 (paper)",

@@ -368,7 +368,7 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         assert session.table.params.scenario.distance_m == 27.38
         assert "scenario.distance_m" in session.status.content
         session._export_zip(None)
-        assert "recs_export.zip" in session.client.downloads
+        assert "recs_v60_x27.38_k0.5.zip" in session.client.downloads  # says the scenario
     finally:
         session.close()
 

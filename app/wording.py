@@ -1,0 +1,53 @@
+"""Messages in the user's words: the on-screen label first, the parameter's path after.
+
+The model names parameters by their dotted paths (``scenario.distance_m: …``), which is
+what the CLI and the JSON config speak. On screen the user sees "X [m]", so a message
+shown in the dashboard reads "X [m] (scenario.distance_m): …".
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+
+from recs_model import Parameters
+
+_GROUPS = "|".join(Parameters.model_fields)
+PATH_PATTERN = re.compile(rf"\b(?:{_GROUPS})(?:\.[a-z][a-z0-9_]*)+\b")
+
+
+@functools.cache
+def label_of(path: str) -> str | None:
+    """The dashboard's label of the parameter at dotted ``path`` (None if unknown)."""
+    from .controls import field_spec
+
+    parts = tuple(path.split("."))
+    axle = f"{parts[1]} " if parts[0] == "motors" and len(parts) == 3 else ""
+    try:
+        return axle + field_spec(parts).label
+    except (KeyError, AttributeError, ValueError, TypeError):
+        pass
+    model = Parameters
+    try:
+        for name in parts[:-1]:
+            model = model.model_fields[name].annotation
+        info = model.model_fields[parts[-1]]
+    except (KeyError, AttributeError):
+        return None
+    return axle + (info.title or parts[-1])
+
+
+def in_user_words(message: str) -> str:
+    """``message`` with every parameter path shown as ``label (path)``.
+
+    Examples
+    --------
+    >>> in_user_words("scenario.distance_m: too short")
+    'X [m] (scenario.distance_m): too short'
+    """
+    def replace(match: re.Match) -> str:
+        path = match.group(0)
+        label = label_of(path)
+        return f"{label} ({path})" if label else path
+
+    return PATH_PATTERN.sub(replace, message)
