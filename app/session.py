@@ -40,6 +40,7 @@ from recs_model.params import describe_validation_error, parameters_from_json
 
 from .config import Config
 from .controls import Controls, ControlState, merge
+from .cycle_panel import CyclePanel
 from .playback import SPEEDS, Player
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
 from .views import ResultViews, build_figures, status_html
@@ -171,6 +172,8 @@ class Session:
         panel.dock_right()
         panel.set_width(530)
         self.views = ResultViews(gui, tab, table, state.visible, rev=1)
+        self.cycles = CyclePanel(client, panel, params_provider=lambda: self.table.params,
+                                 max_upload_bytes=config.max_upload_bytes)
         client.flush()
         # Give the browser a moment to lay out the controls and the table before the
         # heavy part arrives (plotly.js, meshes, shaders), so they show up first.
@@ -396,6 +399,8 @@ class Session:
                 self.time_slider.max = slider_max
         self.player.set_duration(duration_s)
         self._shown = Shown(table=table, visible=visible)
+        if new_table:
+            self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
         fit = self._camera_fit
         if fit is not None and abs(math.log(distance_m / fit.distance_m)) > math.log(
                 REFIT_RATIO):
@@ -464,3 +469,4 @@ class Session:
         self._closed = True
         self.worker.stop()
         self.player.stop()
+        self.cycles.close()

@@ -173,14 +173,18 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int) -> str:
         f"{warnings}</div>")
 
 
-def status_html(message: str, kind: str = "ok") -> str:
-    """A one-line status box: ``kind`` is ``"ok"``, ``"warn"``, ``"busy"`` or ``"error"``."""
+def status_html(message: str, kind: str = "ok", css_class: str = "recs-status") -> str:
+    """A one-line status box: ``kind`` is ``"ok"``, ``"warn"``, ``"busy"`` or ``"error"``.
+
+    ``css_class`` names the box (``{css_class} {css_class}-{kind}``), so that a panel
+    with a status line of its own can be told apart from the session's.
+    """
     colors = {"ok": ("#e9f6ec", "#1e6b34", "#b9dfc3"),
               "warn": ("#fff6e0", "#7a4d00", "#f0d18a"),
               "busy": ("#eef2fb", "#294a8f", "#c6d3f0"),
               "error": ("#fdecea", "#9b1c1c", "#f2b8b5")}
     background, text, border = colors[kind]
-    return (f"<div class='recs-status recs-status-{kind}' role='status' "
+    return (f"<div class='{css_class} {css_class}-{kind}' role='status' "
             f"style='margin:2px 8px 6px 8px;padding:6px 8px;border-radius:6px;"
             f"font-size:12px;line-height:1.35;background:{background};color:{text};"
             f"border:1px solid {border}'>{html.escape(message)}</div>")

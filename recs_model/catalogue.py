@@ -472,28 +472,26 @@ def _cycle_value(attr: str, scale: float | None = None) -> Callable[[Any, Any], 
     return value
 
 
-_CLI = frozenset({"cli"})
-
 CYCLE_COLUMNS: tuple[Column, ...] = (
-    Column("strategy", "", "strategy", lambda s, _r: s.name, views=_CLI),
-    Column("k", "–", "k", lambda s, _r: s.k, display=".3f", views=_CLI),
+    Column("strategy", "", "strategy", lambda s, _r: s.name, views=_CLI_APP),
+    Column("k", "–", "k", lambda s, _r: s.k, display=".3f", views=_CLI_APP),
     Column("consumed_kwh", "kWh", "consumed", _cycle_value("consumed_j", 1 / 3.6e6),
-           display=".4f", views=_CLI),
+           display=".4f", views=_CLI_APP),
     Column("regenerated_kwh", "kWh", "regen.", _cycle_value("regenerated_j", 1 / 3.6e6),
-           display=".4f", views=_CLI),
+           display=".4f", views=_CLI_APP),
     Column("net_kwh", "kWh", "net", _cycle_value("net_j", 1 / 3.6e6), display=".4f"),
     Column("net_wh_per_km", "Wh/km", "net", lambda s, r: r.net_wh_per_km(s.name),
-           display=".2f", views=_CLI),
+           display=".2f", views=_CLI_APP),
     Column("range_gain_percent", "%", "range gain", lambda s, r: r.range_gain_percent(s.name),
-           display="+.2f", views=_CLI),
+           display="+.2f", views=_CLI_APP),
     Column("range_km", "km", "range", lambda s, r: r.range_km(s.name), display=".1f",
-           views=_CLI),
+           views=_CLI_APP),
     Column("phases_optimised", "", "optimised", _cycle_value("phases_optimised"), display="d",
-           views=_CLI),
+           views=_CLI_APP),
     Column("phases_kept", "", "kept", lambda s, _r: None if s.phases_optimised is None
-           else len(s.kept), display="d", views=_CLI),
+           else len(s.kept), display="d", views=_CLI_APP),
     Column("outside_envelope_s", "s", "outside envelope", _cycle_value("outside_envelope_s"),
-           display=".1f", views=_CLI),
+           display=".1f", views=_CLI_APP),
     Column("kept_phases", "", "kept phases", lambda s, _r: [k.to_dict() for k in s.kept],
            csv=False),
 )
