@@ -163,7 +163,8 @@ def cycle_table_html(result: CycleResult, rev: int) -> str:
         f"{strategies_caption(result)}</div>"
         f"<style>.{TABLE_CLASS} td,.{TABLE_CLASS} th{{{cell}}}"
         f".{TABLE_CLASS} th{{font-weight:600;color:#333;background:#f4f5f7}}"
-        f".{TABLE_CLASS} td:first-child,.{TABLE_CLASS} th:first-child{{text-align:left}}"
+        f".{TABLE_CLASS} td:first-child,.{TABLE_CLASS} th:first-child{{text-align:left;"
+        "white-space:nowrap}"
         "</style><table style='border-collapse:collapse;width:100%'>"
         f"<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
         f"{kept_html}</div>")
