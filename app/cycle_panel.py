@@ -428,7 +428,7 @@ class CyclePanel:
             return
         elapsed_s = time.perf_counter() - started
         with self._lock:
-            if self._closed:
+            if self._closed or self._wanted is not cycle:  # another cycle asked for since
                 return
             self._rev += 1
             rev = self._rev
