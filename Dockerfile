@@ -10,14 +10,15 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     NUMBA_CACHE_DIR=/var/cache/recs/numba
 
 WORKDIR /opt/recs
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md requirements.lock ./
 COPY recs_model ./recs_model
 COPY app ./app
 COPY assets ./assets
 
-# Install, then compile the numba kernels once at build time into a cache the
+# Install with every dependency pinned by requirements.lock (python3 deploy/lock.py
+# refreshes it), then compile the numba kernels once at build time into a cache the
 # unprivileged user may also write to (a different CPU at run time recompiles there).
-RUN pip install --no-cache-dir . \
+RUN pip install --no-cache-dir -c requirements.lock . \
     && useradd --system --uid 10001 --no-create-home --shell /usr/sbin/nologin recs \
     && mkdir -p /var/cache/recs/numba \
     && python -c "from recs_model import Parameters, compare_cases; compare_cases(Parameters())" \

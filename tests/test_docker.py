@@ -1,9 +1,10 @@
 """The Docker image, proven by construction (no Docker engine runs on these machines).
 
 The Dockerfile is linted with hadolint; its install steps are performed into a fresh
-virtual environment from a copy of exactly what its COPY lines take; then its exact CMD
-and HEALTHCHECK commands are run: the page is served, the health check passes, and
-SIGTERM stops the server cleanly.
+virtual environment from a copy of exactly what its COPY lines take (the install is
+constrained by ``requirements.lock``, and what it installs must be exactly the lock's pins);
+then its exact CMD and HEALTHCHECK commands are run: the page is served, the health check
+passes, and SIGTERM stops the server cleanly.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCKERFILE = ROOT / "Dockerfile"
+LOCK = ROOT / "requirements.lock"
 
 
 def parse_dockerfile(text: str) -> list[tuple[str, str]]:
@@ -91,6 +93,38 @@ def _free(port: int) -> bool:
     return True
 
 
+def _canonical(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def _lock_pins() -> dict[str, str]:
+    """requirements.lock as {canonical name: version}; every line must be name==version."""
+    pins = {}
+    for line in LOCK.read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        match = re.fullmatch(r"([A-Za-z0-9][A-Za-z0-9._-]*)==([A-Za-z0-9.+!_-]+)", line.strip())
+        assert match, f"requirements.lock: not a name==version pin: {line!r}"
+        pins[_canonical(match[1])] = match[2]
+    return pins
+
+
+def test_install_is_constrained_by_the_lock_file():
+    import tomllib
+
+    copied = [src for instr, args in INSTRUCTIONS if instr == "COPY"
+              for src in shlex.split(args)[:-1]]
+    assert "requirements.lock" in copied
+    assert "pip install --no-cache-dir -c requirements.lock ." in _one("RUN")
+    pins = _lock_pins()
+    assert "recs-explorer" not in pins
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    for requirement in project["dependencies"]:
+        name = _canonical(re.match(r"[A-Za-z0-9._-]+", requirement)[0])
+        assert name in pins, f"{name} (pyproject.toml) is not pinned in requirements.lock"
+    assert "refresh" in LOCK.read_text().lower() and "deploy/lock.py" in LOCK.read_text()
+
+
 @pytest.fixture(scope="module")
 def image(tmp_path_factory):
     """A fresh venv with the Dockerfile's steps performed: (env, workdir)."""
@@ -130,6 +164,18 @@ def image(tmp_path_factory):
                                       capture_output=True, text=True, timeout=1200)
                 assert proc.returncode == 0, f"{step}\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}"
     return env, workdir
+
+
+@pytest.mark.slow
+def test_image_installs_exactly_the_locked_versions(image):
+    env, workdir = image
+    frozen = subprocess.run(["python", "-m", "pip", "freeze", "--exclude", "recs-explorer"],
+                            cwd=workdir, env=env, capture_output=True, text=True, check=True)
+    installed = {}
+    for line in frozen.stdout.splitlines():
+        name, _, version = line.partition("==")
+        installed[_canonical(name)] = version
+    assert installed == _lock_pins()
 
 
 @pytest.mark.slow
