@@ -1,0 +1,43 @@
+# RECS Explorer: three identical dashboard replicas behind nginx on one public port.
+#   docker build -t recs-explorer .                    # from the repository root, first
+#   docker compose -f deploy/compose.yaml up -d        # then http://localhost:8080
+# More replicas: add a service like recs-3, then `python3 deploy/render.py --upstream
+# recs-1:8080 ... --upstream recs-N:8080` (it rewrites deploy/nginx.conf) and add the new
+# service to the proxy's depends_on. See deploy/README.md.
+name: recs-explorer
+
+x-replica: &replica
+  image: recs-explorer          # built from ../Dockerfile; never pulled
+  pull_policy: never
+  restart: unless-stopped
+  environment:
+    RECS_MAX_SESSIONS: "30"
+  expose:
+    - "8080"                    # reachable by the proxy only, not published
+  stop_signal: SIGTERM
+  stop_grace_period: 15s
+  # the image's HEALTHCHECK (`recs health --port 8080`) gates the proxy's start
+
+services:
+  recs-1:
+    <<: *replica
+  recs-2:
+    <<: *replica
+  recs-3:
+    <<: *replica
+
+  proxy:
+    image: nginx:1.27-bookworm
+    restart: unless-stopped
+    ports:
+      - "8080:8080"
+    volumes:
+      - ./nginx.conf:/etc/nginx/nginx.conf:ro
+    depends_on:
+      recs-1:
+        condition: service_healthy
+      recs-2:
+        condition: service_healthy
+      recs-3:
+        condition: service_healthy
+    stop_signal: SIGQUIT        # finish the open requests, then stop

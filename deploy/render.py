@@ -1,0 +1,111 @@
+"""Render deploy/nginx.conf.template for a set of `recs serve` replicas.
+
+    python3 deploy/render.py
+        deploy/nginx.conf for deploy/compose.yaml: replicas recs-1..recs-3 on port 8080,
+        nginx listening on 8080, the distribution's own pid, log and temp paths.
+    python3 deploy/render.py --listen 127.0.0.1:9000 \\
+            --upstream 127.0.0.1:8081 --upstream 127.0.0.1:8082 \\
+            --prefix /tmp/recs-nginx --user root --out /tmp/recs-nginx/nginx.conf
+        a conf whose pid, logs and temp files all live under /tmp/recs-nginx, to be run
+        as `nginx -p /tmp/recs-nginx -c /tmp/recs-nginx/nginx.conf -g 'daemon off;'`
+        (what tests/test_proxy.py does).
+
+Only the standard library; no envsubst (the template's own `$` variables are nginx's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+TEMPLATE = HERE / "nginx.conf.template"
+COMPOSE_CONF = HERE / "nginx.conf"
+COMPOSE_REPLICAS = ("recs-1:8080", "recs-2:8080", "recs-3:8080")
+COMPOSE_LISTEN = "8080"
+TEMP_PATHS = ("client_body", "proxy", "fastcgi", "uwsgi", "scgi")
+_ADDRESS = re.compile(r"^(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]+):\d{1,5}$")
+
+
+def render(upstreams: list[str], listen: str = COMPOSE_LISTEN, prefix: str | None = None,
+           user: str | None = None) -> str:
+    """The nginx configuration text.
+
+    Parameters
+    ----------
+    upstreams : list of str
+        ``host:port`` of every replica (at least one).
+    listen : str
+        nginx ``listen`` argument: ``PORT`` or ``HOST:PORT``.
+    prefix : str, optional
+        Directory for the pid file, the logs and the temp paths (absolute). Without it
+        they are left to the distribution's defaults and the logs go to /var/log/nginx.
+    user : str, optional
+        ``user`` directive: the account nginx's workers run as when the master runs as
+        root (Debian's default is www-data; a test run as root under a private prefix
+        keeps its own user so the workers can use the prefix).
+    """
+    if not upstreams:
+        raise ValueError("at least one upstream replica is needed")
+    for address in upstreams:
+        if not _ADDRESS.match(address):
+            raise ValueError(f"upstream {address!r} is not HOST:PORT")
+    if not re.fullmatch(r"(\S+:)?\d{1,5}", listen):
+        raise ValueError(f"listen {listen!r} is not PORT or HOST:PORT")
+    main = []
+    if user:
+        main.append(f"user {user};")
+    if prefix:
+        root = Path(prefix)
+        if not root.is_absolute():
+            raise ValueError(f"prefix {prefix!r} must be an absolute path")
+        main += [f"pid {root / 'nginx.pid'};", f"error_log {root / 'error.log'} warn;"]
+        access_log = str(root / "access.log")
+        http = [f"    {name}_temp_path {root / 'temp' / name};" for name in TEMP_PATHS]
+    else:
+        main.append("error_log /var/log/nginx/error.log warn;")
+        access_log = "/var/log/nginx/access.log"
+        http = []
+    servers = [f"        server {address} max_fails=1 fail_timeout=10s;"
+               for address in upstreams]
+    text = TEMPLATE.read_text()
+    for key, value in {"@MAIN@": "\n".join(main), "@HTTP@": "\n".join(http),
+                       "@SERVERS@": "\n".join(servers), "@LISTEN@": listen,
+                       "@ACCESS_LOG@": access_log}.items():
+        assert key in text, key
+        text = text.replace(key, value)
+    leftover = re.findall(r"@[A-Z_]+@", text)
+    assert not leftover, leftover
+    return re.sub(r"\n{3,}", "\n\n", text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--upstream", action="append", metavar="HOST:PORT",
+                        help=f"a replica (repeat); default: {' '.join(COMPOSE_REPLICAS)}")
+    parser.add_argument("--listen", default=COMPOSE_LISTEN, help="PORT or HOST:PORT")
+    parser.add_argument("--prefix", help="directory of the pid file, logs and temp paths")
+    parser.add_argument("--user", help="user directive (workers' account when run as root)")
+    parser.add_argument("--out", type=Path, default=COMPOSE_CONF,
+                        help="where to write (default deploy/nginx.conf); - for stdout")
+    args = parser.parse_args(argv)
+    try:
+        text = render(args.upstream or list(COMPOSE_REPLICAS), args.listen,
+                      args.prefix, args.user)
+    except ValueError as err:
+        parser.error(str(err))
+    if str(args.out) == "-":
+        sys.stdout.write(text)
+    else:
+        if args.prefix:
+            for name in TEMP_PATHS:
+                (Path(args.prefix) / "temp" / name).mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
