@@ -61,18 +61,19 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
                          "x": 1.0, "font": {"size": 10}},
               "title": {"font": {"size": 14}, "x": 0.02, "xanchor": "left"}}
     if kind == "velocity":
-        # The dashed references share their case's colour; one legend entry per case.
+        # The faint references share their case's colour; one legend entry per case.
         for trace in spec["data"]:
             if trace["name"].endswith(" reference"):
                 trace["showlegend"] = False
-        layout["title"]["text"] = "Velocity (dashed: reference)"
+        layout["title"]["text"] = "Velocity (faint: reference)"
     if time_axis:
         layout["shapes"] = [{
             "type": "line", "xref": "x", "yref": "paper", "x0": cursor_s, "x1": cursor_s,
             "y0": 0.0, "y1": 1.0, "line": {"color": "rgba(20, 20, 20, 0.55)", "width": 1.5,
                                            "dash": "dot"}}]
-        # One legend is enough: the colours are the same in every plot and the table.
-        layout["showlegend"] = kind == "velocity"
+    # Every plot has its legend (a slot may show any of them); the line dash says the
+    # trajectory (solid 1, dashed 2, dotted 3), so overlapping cases stay apart.
+    layout["showlegend"] = True
     rf.merge(spec["layout"], layout)
     spec["config"] = PLOT_CONFIG
     return FigureJson(spec)

@@ -77,11 +77,14 @@ def _selected(table: CaseTable, cases: Iterable[str] | None):
 
 @dataclass(frozen=True)
 class Series:
-    """One line per case of a time plot: a catalogue signal, its legend suffix, its dash."""
+    """One line per case of a time plot: a catalogue signal and its legend suffix. The
+    line's dash says the case's trajectory (:data:`TRAJECTORY_DASH`), so cases that lie
+    on top of each other (A and B, D and E) stay apart."""
 
     signal: str
     suffix: str = ""
-    dash: str = "solid"
+    reference: bool = False
+    """A reference drawn thin and faint under the case's own line."""
 
 
 @dataclass(frozen=True)
@@ -112,11 +115,18 @@ class Plot:
     convert: Callable[[np.ndarray], np.ndarray] | None = None
     build: Callable[..., dict] | None = None
     limits: Callable[[CaseTable], list[tuple[str, float]]] | None = None
+    x_signal: str = "time_s"
+    x_title: str = "time [s]"
 
     @property
     def time_axis(self) -> bool:
         """True for plots against time (they carry the dashboard's playback cursor)."""
-        return self.build is None
+        return self.build is None and self.x_signal == "time_s"
+
+    @property
+    def y_unit(self) -> str:
+        """The display unit in ``y_title``'s brackets."""
+        return self.y_title.partition("[")[2].rstrip("]")
 
     def spec(self, table: CaseTable, cases: Iterable[str] | None = None,
              max_points: int = DEFAULT_MAX_POINTS) -> dict:
@@ -125,17 +135,24 @@ class Plot:
             return self.build(table, cases, max_points)
         colors = case_colors()
         traces = []
+        x_unit = self.x_title.partition("[")[2].rstrip("]")
         for case in _selected(table, cases):
             idx = decimate_indices(len(case.sim.time_s), max_points)
-            t = case.sim.time_s[idx].tolist()
+            x = case.sim[self.x_signal][idx].tolist()
+            dash = "dashdot" if case.spec.optimum else TRAJECTORY_DASH[case.spec.trajectory]
             for line in self.series:
                 values = case.sim[line.signal][idx]
                 if self.convert is not None:
                     values = self.convert(values)
-                traces.append({"type": "scatter", "x": t, "y": values.tolist(),
-                               "mode": "lines", "name": f"{case.name}{line.suffix}",
-                               "legendgroup": case.name,
-                               "line": {"color": colors[case.name], "dash": line.dash}})
+                name = f"{case.name}{line.suffix}"
+                style = ({"color": colors[case.name], "width": 1, "dash": "solid"}
+                         if line.reference else {"color": colors[case.name], "dash": dash})
+                traces.append({
+                    "type": "scatter", "x": x, "y": values.tolist(), "mode": "lines",
+                    "name": name, "legendgroup": case.name, "line": style,
+                    **({"opacity": 0.45} if line.reference else {}),
+                    "hovertemplate": f"{name}: %{{y:.3g}} {self.y_unit} at %{{x:.3g}} "
+                                     f"{x_unit}<extra></extra>"})
         if self.limits is not None and traces:
             t_end = max(trace["x"][-1] for trace in traces)
             peak = max(max(abs(min(tr["y"])), abs(max(tr["y"]))) for tr in traces)
@@ -145,7 +162,7 @@ class Plot:
                                    "mode": "lines", "name": label, "legendgroup": "limits",
                                    "hoverinfo": "name+y",
                                    "line": {"color": "#7f7f7f", "dash": "dot", "width": 1.5}})
-        return {"data": traces, "layout": _layout(self.title, "time [s]", self.y_title)}
+        return {"data": traces, "layout": _layout(self.title, self.x_title, self.y_title)}
 
 
 def energy_bar_spec(table: CaseTable, cases: Iterable[str] | None = None,
@@ -170,6 +187,39 @@ def energy_bar_spec(table: CaseTable, cases: Iterable[str] | None = None,
     layout = _layout("Regenerated energy, gain over A", "case", "energy [kWs]")
     layout["yaxis"]["range"] = [min(0.0, 1.18 * min([*energy, 0.0])),
                                 1.18 * max([*energy, 1e-9])]
+    return {"data": traces, "layout": layout}
+
+
+TRAJECTORY_DASH = {1: "solid", 2: "dash", 3: "dot"}
+"""Line dash of a case's own line by its trajectory (the numerical optima: dash-dot)."""
+
+LOSS_PARTS = (("regenerated", "energy_j", "#2ca02c"), ("copper", "copper_loss_j", "#ff7f0e"),
+              ("tire slip", "slip_loss_j", "#9467bd"),
+              ("driving resistance", "resistance_loss_j", "#8c564b"),
+              ("friction brakes", "friction_loss_j", "#d62728"),
+              ("inverter, iron, mechanical", None, "#7f7f7f"))
+"""Where the kinetic energy of a stop goes, in stacking order (signal names, colours)."""
+
+
+def loss_breakdown_spec(table: CaseTable, cases: Iterable[str] | None = None,
+                        max_points: int = DEFAULT_MAX_POINTS) -> dict:
+    """Where each case's kinetic energy went [kWs]: regenerated, then every loss, stacked
+    (the stack is the kinetic energy of the stop, the energy balance)."""
+    selected = _selected(table, cases)
+    names = [c.name for c in selected]
+    traces = []
+    for label, signal, color in LOSS_PARTS:
+        if signal is None:
+            values = [c.sim.other_losses_j / 1000.0 for c in selected]
+            if not any(v > 0 for v in values):
+                continue
+        else:
+            values = [c.sim.final(signal) / 1000.0 for c in selected]
+        traces.append({"type": "bar", "x": names, "y": values, "name": label,
+                       "marker": {"color": color},
+                       "hovertemplate": f"%{{x}} {label}: %{{y:.3g}} kWs<extra></extra>"})
+    layout = _layout("Where the kinetic energy goes", "case", "energy [kWs]")
+    layout["barmode"] = "relative"
     return {"data": traces, "layout": layout}
 
 
@@ -204,8 +254,11 @@ PLOTS: tuple[Plot, ...] = (
     Plot("energy_bar", "Regenerated energy, gain over A", "energy [kWs]",
          build=energy_bar_spec),
     Plot("velocity", "Velocity", "speed [km/h]",
-         series=(Series("v_ref_mps", " reference", "dash"), Series("v_mps")),
+         series=(Series("v_ref_mps", " reference", reference=True), Series("v_mps")),
          convert=to_kmh),
+    Plot("speed_distance", "Speed against distance", "speed [km/h]",
+         series=(Series("v_mps"),), convert=to_kmh, x_signal="position_m",
+         x_title="distance [m]"),
     Plot("force_front", "Front force (per wheel)", "force [N]", series=(Series("f_front_n"),),
          limits=_grip_limit("front")),
     Plot("force_rear", "Rear force (per wheel)", "force [N]", series=(Series("f_rear_n"),),
@@ -215,6 +268,8 @@ PLOTS: tuple[Plot, ...] = (
          convert=to_kilo, limits=_power_limit),
     Plot("energy", "Regenerated energy", "energy [kWs]", series=(Series("energy_j"),),
          convert=to_kilo),
+    Plot("losses", "Where the kinetic energy goes", "energy [kWs]",
+         build=loss_breakdown_spec),
 )
 """Every plot of a comparison, in the dashboard's order. A new plot is one entry; the
 dashboard, the report figure and the tests iterate this tuple (read at call time)."""
