@@ -409,8 +409,6 @@ class RoadScene:
         for x in np.arange(0.0, distance_m - 0.25 * spacing, spacing):
             ticks.append(((x, 0.5 * width + 0.3, 0.006), (x, 0.5 * width + 1.6, 0.006)))
             ticks.append(((x, -0.5 * width - 0.3, 0.006), (x, -0.5 * width - 1.6, 0.006)))
-            if distance_m - x < 0.6 * spacing:
-                continue  # the stop line's own label stands there
             add(scene.add_label(f"/road/marks/{x:g}", f"{x:g} m",
                                 position=(x, -0.5 * width - 2.2, 0.0),
                                 anchor="top-center", font_screen_scale=LABEL_SCALE))
@@ -421,9 +419,10 @@ class RoadScene:
                           position=(0.0, 0.0, 0.0), cast_shadow=False))
         add(scene.add_box("/road/stop_line", color=STOP_RGB, dimensions=(0.4, width + 1.0, 0.014),
                           position=(distance_m, 0.0, 0.0), cast_shadow=False))
+        # across the road from the distance marks, so that it never meets one of them
         add(scene.add_label("/road/stop_label", f"stop line X = {distance_m:.2f} m",
-                            position=(distance_m, -0.5 * width - 2.2, 0.0),
-                            anchor="top-center", font_screen_scale=LABEL_SCALE))
+                            position=(distance_m, 0.5 * width + 1.2, 0.0),
+                            anchor="bottom-center", font_screen_scale=LABEL_SCALE))
 
     # -- dynamic parts -----------------------------------------------------------------
     def set_results(self, kinematics: Mapping[str, Kinematics]) -> None:

@@ -34,7 +34,7 @@ from .wording import in_user_words
 DISPLAY_POINTS = 150
 """Samples per trace sent to the browser (the exports keep every step)."""
 
-PLOT_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
+PLOT_CONFIG = rf.OFFLINE_CONFIG
 PLOT_ASPECT = 0.58
 
 

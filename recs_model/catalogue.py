@@ -17,6 +17,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import numpy as np
+
 # --------------------------------------------------------------------------------------
 # cases
 
@@ -330,6 +332,17 @@ def _use(axle: str, what: str) -> Callable[[Any, Any], Any]:
     return value
 
 
+def _envelope_use(axle: str) -> Callable[[Any, Any], Any]:
+    """How close a motor of ``axle`` came to its envelope: peak |T| / min(Tmax, Pmax/ω)
+    over the run (100 %: the envelope, torque or power, was reached)."""
+    def value(case, _t):
+        if case.sim is None:
+            return None
+        sim = case.sim
+        return float(np.max(np.abs(sim[f"t_{axle}_nm"]) / sim[f"t_limit_{axle}_nm"]))
+    return value
+
+
 _CLI_APP = frozenset({"cli", "app"})
 
 COLUMNS: tuple[Column, ...] = (
@@ -340,7 +353,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("feasible", "", "feasible", lambda c, _t: c.feasible),
     Column("reason", "", "reason", lambda c, _t: c.reason),
     Column("t1_s", "s", "t1", lambda c, _t: c.t1_s, views=_CLI_APP),
-    Column("distance_m", "m", "X ref", lambda c, _t: c.distance_m, views=frozenset({"app"})),
+    Column("distance_m", "m", "X ref", lambda c, _t: c.distance_m),
     Column("energy_kws", "kWs", "W ref", lambda c, _t: _kws(c.energy_j), views=_CLI_APP),
     Column("sim_energy_kws", "kWs", "W sim", _sim_kws("energy_j"), views=_CLI_APP),
     Column("sim_distance_m", "m", "X sim", _sim("position_m"), views=_CLI_APP),
@@ -363,14 +376,12 @@ COLUMNS: tuple[Column, ...] = (
     Column("peak_power_rear_w", "W", "Pr peak", _peak_power("rear"), display=".0f"),
     Column("torque_use_front", "–", "Tf/Tmax", _use("front", "torque"), display=".0%"),
     Column("torque_use_rear", "–", "Tr/Tmax", _use("rear", "torque"), display=".0%"),
-    Column("power_use_front", "–", "Pf/Pmax", _use("front", "power"), display=".0%",
+    Column("power_use_front", "–", "Pf/Pmax", _use("front", "power"), display=".0%"),
+    Column("power_use_rear", "–", "Pr/Pmax", _use("rear", "power"), display=".0%"),
+    Column("envelope_use_front", "–", "front use", _envelope_use("front"), display=".0%",
            views=frozenset({"app"})),
-    Column("power_use_rear", "–", "Pr/Pmax", _use("rear", "power"), display=".0%",
+    Column("envelope_use_rear", "–", "rear use", _envelope_use("rear"), display=".0%",
            views=frozenset({"app"})),
-    Column("paper_t1_s", "s", "paper t1", lambda c, _t: c.spec.paper_t1_s,
-           views=frozenset({"cli"}), paper=True),
-    Column("paper_sim_energy_kws", "kWs", "paper W", lambda c, _t: c.spec.paper_sim_energy_kws,
-           views=frozenset({"cli"}), paper=True),
     Column("warnings", "", "warn.", lambda c, _t: list(c.warnings), views=frozenset({"app"}),
            csv=False),
     Column("notes", "", "notes", lambda c, _t: " | ".join(c.warnings)),

@@ -69,11 +69,11 @@ def parameters_json_text(params: Parameters) -> str:
 
 def plots_html_text(table: CaseTable) -> str:
     """All plots in one self-contained HTML page (plotly.js embedded, works offline)."""
-    from .figures import dashboard_figure
+    from .figures import OFFLINE_CONFIG, dashboard_figure
 
     # a fixed div id: equal inputs give byte-equal files (plotly picks a random one)
     return dashboard_figure(table).to_html(include_plotlyjs=True, full_html=True,
-                                           div_id="recs-plots")
+                                           div_id="recs-plots", config=OFFLINE_CONFIG)
 
 
 def export_files(table: CaseTable, include_html: bool = True) -> dict[str, str]:
@@ -138,10 +138,11 @@ def cycle_samples_csv_text(result) -> str:
 def cycle_html_text(result) -> str:
     """The drive-cycle plots in one self-contained HTML page (plotly.js embedded)."""
     from .cycle_figures import cycle_figure
+    from .figures import OFFLINE_CONFIG
 
     # a fixed div id: equal inputs give byte-equal files
     return cycle_figure(result).to_html(include_plotlyjs=True, full_html=True,
-                                        div_id="recs-cycle-plots")
+                                        div_id="recs-cycle-plots", config=OFFLINE_CONFIG)
 
 
 def cycle_export_files(result) -> dict[str, str]:

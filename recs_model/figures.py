@@ -32,6 +32,12 @@ if TYPE_CHECKING:  # figures read results, they never compute them
 
 DEFAULT_MAX_POINTS = 300
 
+OFFLINE_CONFIG = {"displaylogo": False,
+                  "modeBarButtonsToRemove": ["sendChartToCloud", "select2d", "lasso2d"]}
+"""plotly config for every figure shown or exported: no logo link, and no "Share chart"
+button (it uploads the chart to Plotly's cloud); the camera button saves a PNG in the
+browser, offline."""
+
 _TEMPLATE: dict | None = None
 
 

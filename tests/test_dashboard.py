@@ -121,13 +121,31 @@ def test_page_loads_offline_without_errors(dashboard):
     rows = table_rows(page)
     assert list(rows) == list(CASES)
     # Labels carry their units; the share button is hidden.
-    for label in ("V0 [km/h]", "X [m]", "k [–]", "t1 (2) [s]", "t1 (3) [s]"):
+    for label in ("V0 [km/h]", "X [m]", "k (rear share) [–]", "t1 (2) [s]", "t1 (3) [s]"):
         assert field_input(page, label).count() == 1, label
-    assert page.get_by_text("Share").count() == 0
+    # no share button: neither viser's nor plotly's "Share chart" (it uploads to a cloud)
+    assert page.get_by_role("button", name=re.compile("^share", re.I)).count() == 0
     assert record.console_errors == []
     assert record.page_errors == []
     assert record.urls, "no request was recorded at all"
     assert record.foreign_urls() == []
+
+
+@pytest.mark.parametrize("viewport", [(1280, 720), (1600, 1000)])
+def test_the_page_says_what_it_shows_without_hovering(browser, dashboard_server, viewport):
+    context, page, _ = open_page(browser, dashboard_server.url, viewport=viewport)
+    try:
+        wait_loaded(page)
+        caption = page.locator(".recs-caption")
+        assert caption.is_visible()
+        text = caption.inner_text()
+        assert "rear share" in text and "traj 1: constant deceleration" in text
+        assert "the paper's proposals" in text
+        assert page.get_by_text("k (rear share) [–]").first.is_visible()
+        headers = [h.strip() for h in page.locator(".recs-table thead th").all_inner_texts()]
+        assert "traj" in headers and "W sim [kWs]" in headers
+    finally:
+        context.close()
 
 
 def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_server):
@@ -209,12 +227,17 @@ def test_invalid_input_shows_message_and_keeps_results(dashboard):
     error.wait_for(timeout=UPDATE_TIMEOUT_MS)
     assert "scenario.distance_m" in error.inner_text()
     assert "last valid" in error.inner_text()
+    # the results shown are marked as the last valid input's, not the controls'
+    stale = page.locator(".recs-stale")
+    stale.wait_for(timeout=UPDATE_TIMEOUT_MS)
+    assert "X = 27.38 m" in stale.inner_text() and "not of the controls" in stale.inner_text()
     page.wait_for_timeout(500)
     assert table_rows(page) == rows
     assert page.evaluate(STATE_JS)["rev"] == state["rev"]
     # Back to a valid value: the message goes, the results are those of X = 27.38 m.
     set_value(page, "X [m]", 27.38)
     page.locator(".recs-status-ok").wait_for(timeout=UPDATE_TIMEOUT_MS)
+    page.locator(".recs-stale").wait_for(state="detached", timeout=UPDATE_TIMEOUT_MS)
     assert table_rows(page) == rows
 
 
@@ -239,7 +262,7 @@ def test_an_infeasible_case_is_greyed_with_its_reason_and_the_rest_computed(dash
         .filter(e => e._fullLayout.meta && e._fullLayout.meta.recs === 'velocity')[0]
         ._fullData.map(t => t.legendgroup)""")
     assert set(groups) == set("ABDE")
-    page.get_by_text("not computed: scenario.distance_m").first.wait_for()
+    page.get_by_text("not computed: X [m] (scenario.distance_m)").first.wait_for()  # words
 
 
 def select_plot(page, slot: int, title: str) -> None:

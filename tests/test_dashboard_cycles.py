@@ -156,7 +156,7 @@ def test_new_parameters_recompute_the_shown_cycle(dashboard):
     wait_cycle(page, 1)
     before = cycle_rows(page)
     assert before["baseline"]["k"] == "0.500"
-    set_value(page, "k [–]", 0.7)  # the baseline k of the controls
+    set_value(page, "k (rear share) [–]", 0.7)  # the baseline k of the controls
     wait_cycle(page, 2)
     after = cycle_rows(page)
     assert after["baseline"]["k"] == "0.700"
