@@ -150,6 +150,7 @@ class Session:
         self._play_label = "Play"
         self._ready = False
         self._stale = False  # the table shows an earlier input's results
+        self._redraw = False  # the next update redraws even unchanged results (pinning)
         # Threads first, so that an early click finds them; the worker ignores states
         # until the session is built, and gets a fresh snapshot then.
         self.player = Player(self._render, name=f"recs-player-{client.client_id}")
@@ -222,6 +223,11 @@ class Session:
                 hint=f"A parameters file as written by the JSON export or `recs export` "
                 f"(at most {self._config.max_upload_bytes} bytes)")
             self.upload.on_upload(self._imported)
+            self.pin_button = gui.add_button(
+                "Pin as reference", color="gray",
+                hint="Keep these results: the next settings are compared against them "
+                "(Δ in the table, grey ghost traces in the plots)")
+            self.pin_button.on_click(self._pin_clicked)
             gui.add_button("Reset to paper defaults", color="gray").on_click(self._reset)
             gui.add_button("Reset view", color="gray").on_click(self._reset_view)
 
@@ -236,6 +242,23 @@ class Session:
             shown, rev = self._shown, self._rev
         if shown is not None and not self._closed:
             self.views.show_slot(slot, shown.table, shown.visible, rev, self.player.time_s)
+
+    @_guarded
+    def _pin_clicked(self, _event) -> None:
+        """Pin the shown results as the reference (or unpin), and redraw with them."""
+        with self._lock:
+            shown = self._shown
+        if shown is None:
+            return
+        if self.views.pinned is None:
+            self.views.pinned = shown.table
+            sc = shown.table.params.scenario
+            self.pin_button.label = f"Unpin (V0 {sc.v0_kmh:g}, X {sc.distance_m:g})"
+        else:
+            self.views.pinned = None
+            self.pin_button.label = "Pin as reference"
+        self._redraw = True  # the worker redraws the same results with (or without) it
+        self._controls_changed()
 
     @_guarded
     def _play_clicked(self, _event) -> None:
@@ -383,7 +406,8 @@ class Session:
         if invalid and shown is not None:
             self._mark_stale(shown, message)
         elif table is None or (shown is not None and shown.table is table
-                               and shown.visible == state.visible and not self._stale):
+                               and shown.visible == state.visible and not self._stale
+                               and not self._redraw):
             self._show_status(message, kind)
         else:
             self._publish(table, state.visible, status=(message, kind))
@@ -424,6 +448,7 @@ class Session:
         self.player.set_duration(duration_s)
         self._shown = Shown(table=table, visible=visible)
         self._stale = False
+        self._redraw = False
         if new_table:
             self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
         fit = self._camera_fit

@@ -39,7 +39,7 @@ PLOT_ASPECT = 0.58
 
 
 def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
-                 cursor_s: float = 0.0):
+                 cursor_s: float = 0.0, pinned: CaseTable | None = None):
     """One plotly figure of ``table`` for the cases ``visible``.
 
     Parameters
@@ -55,6 +55,17 @@ def build_figure(kind: str, table: CaseTable, visible: Iterable[str], rev: int,
     entry = rf.plot(kind)
     spec = entry.spec(table, list(visible), DISPLAY_POINTS)
     time_axis = entry.time_axis
+    if pinned is not None and entry.build is None:
+        # ghost traces of the pinned results, grey and under the current ones
+        ghosts = [t for t in entry.spec(pinned, list(visible), DISPLAY_POINTS)["data"]
+                  if t.get("legendgroup") != "limits"]
+        for i, trace in enumerate(ghosts):
+            trace.update(name=f"pinned {trace['name']}", legendgroup="pinned",
+                         showlegend=i == 0, opacity=0.5,
+                         line={"color": "#9e9e9e", "width": 1.2, "dash": "solid"},
+                         hovertemplate=trace["hovertemplate"].replace(
+                             "%{y", "pinned %{y", 1))
+        spec["data"] = ghosts + spec["data"]
     meta = {"recs": kind, "rev": rev, "cursor": time_axis}
     layout = {"meta": meta, "margin": {"l": 56, "r": 12, "t": 44, "b": 40},
               "legend": {"orientation": "h", "yanchor": "bottom", "y": 1.0, "xanchor": "right",
@@ -140,7 +151,7 @@ def case_caption(table: CaseTable) -> str:
 
 
 def table_html(table: CaseTable, visible: Iterable[str], rev: int,
-               stale: str | None = None) -> str:
+               stale: str | None = None, pinned: CaseTable | None = None) -> str:
     """The comparison as an HTML table of the catalogue's ``app`` columns.
 
     Rows of hidden cases are dimmed; an infeasible case's row is greyed and carries its
@@ -150,7 +161,11 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
     shown = set(visible)
     columns = table.columns("app")
     colors = rf.case_colors()
-    head = "".join(f"<th>{html.escape(col.header)}</th>" for col in columns)
+    pinned_energy = ({c.name: c.sim.energy_j for c in pinned.cases if c.feasible}
+                     if pinned is not None else None)
+    head = "".join(f"<th>{html.escape(col.header)}</th>"
+                   + ("<th>Δ pinned [kWs]</th>" if col.name == "sim_energy_kws"
+                      and pinned_energy is not None else "") for col in columns)
     rows = []
     notes = []
     for case, values in zip(table.cases, table.rows("app"), strict=True):
@@ -166,6 +181,11 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                         f"⚠ {len(value)}</span>") if value else "–"
             elif col.name == "sim_energy_kws":
                 text = f"<b>{col.format(value)}</b>"
+                if pinned_energy is not None:
+                    before = pinned_energy.get(case.name)
+                    delta = ("–" if before is None or case.sim is None
+                             else f"{(case.sim.energy_j - before) / 1000.0:+.2f}")
+                    text += f"</td><td class='recs-delta'>{delta}"
             elif col.name == "gain_percent" and value is None and case.gain_kws is not None:
                 text = f"{case.gain_kws:+.2f} kWs"  # a percentage of a base ≤ 0 misleads
             else:
@@ -228,12 +248,13 @@ the same."""
 
 
 def build_figures(table: CaseTable, visible: Iterable[str], rev: int,
-                  cursor_s: float = 0.0, kinds: Iterable[str] | None = None) -> dict:
+                  cursor_s: float = 0.0, kinds: Iterable[str] | None = None,
+                  pinned: CaseTable | None = None) -> dict:
     """The plots ``kinds`` (default: every plot of :data:`recs_model.figures.PLOTS`) for
     one update, by name (see :func:`build_figure`)."""
     visible = tuple(visible)
     kinds = rf.plot_names() if kinds is None else tuple(kinds)
-    return {kind: build_figure(kind, table, visible, rev, cursor_s) for kind in kinds}
+    return {kind: build_figure(kind, table, visible, rev, cursor_s, pinned) for kind in kinds}
 
 
 class ResultViews:
@@ -266,6 +287,8 @@ class ResultViews:
         with container:
             self.table = gui.add_html(table_html(table, visible, rev))
         self.kinds = list(SLOT_DEFAULTS)
+        self.pinned: CaseTable | None = None
+        """Results kept as a reference: their deltas in the table, ghosts in the plots."""
         self.selectors: list = []
         self.plots: list = []
         self._cursor_ok = True
@@ -297,8 +320,9 @@ class ResultViews:
                 cursor_s: float) -> tuple[str, dict]:
         """Build the table HTML and the shown figures of update ``rev`` (nothing sent)."""
         visible = tuple(visible)
-        return table_html(table, visible, rev), build_figures(table, visible, rev, cursor_s,
-                                                               set(self.kinds))
+        pinned = self.pinned
+        return (table_html(table, visible, rev, pinned=pinned),
+                build_figures(table, visible, rev, cursor_s, set(self.kinds), pinned))
 
     def apply(self, prepared: tuple[str, dict]) -> None:
         """Send what :meth:`prepare` built."""
@@ -312,7 +336,8 @@ class ResultViews:
                   cursor_s: float) -> None:
         """Draw slot ``slot``'s plot of ``table`` (after its dropdown changed)."""
         kind = self.kinds[slot]
-        self.plots[slot].figure = build_figure(kind, table, tuple(visible), rev, cursor_s)
+        self.plots[slot].figure = build_figure(kind, table, tuple(visible), rev, cursor_s,
+                                               self.pinned)
 
     def move_cursor(self, time_s: float) -> None:
         """Move the plots' time cursor to ``time_s`` (cheap; see the module docstring)."""

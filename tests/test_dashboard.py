@@ -345,6 +345,27 @@ def test_the_numerical_optimum_adds_its_lanes(browser, dashboard_server):
         context.close()
 
 
+def test_a_pinned_scenario_shows_deltas_and_ghosts(dashboard):
+    page, _ = dashboard
+    state = wait_loaded(page)
+    before = table_rows(page)
+    page.get_by_role("button", name="Pin as reference").click()
+    state = wait_update(page, state["rev"])
+    assert all(row["Δ pinned [kWs]"] == "+0.00" for row in table_rows(page).values())
+    set_value(page, "V0 [km/h]", 40)
+    wait_update(page, state["rev"])
+    rows = table_rows(page)
+    for case in CASES:  # the delta is the difference of the two tables' energies
+        delta = float(rows[case]["W sim [kWs]"]) - float(before[case]["W sim [kWs]"])
+        assert float(rows[case]["Δ pinned [kWs]"]) == pytest.approx(delta, abs=0.011)
+        assert float(rows[case]["Δ pinned [kWs]"]) > 0  # 40 km/h has more to recover
+    names = _trace_names(page, "velocity")
+    assert "pinned A" in names and "A" in names
+    page.get_by_role("button", name=re.compile("^Unpin")).click()
+    page.wait_for_function("() => !document.querySelector('.recs-table').innerText"
+                           ".includes('Δ pinned')", timeout=UPDATE_TIMEOUT_MS)
+
+
 def test_exported_csv_is_byte_for_byte_the_cli_export(dashboard, tmp_path):
     page, _ = dashboard
     state = wait_loaded(page)
