@@ -396,6 +396,19 @@ class Controls:
             if box.value:
                 self._numbers[T1_PATHS[number]].value = round(self._auto_t1_s[number], 2)
 
+    def fit_distance_range(self, x_min_m: float, x_reach_m: float) -> None:
+        """Fit the X slider to the physics: from just under the shortest stop the tires
+        allow to a few times trajectory 3's reach (the current X always inside)."""
+        slider = self._numbers[("scenario", "distance_m")]
+        spec = field_spec(("scenario", "distance_m"))
+        x = float(slider.value)
+        reach = x_reach_m if math.isfinite(x_reach_m) else 10.0 * x_min_m
+        lo = max(spec.lower, math.floor(0.8 * x_min_m))
+        hi = min(spec.upper, math.ceil(max(3.0 * reach, 4.0 * x_min_m, lo + 10.0)))
+        lo, hi = min(lo, math.floor(x)), max(hi, math.ceil(x))
+        if (slider.min, slider.max) != (lo, hi):
+            slider.min, slider.max = lo, hi
+
     def show_k_opt(self, k_opt: float) -> None:
         """Display kopt (eq. 19) of the motor constants in force."""
         self.k_opt_text.content = (f"**kopt = {k_opt:.4f}**  \noptimal front/rear ratio "

@@ -30,6 +30,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from recs_model import CaseTable, Parameters, compare_cases
+from recs_model.cases import distance_band_m
 from recs_model.export import (
     export_zip_bytes,
     parameters_json_text,
@@ -439,6 +440,7 @@ class Session:
                 self.scene.set_blocked({c.name: c.reason for c in table.infeasible})
                 self.scene.set_results(kinematics)
                 self.controls.show_k_opt(table.k_opt)
+                self.controls.fit_distance_range(*distance_band_m(table.params))
                 self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
             self.scene.set_visible(name for name in visible if name in kinematics)
             duration_s = self.scene.duration_s

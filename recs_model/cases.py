@@ -143,6 +143,23 @@ def _reference(params: Parameters, spec: CaseSpec, coeffs: PinCoefficients) -> T
     return traj
 
 
+def distance_band_m(params: Parameters) -> tuple[float, float]:
+    """The distances X worth offering at the scenario's V0 and tires [m]:
+    (shortest stop on the total grip, V0²/(2 η D g); farthest X trajectory 3 reaches at
+    kopt before it would have to reverse, or inf)."""
+    from .trajectories import free_distance_m, longest_free_braking_time
+
+    v0 = params.scenario.v0_mps
+    x_min = v0 * v0 / (2.0 * tire_limit_mps2(params))
+    coeffs = pin_coefficients(params, params.k_opt)
+    try:
+        t_max = longest_free_braking_time(coeffs, v0)
+        x_reach = math.inf if math.isinf(t_max) else free_distance_m(coeffs, v0, t_max)
+    except InfeasibleTrajectoryError:
+        x_reach = math.inf
+    return x_min, x_reach
+
+
 def plan_case(params: Parameters, spec: CaseSpec) -> PlannedCase:
     """One case's k and reference, checked for feasibility (never raises for that)."""
     k = case_k(params, spec)
