@@ -130,3 +130,18 @@ def test_calibration_to_braking_times():
     assert result.params.motors.front.loss_coefficient == pytest.approx(0.012, abs=0.002)
     assert result.params.motors.rear.loss_coefficient == pytest.approx(0.045, abs=0.005)
     assert j_to_kws(result.table["A"].sim.energy_j) > 1.15 * PAPER_SIM_ENERGY_KWS["A"]
+
+
+def test_the_papers_scenario_is_unchanged_since_the_limits_came():
+    """Regression: `recs cases --format json` of the landed version before the output
+    catalogue and the limits (commit 3a80128, stored in tests/data) against now. With no
+    limit reached and every switch off, every value it had is the same to the last bit;
+    only keys were added."""
+    import json
+    from pathlib import Path
+
+    old = json.loads((Path(__file__).parent / "data" / "cases_paper_3a80128.json").read_text())
+    new = json.loads(json.dumps(TABLE.to_dict()))
+    assert new["k_opt"] == old["k_opt"]
+    for before, now in zip(old["cases"], new["cases"], strict=True):
+        assert {key: now[key] for key in before} == before
