@@ -25,6 +25,11 @@ so the 4×4 Jacobian of the stiff part is enough (exact where no limit is reache
 motor is at its envelope its torque's dependence on V and z is left out) and the other
 states ride along explicitly. The explicit time dependence (the reference) enters through
 ∂f/∂t, which cut the error about a hundredfold against leaving it out.
+
+The reference is either a trajectory of the paper (:func:`reference`, on [0, t1], then
+standstill) or tabulated: linear between given samples, a drive cycle
+(:mod:`recs_model.cycle_loop`); each interval is then a linear trajectory of the same
+form, so :func:`evaluate` is the same for both (see :func:`integrate_batch`).
 """
 
 from __future__ import annotations
@@ -74,10 +79,17 @@ GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
 @njit(cache=True)
 def reference(t, tr, segment):
-    """Reference speed, acceleration and jerk; segment 0 is braking [0, t1], 1 standstill."""
+    """Reference speed, acceleration and jerk; segment 0 is braking [0, t1], 1 standstill.
+
+    V* = cu e^{α(t−t1)} + cd e^{−αt} + β + s t (``tr`` in :data:`TRAJECTORY_NAMES`
+    layout); with α = cu = cd = 0 the line β + s t without evaluating the exponentials.
+    """
     if segment == 1:
         return 0.0, 0.0, 0.0
     a = tr[T_ALPHA]
+    if a == 0.0 and tr[T_CU] == 0.0 and tr[T_CD] == 0.0:
+        # linear (trajectory 1, a tabulated interval): the same numbers without the exps
+        return tr[T_BETA] + tr[T_SLOPE] * t, tr[T_SLOPE], 0.0
     up = math.exp(a * (t - tr[T_T1]))
     down = math.exp(-a * t)
     v = tr[T_CU] * up + tr[T_CD] * down + tr[T_BETA] + tr[T_SLOPE] * t
@@ -393,30 +405,67 @@ def _lu_solve(a, piv, b):
 
 # The first step of each segment is split geometrically: the torque command jumps at
 # t = 0 and at t1, and the wheel-slip transient it starts lasts well under a millisecond
-# at low speed.
+# at low speed. A tabulated reference splits the first step of its first interval and of
+# the hold (where it starts from rest, or stops), not those of the intervals between,
+# whose a* jumps are those of a drive cycle (measured: splitting them all changes a WLTC's
+# energies by < 1e-5 relative, for 2.5 % more steps).
 FIRST_STEP_FRACTIONS = np.array([1 / 32, 1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 2])
 FIRST_STEP_CUMULATIVE = np.concatenate(([0.0], np.cumsum(FIRST_STEP_FRACTIONS)[:-1]))
 
 
-def rows_needed(n1, n2):
+def piece_rows(n, split, stride):
+    """Rows a piece of ``n`` steps records (without the run's final row; 0 if n == 0).
+
+    With ``stride`` 1 every step boundary, the split first step's too; with a larger
+    stride the start of every stride-th full step (0, stride, 2 stride, ...). Works on
+    arrays of ``n`` too.
+    """
+    n = np.asarray(n, dtype=np.int64)
+    if stride == 1:
+        rows = n + (len(FIRST_STEP_FRACTIONS) - 1 if split else 0)
+    else:
+        rows = (n - 1) // stride + 1
+    return np.where(n > 0, rows, 0)
+
+
+def rows_needed(n1, n2, stride=1):
     """Recorded samples of a run with n1 + n2 steps (see :func:`integrate_batch`)."""
-    extra = len(FIRST_STEP_FRACTIONS) - 1
-    return int(n1) + int(n2) + 1 + extra * (int(n1 > 0) + int(n2 > 0))
+    return int(piece_rows(n1, True, stride) + piece_rows(n2, True, stride)) + 1
+
+
+def rows_needed_tabulated(ref_n, n2, stride=1):
+    """Recorded samples of a run on a tabulated reference with ``ref_n`` steps in its
+    intervals and ``n2`` in the hold (see :func:`integrate_batch`)."""
+    ref_n = np.asarray(ref_n, dtype=np.int64)
+    rows = int(np.sum(piece_rows(ref_n[1:], False, stride)))
+    return rows + int(piece_rows(ref_n[0], True, stride) + piece_rows(n2, True, stride)) + 1
 
 
 @njit(cache=True, nogil=True)
 def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch, offsets,
-                    t_out, y_out, alg_out, record, final_out):
-    """Integrate each run from t = 0 to t1 + hold in n1 + n2 ROS2 steps.
+                    t_out, y_out, alg_out, record, final_out, ref_t, ref_v, ref_n, ref_start,
+                    ref_count, stride_batch):
+    """Integrate each run in fixed ROS2 steps, piece by piece.
 
-    A step boundary falls on t1, where the reference acceleration jumps to zero, and the
-    first step of each segment is split (:data:`FIRST_STEP_FRACTIONS`). The final states
-    go to ``final_out``; with ``record`` run i writes the time, state and algebraic
-    outputs at every step boundary from row offsets[i] on into the flat arrays ``t_out``,
-    ``y_out`` (N_STATES per row) and ``alg_out`` (N_ALG per row), :func:`rows_needed`
-    rows. Releases the GIL, so that threads can share the runs out. (One function rather than a loop
-    around a per-run one: numba compiles each function separately, and the cold start
-    is what a user waits for.)
+    A run with ``ref_count[run] == 0`` follows its analytic trajectory ``tr_batch[run]``
+    (:func:`reference`): n1 steps on [0, t1], then n2 steps of standstill on
+    [t1, t1 + hold]. A run with ``ref_count[run] = c > 0`` follows the tabulated reference
+    through the samples ``ref_t[s:s + c]`` [s], ``ref_v[s:s + c]`` [m/s]
+    (s = ``ref_start[run]``), linear between them (a* the slope of the interval, jerk 0),
+    interval j in ``ref_n[s + j]`` steps, then n2 steps of hold at the last sample's speed
+    on [t_end, t_end + hold]. Every piece boundary (t1; the sample times) is a step
+    boundary, so the jumps of a* fall on them; the first step of the analytic segments,
+    of the first tabulated interval and of the hold is split
+    (:data:`FIRST_STEP_FRACTIONS`).
+
+    The final states go to ``final_out``. With ``record`` run i writes the time, state and
+    algebraic outputs from row offsets[i] on into the flat arrays ``t_out``, ``y_out``
+    (N_STATES per row) and ``alg_out`` (N_ALG per row): with ``stride_batch[i]`` = 1 at
+    every step boundary, else at the start of every stride-th full step of each piece
+    (:func:`piece_rows`), and the end of the run always (:func:`rows_needed`,
+    :func:`rows_needed_tabulated`). Releases the GIL, so that threads can share the runs
+    out. (One function rather than a loop around a per-run one: numba compiles each
+    function separately, and the cold start is what a user waits for.)
     """
     f1 = np.empty(N_STATES)
     f2 = np.empty(N_STATES)
@@ -431,34 +480,76 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
     dfdt2 = np.empty(N_STIFF)
     w = np.empty((N_STIFF, N_STIFF))
     piv = np.empty(N_STIFF, dtype=np.int64)
+    tr = np.empty(tr_batch.shape[1])
     n_first = FIRST_STEP_FRACTIONS.shape[0]
     for run in range(p_batch.shape[0]):
         y = np.empty(N_STATES)
         for j in range(N_STATES):
             y[j] = y0_batch[run, j]
         p = p_batch[run]
-        tr = tr_batch[run]
         n1 = n1_batch[run]
         n2 = n2_batch[run]
         hold_s = hold_batch[run]
+        count = ref_count[run]
+        first = ref_start[run]
+        stride = stride_batch[run]
+        for j in range(tr.shape[0]):
+            tr[j] = tr_batch[run, j]
         t1 = tr[T_T1]
         row = offsets[run]
-        for segment in range(2):
-            n = n1 if segment == 0 else n2
-            if n == 0:
-                continue
-            t_start = 0.0 if segment == 0 else t1
-            h_seg = (t1 if segment == 0 else hold_s) / n
-            for i in range(n + n_first - 1):
-                # the first n_first steps together make up the segment's first step
-                if i < n_first:
+        # analytic: the braking segment and the hold; tabulated: count − 1 intervals, hold
+        n_pieces = 2 if count == 0 else count
+        t_end = 0.0
+        end_segment = 0
+        for piece in range(n_pieces):
+            split = True
+            if count == 0:
+                segment = piece
+                n = n1 if segment == 0 else n2
+                if n == 0:
+                    continue
+                t_start = 0.0 if segment == 0 else t1
+                h_seg = (t1 if segment == 0 else hold_s) / n
+                t_end = t1 + hold_s if segment == 1 else t1
+            else:
+                # V* = β + s t on the piece: α = cu = cd = 0 in the analytic form
+                segment = 0
+                if piece < count - 1:
+                    i0 = first + piece
+                    n = ref_n[i0]
+                    t_start = ref_t[i0]
+                    slope = (ref_v[i0 + 1] - ref_v[i0]) / (ref_t[i0 + 1] - t_start)
+                    beta = ref_v[i0] - slope * t_start
+                    h_seg = (ref_t[i0 + 1] - t_start) / n
+                    t_end = ref_t[i0 + 1]
+                    split = piece == 0
+                else:
+                    n = n2
+                    if n == 0:
+                        continue
+                    t_start = ref_t[first + count - 1]
+                    slope = 0.0
+                    beta = ref_v[first + count - 1]
+                    h_seg = hold_s / n
+                    t_end = t_start + hold_s
+                for j in range(tr.shape[0]):
+                    tr[j] = 0.0
+                tr[T_BETA] = beta
+                tr[T_SLOPE] = slope
+            end_segment = segment
+            n_sub = n_first if split else 1
+            for i in range(n + n_sub - 1):
+                # a split first step is made of the first n_first steps
+                if split and i < n_first:
                     h = h_seg * FIRST_STEP_FRACTIONS[i]
                     t = t_start + h_seg * (FIRST_STEP_CUMULATIVE[i])
+                    q = 0
                 else:
                     h = h_seg
-                    t = t_start + (i - n_first + 1) * h_seg
+                    q = i - n_sub + 1
+                    t = t_start + q * h_seg
                 evaluate(t, y, p, tr, segment, f1, alg, jac, dfdt)
-                if record:
+                if record and (stride == 1 or (q % stride == 0 and (i == 0 or q > 0))):
                     t_out[row] = t
                     for j in range(N_STATES):
                         y_out[row * N_STATES + j] = y[j]
@@ -487,9 +578,7 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
                 for j in range(N_STATES):
                     y[j] += h * (1.5 * k1[j] + 0.5 * k2[j])
         if record:
-            last = 1 if n2 > 0 else 0
-            t_end = t1 + hold_s if n2 > 0 else t1
-            evaluate(t_end, y, p, tr, last, f1, alg, jac, dfdt)
+            evaluate(t_end, y, p, tr, end_segment, f1, alg, jac, dfdt)
             t_out[row] = t_end
             for j in range(N_STATES):
                 y_out[row * N_STATES + j] = y[j]

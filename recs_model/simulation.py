@@ -19,6 +19,7 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -108,10 +109,11 @@ class SimResult:
     ----------
     k : float
         Distribution ratio used.
-    trajectory : Trajectory
-        The reference followed.
+    trajectory : Trajectory or None
+        The reference followed (None for a tabulated one,
+        :mod:`recs_model.cycle_loop`: the signal ``v_ref_mps`` has it).
     time_s : ndarray
-        Sample times [s] (every integrator step).
+        Sample times [s] (every integrator step, or every ``stride``-th).
     states : ndarray, shape (n, N_STATES)
         The kernel's state vector (``_kernel.STATE_NAMES``) at each sample.
     outputs : ndarray, shape (n, N_ALG)
@@ -121,10 +123,14 @@ class SimResult:
         did not close (0 in the paper's range; see :data:`BALANCE_RTOL`).
     balance_residual : float
         Energy-balance residual of the run, relative to the energy that flows.
+    stride : int
+        Integrator steps per recorded sample (1: every step, the split first steps too;
+        the final sample is always recorded, and the energies are the run's whatever the
+        stride).
     """
 
     k: float
-    trajectory: Trajectory
+    trajectory: Trajectory | None
     time_s: np.ndarray
     states: np.ndarray
     outputs: np.ndarray
@@ -132,10 +138,12 @@ class SimResult:
     mass_kg: float = 0.0
     refinements: int = 0
     balance_residual: float = math.nan
+    stride: int = 1
 
     @property
     def steps(self) -> int:
-        """Integrator steps taken (recorded samples less the final one)."""
+        """Recorded samples less the final one (the integrator steps taken, with
+        ``stride`` 1)."""
         return len(self.time_s) - 1
 
     @property
@@ -206,13 +214,14 @@ class SimResult:
                 + jf * self["omega_front_rad_s"]**2 + jr * self["omega_rear_rad_s"]**2)
 
 
-def _result(params, traj, k, t, y, alg, refinements=0, residual=math.nan) -> SimResult:
+def _result(params, traj, k, t, y, alg, refinements=0, residual=math.nan,
+            stride=1) -> SimResult:
     veh = params.vehicle
     return SimResult(k=k, trajectory=traj, time_s=t, states=y, outputs=alg,
                      wheel_inertia_kgm2=(veh.wheel_inertia_front_kgm2,
                                          veh.wheel_inertia_rear_kgm2),
                      mass_kg=veh.mass_kg, refinements=refinements,
-                     balance_residual=residual)
+                     balance_residual=residual, stride=stride)
 
 
 def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
@@ -234,6 +243,41 @@ def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
     return simulate_many([(params, traj, k)])[0]
 
 
+class _Packed(NamedTuple):
+    """Runs in the kernel's layout (the arguments of ``_kernel.integrate_batch``).
+
+    ``ref_t``, ``ref_v``, ``ref_n`` are flat over all tabulated runs (sample times [s],
+    speeds [m/s], steps of the interval starting at the sample); run i's samples start
+    at ``ref_start[i]``, ``ref_count[i]`` of them (0: the analytic trajectory ``tr[i]``).
+    """
+
+    p: np.ndarray
+    tr: np.ndarray
+    y0: np.ndarray
+    n1: np.ndarray
+    n2: np.ndarray
+    hold: np.ndarray
+    ref_t: np.ndarray
+    ref_v: np.ndarray
+    ref_n: np.ndarray
+    ref_start: np.ndarray
+    ref_count: np.ndarray
+    stride: np.ndarray
+
+    def rows(self) -> np.ndarray:
+        """Recorded samples of each run."""
+        out = np.empty(len(self.p), dtype=np.int64)
+        for i, (n1, n2, count, stride) in enumerate(zip(self.n1, self.n2, self.ref_count,
+                                                        self.stride, strict=True)):
+            if count == 0:
+                out[i] = kern.rows_needed(n1, n2, int(stride))
+            else:
+                a = self.ref_start[i]
+                out[i] = kern.rows_needed_tabulated(self.ref_n[a:a + count - 1], n2,
+                                                    int(stride))
+        return out
+
+
 def _pack(runs):
     n_runs = len(runs)
     p = np.empty((n_runs, kern.N_PARAMS))
@@ -248,18 +292,20 @@ def _pack(runs):
         y0[i] = initial_state(params, traj)
         n1[i], n2[i] = step_counts(params, traj)
         hold[i] = params.simulation.hold_s
-    return p, tr, y0, n1, n2, hold
+    zeros = np.zeros(n_runs, dtype=np.int64)
+    return _Packed(p, tr, y0, n1, n2, hold, np.empty(0), np.empty(0),
+                   np.empty(0, dtype=np.int64), zeros, zeros.copy(), np.ones(n_runs, np.int64))
 
 
 _POOL = ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, 8)),
                            thread_name_prefix="recs-sim")
 
 
-def _run(packed, record: bool):
+def _run(packed: _Packed, record: bool):
     """Run packed runs, shared out over the pool's threads (the kernel drops the GIL)."""
-    p, tr, y0, n1, n2, hold = packed
-    n_runs = len(p)
-    rows = np.array([kern.rows_needed(a, b) for a, b in zip(n1, n2, strict=True)])
+    pk = packed
+    n_runs = len(pk.p)
+    rows = pk.rows()
     offsets = np.concatenate([[0], np.cumsum(rows)]).astype(np.int64)
     total = int(offsets[-1]) if record else 0
     t = np.empty(total)
@@ -272,8 +318,10 @@ def _run(packed, record: bool):
     edges = [0, *sorted({int(b) + 1 for b in bounds if 0 <= b < n_runs - 1}), n_runs]
 
     def chunk(a, b):
-        kern.integrate_batch(p[a:b], tr[a:b], y0[a:b], n1[a:b], n2[a:b], hold[a:b],
-                             offsets[a:b], t, y, alg, record, final[a:b])
+        kern.integrate_batch(pk.p[a:b], pk.tr[a:b], pk.y0[a:b], pk.n1[a:b], pk.n2[a:b],
+                             pk.hold[a:b], offsets[a:b], t, y, alg, record, final[a:b],
+                             pk.ref_t, pk.ref_v, pk.ref_n, pk.ref_start[a:b],
+                             pk.ref_count[a:b], pk.stride[a:b])
 
     if len(edges) == 2:
         chunk(0, n_runs)
@@ -308,9 +356,15 @@ def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.nda
     return (ke0 - kinetic(final) - budget) / np.maximum(np.maximum(ke0, flow), 1e-12)
 
 
-def _subset(packed, idx, factor: int):
-    p, tr, y0, n1, n2, hold = packed
-    return p[idx], tr[idx], y0[idx], n1[idx] * factor, n2[idx] * factor, hold[idx]
+def _subset(packed: _Packed, idx, factor: int) -> _Packed:
+    """Runs ``idx`` of ``packed`` with ``factor`` times more steps (and a record stride
+    ``factor`` times larger, so that they record the same times)."""
+    pk = packed
+    stride = pk.stride[idx]
+    return pk._replace(p=pk.p[idx], tr=pk.tr[idx], y0=pk.y0[idx], n1=pk.n1[idx] * factor,
+                       n2=pk.n2[idx] * factor, hold=pk.hold[idx], ref_n=pk.ref_n * factor,
+                       ref_start=pk.ref_start[idx], ref_count=pk.ref_count[idx],
+                       stride=np.where(stride > 1, stride * factor, 1))
 
 
 def _run_checked(packed, record: bool):
@@ -332,14 +386,14 @@ def _run_checked(packed, record: bool):
     series = ([(t[a:b], y[a:b], alg[a:b]) for a, b in itertools.pairwise(offsets)]
               if record else [])
     refinements = np.zeros(n_runs, dtype=np.int64)
-    residual = balance_residual(packed[0], packed[2], final)
+    residual = balance_residual(packed.p, packed.y0, final)
     for round_ in range(1, MAX_REFINEMENTS + 1):
         bad = np.flatnonzero(np.abs(residual) > BALANCE_RTOL)
         if bad.size == 0:
             break
         sub = _subset(packed, bad, REFINE_FACTOR ** round_)
         offsets, t, y, alg, sub_final = _run(sub, record)
-        sub_residual = balance_residual(sub[0], sub[2], sub_final)
+        sub_residual = balance_residual(sub.p, sub.y0, sub_final)
         for j, i in enumerate(bad):
             final[i], residual[i], refinements[i] = sub_final[j], sub_residual[j], round_
             if record:
