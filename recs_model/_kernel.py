@@ -9,7 +9,8 @@ are the name tuples below (:data:`STATE_NAMES`, :data:`OUTPUT_NAMES`, ...).
 The states are the vehicle speed V, the wheel speeds ωf, ωr, the integral z of the speed
 error, the position x, the friction-brake torques of a front and a rear wheel (first-order
 lag), and the cumulative energies: regenerated −∫Pin dt, copper, tire slip,
-driving-resistance, friction (front and rear), inverter, iron and mechanical losses.
+driving-resistance, friction (front and rear), inverter, iron and mechanical losses, and
+the integral of the squared tracking error ∫(V* − V)² dt.
 
 Brake blending. The speed controller's force command is split by k; an axle whose tires
 would be asked more than η D N moves the rest to the other axle; a motor beyond its
@@ -58,9 +59,10 @@ T_V0, T_T1, T_ALPHA, T_CU, T_CD, T_BETA, T_SLOPE = range(len(TRAJECTORY_NAMES))
 STATE_NAMES = ("v", "omega_front", "omega_rear", "speed_error_integral", "position",
                "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss",
                "brake_torque_front", "brake_torque_rear", "friction_loss_front",
-               "friction_loss_rear", "inverter_loss", "iron_loss", "mechanical_loss")
+               "friction_loss_rear", "inverter_loss", "iron_loss", "mechanical_loss",
+               "tracking_error_sq")
 (S_V, S_WF, S_WR, S_Z, S_X, S_EREG, S_ECU, S_ESLIP, S_ERES, S_TBF, S_TBR, S_EFF, S_EFR,
- S_EINV, S_EFE, S_EMECH) = range(len(STATE_NAMES))
+ S_EINV, S_EFE, S_EMECH, S_ESQ) = range(len(STATE_NAMES))
 N_STATES = len(STATE_NAMES)
 N_STIFF = 4  # V, ωf, ωr, z: the first four states
 LOSS_STATES = (S_ECU, S_ESLIP, S_ERES, S_EFF, S_EFR, S_EINV, S_EFE, S_EMECH)
@@ -299,6 +301,7 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     dy[S_EINV] = p_inv
     dy[S_EFE] = p_fe
     dy[S_EMECH] = 2.0 * (drag_f * wf + drag_r * wr)
+    dy[S_ESQ] = (v_ref - v) * (v_ref - v)
 
     alg[A_VREF] = v_ref
     alg[A_AREF] = a_ref

@@ -200,6 +200,9 @@ SIGNALS: tuple[Signal, ...] = (
            state="iron_loss"),
     Signal("mechanical_loss_j", "J", "Emech", "Cumulative mechanical drag loss (when "
            "switched on)", state="mechanical_loss"),
+    Signal("tracking_error_sq_m2_s", "m²/s", "∫(V−V*)²dt", "Cumulative squared speed "
+           "tracking error (its mean over a time span is the RMS error squared)",
+           state="tracking_error_sq"),
 )
 """Every recorded time series, in CSV column order (forces and torques per wheel,
 powers summed over the axle)."""
@@ -472,6 +475,22 @@ def _cycle_value(attr: str, scale: float | None = None) -> Callable[[Any, Any], 
     return value
 
 
+def _closed(attr: str, scale: float = 1.0) -> Callable[[Any, Any], Any]:
+    """A value of the strategy's closed-loop run (None when it was not run)."""
+    def value(strategy: Any, _result: Any) -> Any:
+        run = strategy.closed_loop
+        return None if run is None else getattr(run, attr) * scale
+    return value
+
+
+def _closed_extra(strategy: Any, result: Any) -> Any:
+    """(closed-loop net / net as driven − 1) × 100 [%]."""
+    run = strategy.closed_loop
+    if run is None or strategy.net_j <= 0.0:
+        return None
+    return (run.net_j / strategy.net_j - 1.0) * 100.0
+
+
 _CLI = frozenset({"cli"})
 
 CYCLE_COLUMNS: tuple[Column, ...] = (
@@ -496,10 +515,25 @@ CYCLE_COLUMNS: tuple[Column, ...] = (
            display=".1f", views=_CLI),
     Column("kept_phases", "", "kept phases", lambda s, _r: [k.to_dict() for k in s.kept],
            csv=False),
+    Column("closed_loop_net_wh_per_km", "Wh/km", "net closed loop",
+           _closed("net_wh_per_km"), display=".2f", views=_CLI),
+    Column("closed_loop_extra_percent", "%", "closed loop extra", _closed_extra,
+           display="+.2f", views=_CLI),
+    Column("slip_loss_kwh", "kWh", "slip", _closed("slip_loss_j", 1 / 3.6e6), display=".4f",
+           views=_CLI),
+    Column("friction_kwh", "kWh", "friction", _closed("friction_loss_j", 1 / 3.6e6),
+           display=".4f", views=_CLI),
+    Column("tracking_rms_kmh", "km/h", "V−V* rms", _closed("tracking_rms_mps", 3.6),
+           display=".4f", views=_CLI),
 )
 """Every summary value of a strategy on a drive cycle, in JSON and CSV order (energies
 in kWh). ``phases_*`` are None for the strategies that drive the cycle as it is;
-``range_km`` is None without a usable battery energy."""
+``range_km`` is None without a usable battery energy. The ``closed_loop_*``,
+``slip_loss_kwh``, ``friction_kwh`` and ``tracking_*`` columns are those of the
+strategy driven by the closed loop of Fig. 6 (:mod:`recs_model.cycle_loop`: net energy
+per km of the cycle, its excess over the loss model as driven, tire slip and
+friction-brake losses, RMS of V − V* up to the cycle's end), None unless
+``evaluate_cycle(..., closed_loop=True)`` (``recs cycle --closed-loop``)."""
 
 
 def cycle_columns(view: str | None = None, *, csv: bool = False) -> tuple[Column, ...]:
@@ -525,6 +559,8 @@ class CycleSample:
         its time grid.
     strategy : str
         The strategy the column belongs to, ``""`` for the shared ones.
+    closed_loop : bool
+        A value of the closed-loop run: in the CSV only when that was run.
     """
 
     name: str
@@ -533,6 +569,7 @@ class CycleSample:
     description: str
     value: Callable[[Any], Any]
     strategy: str = ""
+    closed_loop: bool = False
 
 
 def _strategy_samples(strategy: CycleStrategy) -> tuple[CycleSample, ...]:
@@ -543,6 +580,11 @@ def _strategy_samples(strategy: CycleStrategy) -> tuple[CycleSample, ...]:
                     lambda r: r.strategy(name).power_w, name),
         CycleSample(f"e_{name}_j", "J", f"E {name}", "Cumulative net energy ∫Pin dt "
                     "(consumed minus regenerated)", lambda r: r.strategy(name).energy_j, name),
+        CycleSample(f"v_closed_loop_{name}_mps", "m/s", f"V closed loop {name}",
+                    "Speed of the closed loop following the strategy's speed (linear between "
+                    "its records, every 0.1 s)",
+                    lambda r: r.strategy(name).closed_loop.speed_on(r.time_s), name,
+                    closed_loop=True),
     )
 
 
@@ -556,4 +598,5 @@ CYCLE_SAMPLES: tuple[CycleSample, ...] = (
                 lambda r: r.v_optimal_mps),
     *(sample for strategy in CYCLE_STRATEGIES for sample in _strategy_samples(strategy)),
 )
-"""Every column of the per-sample drive-cycle CSV, in order (SI units)."""
+"""Every column of the per-sample drive-cycle CSV, in order (SI units); the
+``closed_loop`` ones only when the closed loop was run."""

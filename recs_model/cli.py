@@ -11,6 +11,7 @@ Examples
     recs export --out results/ && recs cases --config results/parameters.json
     recs calibrate --target energy
     recs cycle wltc --out results/wltc/
+    recs cycle wltc --closed-loop
     recs cycle --trace my_drive.csv --format json
 """
 
@@ -231,7 +232,8 @@ def cmd_cycle(args) -> int:
     except ValueError as err:
         raise UsageError(f"{'cycle' if args.trace is None else 'trace'} error: {err}") from None
     try:
-        result = evaluate_cycle(params, cycle, battery_usable_kwh=args.battery_kwh)
+        result = evaluate_cycle(params, cycle, battery_usable_kwh=args.battery_kwh,
+                                closed_loop=args.closed_loop)
     except ValueError as err:
         raise UsageError(f"cycle error: {err}") from None
     if args.out is not None:
@@ -305,6 +307,10 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
                    help="usable battery energy [kWh], for the range column (default none)")
     p.add_argument("--out", metavar="DIR", help="write cycle.csv (per sample), cycle.html "
                    "(plots, offline) and parameters.json")
+    p.add_argument("--closed-loop", action="store_true", help="also drive each strategy by "
+                   "the closed loop of Fig. 6 (controller, tires, motor envelope, friction "
+                   "blending): net Wh/km, slip and friction losses, tracking error; about a "
+                   "second for a WLTC")
     p.set_defaults(func=cmd_cycle)
 
     if extra is not None:

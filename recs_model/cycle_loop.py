@@ -19,10 +19,10 @@ Examples
 --------
 >>> from recs_model import Parameters
 >>> from recs_model.cycles import load_cycle
->>> from recs_model.cycle_loop import simulate_cycle, tracking_error
+>>> from recs_model.cycle_loop import simulate_cycle, tracking_rms
 >>> params = Parameters()
 >>> sim = simulate_cycle(params, load_cycle("udds"), params.k_opt)
->>> rms, worst = tracking_error(sim)
+>>> rms_mps = tracking_rms(sim)
 """
 
 from __future__ import annotations
@@ -35,7 +35,14 @@ import numpy as np
 
 from . import _kernel as kern
 from .params import Parameters
-from .simulation import SimResult, _Packed, _result, _run_checked, parameter_vector
+from .simulation import (
+    REFINE_FACTOR,
+    SimResult,
+    _Packed,
+    _result,
+    _run_checked,
+    parameter_vector,
+)
 
 if TYPE_CHECKING:
     from .cycles import DriveCycle
@@ -145,7 +152,9 @@ def simulate_tabulated(runs) -> list[SimResult]:
         checked.append((params, t, v, k, record_stride(params, every)))
     packed = _pack_tabulated(checked)
     _, series, refinements, residual = _run_checked(packed, record=True)
-    return [_result(params, None, k, t, y, alg, int(ref), float(res), stride=int(stride))
+    # a refined run took REFINE_FACTOR ** refinements times more steps between its records
+    return [_result(params, None, k, t, y, alg, int(ref), float(res),
+                    stride=int(stride) * (REFINE_FACTOR ** int(ref) if stride > 1 else 1))
             for (params, _t, _v, k, _e), stride, (t, y, alg), ref, res
             in zip(checked, packed.stride, series, refinements, residual, strict=True)]
 
@@ -189,21 +198,20 @@ def simulate_cycle(params: Parameters, cycle: DriveCycle, k: float, v_ref_mps=No
     return simulate_tabulated([(params, t, v, k, record_step_s)])[0]
 
 
-def tracking_error(sim: SimResult, end_s: float | None = None) -> tuple[float, float]:
-    """RMS and largest |V − V*| of a run up to ``end_s`` [m/s] (default: the whole run).
+def tracking_rms(sim: SimResult, end_s: float | None = None) -> float:
+    """RMS of V − V* from the run's start to ``end_s`` [m/s] (default: its end).
 
-    The RMS is the trapezoid of (V − V*)² on the recorded samples over their time span:
-    with samples every 0.1 s and an error that moves with the controller's poles
-    (p = 5 rad/s), within a few percent of the continuous RMS.
+    From the state ∫(V − V*)² dt (``tracking_error_sq_m2_s``), exact whatever the record
+    stride: read at ``end_s`` (linear between records; a tabulated run records the start
+    of its hold, the last reference sample, exactly).
     """
     t = sim.time_s
-    keep = t <= (t[-1] if end_s is None else end_s) + 1e-9
-    t = t[keep]
-    err = (sim["v_mps"] - sim["v_ref_mps"])[keep]
-    span = t[-1] - t[0]
-    sq = err * err
-    mean_sq = float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t)) / span) if span > 0 else 0.0
-    return math.sqrt(mean_sq), float(np.max(np.abs(err)))
+    end = t[-1] if end_s is None else min(float(end_s), t[-1])
+    span = end - t[0]
+    if span <= 0.0:
+        return 0.0
+    sq = float(np.interp(end, t, sim["tracking_error_sq_m2_s"]))
+    return math.sqrt(max(sq, 0.0) / span)
 
 
 @dataclass(frozen=True)
@@ -220,9 +228,8 @@ class ClosedLoop:
         Net energy drawn at the inverters over the run, ∫Pin dt = −W [J].
     slip_loss_j, friction_loss_j : float
         Tire slip and friction-brake losses over the run [J].
-    tracking_rms_mps, tracking_max_mps : float
-        RMS and largest |V − V*| up to the last reference sample [m/s]
-        (:func:`tracking_error`).
+    tracking_rms_mps : float
+        RMS of V − V* up to the last reference sample [m/s] (:func:`tracking_rms`).
     """
 
     sim: SimResult = field(repr=False)
@@ -231,16 +238,14 @@ class ClosedLoop:
     slip_loss_j: float
     friction_loss_j: float
     tracking_rms_mps: float
-    tracking_max_mps: float
 
     @classmethod
     def from_run(cls, sim: SimResult, distance_m: float, end_s: float) -> ClosedLoop:
         """Summarise ``sim``, a run that followed a reference up to ``end_s`` [s] over a
         cycle of ``distance_m`` [m]."""
-        rms, worst = tracking_error(sim, end_s)
         return cls(sim=sim, distance_m=float(distance_m), net_j=-sim.energy_j,
                    slip_loss_j=sim.slip_loss_j, friction_loss_j=sim.friction_loss_j,
-                   tracking_rms_mps=rms, tracking_max_mps=worst)
+                   tracking_rms_mps=tracking_rms(sim, end_s))
 
     @property
     def net_wh_per_km(self) -> float:

@@ -46,8 +46,9 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -56,6 +57,9 @@ from .catalogue import CycleStrategy
 from .losses import PinCoefficients, motor_torques_nm, pin_coefficients
 from .params import Parameters
 from .units import KMH_PER_MPS, rpm_to_rad_s
+
+if TYPE_CHECKING:
+    from .cycle_loop import ClosedLoop
 
 MAX_TRACE_BYTES = 2_000_000
 """Largest trace file accepted [bytes]."""
@@ -671,6 +675,10 @@ class StrategyResult:
         is).
     kept : tuple of KeptPhase
         Phases of an optimising strategy left as the cycle has them.
+    closed_loop : ClosedLoop or None
+        The strategy driven by the closed loop of Fig. 6
+        (:class:`recs_model.cycle_loop.ClosedLoop`), with ``evaluate_cycle(...,
+        closed_loop=True)``; None otherwise.
     """
 
     spec: CycleStrategy
@@ -684,6 +692,7 @@ class StrategyResult:
     outside_envelope_s: float = 0.0
     phases_optimised: int | None = None
     kept: tuple[KeptPhase, ...] = ()
+    closed_loop: ClosedLoop | None = field(default=None, repr=False)
 
     @property
     def name(self) -> str:
@@ -766,10 +775,17 @@ class CycleResult:
         cols = self.columns(view, csv)
         return [catalogue.row(s, self, cols) for s in self.strategies]
 
+    @property
+    def closed_loop(self) -> bool:
+        """Whether the strategies were also driven by the closed loop."""
+        return all(s.closed_loop is not None for s in self.strategies)
+
     def samples(self) -> dict[str, np.ndarray]:
         """Column name to array of the per-sample output
-        (:data:`~recs_model.catalogue.CYCLE_SAMPLES`)."""
-        return {s.name: np.asarray(s.value(self)) for s in catalogue.CYCLE_SAMPLES}
+        (:data:`~recs_model.catalogue.CYCLE_SAMPLES`; the closed-loop columns only when
+        the closed loop was run)."""
+        return {s.name: np.asarray(s.value(self)) for s in catalogue.CYCLE_SAMPLES
+                if self.closed_loop or not s.closed_loop}
 
     def to_dict(self) -> dict:
         """``{"cycle", "title", "source", "duration_s", "distance_km", "max_speed_kmh",
@@ -830,7 +846,8 @@ def _phase_reason(params: Parameters, profile: PhaseProfile, tau: np.ndarray,
 
 def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
                    battery_usable_kwh: float | None = None,
-                   grid_step_s: float = DEFAULT_GRID_STEP_S) -> CycleResult:
+                   grid_step_s: float = DEFAULT_GRID_STEP_S,
+                   closed_loop: bool = False) -> CycleResult:
     """Drive ``cycle`` with every strategy of :data:`~recs_model.catalogue.CYCLE_STRATEGIES`.
 
     Parameters
@@ -844,6 +861,12 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
     grid_step_s : float
         Largest step of the per-sample output [s]; the energies do not depend on it
         (they are integrated exactly per interval and per phase).
+    closed_loop : bool
+        Also drive every strategy by the closed loop of Fig. 6
+        (:mod:`recs_model.cycle_loop`: controller, tires, motor envelope, friction
+        blending): the baseline and kopt following the cycle's samples, the optimal
+        strategy its per-sample speed ``v_optimal_mps``. About a second for a WLTC (the
+        three runs in parallel); see :attr:`StrategyResult.closed_loop`.
 
     Returns
     -------
@@ -945,7 +968,23 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
             energy_j=np.concatenate([[0.0], np.cumsum(sub_net)]),
             outside_envelope_s=float(np.sum(step[outside])),
             phases_optimised=len(phases) - len(kept), kept=tuple(kept)))
+    if closed_loop:
+        results = _closed_loop(params, cycle, results, grid_t, v_optimal)
     return CycleResult(cycle=cycle, params=params, phases=phases, time_s=grid_t,
                        v_cycle_mps=grid_v, v_optimal_mps=v_optimal,
                        strategies=tuple(results), profiles=profiles,
                        battery_usable_kwh=battery_usable_kwh)
+
+
+def _closed_loop(params: Parameters, cycle: DriveCycle, results: list[StrategyResult],
+                 grid_t: np.ndarray, v_optimal: np.ndarray) -> list[StrategyResult]:
+    """``results`` with the closed-loop run of each strategy, run in parallel."""
+    from .cycle_loop import DEFAULT_RECORD_STEP_S, ClosedLoop, simulate_tabulated
+
+    refs = [(grid_t, v_optimal) if s.spec.optimise_phases else (cycle.time_s, cycle.speed_mps)
+            for s in results]
+    sims = simulate_tabulated([(params, t, v, s.k, DEFAULT_RECORD_STEP_S)
+                               for s, (t, v) in zip(results, refs, strict=True)])
+    end_s = float(cycle.time_s[-1])
+    return [replace(s, closed_loop=ClosedLoop.from_run(sim, cycle.distance_m, end_s))
+            for s, sim in zip(results, sims, strict=True)]

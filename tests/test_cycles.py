@@ -442,7 +442,7 @@ def test_cli_out_files_are_declared_offline_and_reproducible(tmp_path):
         assert (outs[0] / name).is_file()
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes()
     header = (outs[0] / "cycle.csv").read_text(encoding="utf-8").splitlines()[0]
-    assert header.split(",") == [s.name for s in catalogue.CYCLE_SAMPLES]
+    assert header.split(",") == [s.name for s in catalogue.CYCLE_SAMPLES if not s.closed_loop]
     assert header.startswith("time_s,v_cycle_mps,v_optimal_mps,p_baseline_w,e_baseline_j")
     html = (outs[0] / "cycle.html").read_text(encoding="utf-8")
     assert '<script src="http' not in html and 'id="recs-cycle-plots"' in html
