@@ -309,8 +309,8 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
                    "(plots, offline) and parameters.json")
     p.add_argument("--closed-loop", action="store_true", help="also drive each strategy by "
                    "the closed loop of Fig. 6 (controller, tires, motor envelope, friction "
-                   "blending): net Wh/km, slip and friction losses, tracking error; about a "
-                   "second for a WLTC")
+                   "blending): net Wh/km, slip and friction losses, tracking error; about "
+                   "0.5 s for a WLTC")
     p.set_defaults(func=cmd_cycle)
 
     if extra is not None:

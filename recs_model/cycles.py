@@ -34,6 +34,11 @@ Along an optimal phase Pin is a sum of e^{±2αt}, e^{±αt} and a constant, so 
 is in closed form too; its real roots (at most four) are those of a quartic in e^{αt},
 polished by Newton steps, and the pieces between them are integrated exactly.
 
+With ``closed_loop=True`` every strategy is also driven by the closed loop of Fig. 6
+(:mod:`recs_model.cycle_loop`): the controller and the tires follow the speed the
+strategy drives, so the tire slip loss, the tracking error and any friction braking show;
+the loss model's energies above are unchanged.
+
 Examples
 --------
 >>> from recs_model import Parameters
@@ -865,8 +870,8 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
         Also drive every strategy by the closed loop of Fig. 6
         (:mod:`recs_model.cycle_loop`: controller, tires, motor envelope, friction
         blending): the baseline and kopt following the cycle's samples, the optimal
-        strategy its per-sample speed ``v_optimal_mps``. About a second for a WLTC (the
-        three runs in parallel); see :attr:`StrategyResult.closed_loop`.
+        strategy its per-sample speed ``v_optimal_mps``. About 0.2 s of CPU per
+        strategy on a WLTC, the three in parallel; see :attr:`StrategyResult.closed_loop`.
 
     Returns
     -------
