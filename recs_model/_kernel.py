@@ -410,8 +410,9 @@ def _lu_solve(a, piv, b):
 # t = 0 and at t1, and the wheel-slip transient it starts lasts well under a millisecond
 # at low speed. A tabulated reference splits the first step of its first interval and of
 # the hold (where it starts from rest, or stops), not those of the intervals between,
-# whose a* jumps are those of a drive cycle (measured: splitting them all changes a WLTC's
-# energies by < 1e-5 relative, for 2.5 % more steps).
+# whose a* jumps are those of a drive cycle (measured on WLTC, UDDS, US06: splitting them
+# all changes the net energy by < 1e-5 and the slip loss by < 1e-4, relative, for 2.5 %
+# more steps at 1 Hz and 5 ms).
 FIRST_STEP_FRACTIONS = np.array([1 / 32, 1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 2])
 FIRST_STEP_CUMULATIVE = np.concatenate(([0.0], np.cumsum(FIRST_STEP_FRACTIONS)[:-1]))
 
