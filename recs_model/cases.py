@@ -354,13 +354,34 @@ def tracking_failure(pc: PlannedCase, sim: SimResult) -> str:
     fail to follow it (a controller too slow or too fast for the car, tires too soft),
     and then its energy belongs to another manoeuvre.
     """
+    return tracking_failure_at(pc, sim.distance_m, float(sim["v_mps"][-1]))
+
+
+def tracking_failure_at(pc: PlannedCase, x_end: float, v_end: float) -> str:
+    """:func:`tracking_failure` from the run's final distance ``x_end`` [m] and speed
+    ``v_end`` [m/s] alone (what a sweep keeps of a run)."""
     x_ref, v0 = pc.trajectory.distance(), pc.trajectory.v0_mps
-    x_end, v_end = sim.distance_m, float(sim["v_mps"][-1])
     if abs(x_end - x_ref) <= STOP_RTOL * x_ref and abs(v_end) <= STOP_RTOL * v0:
         return ""
     return (f"controller.pole_rad_s: the closed loop did not follow case {pc.name}'s "
             f"reference (it ended at {x_end:.4g} m and {v_end:.3g} m/s instead of "
             f"{x_ref:.2f} m at rest); the speed controller or the tires cannot hold this car")
+
+
+def gain_over_baseline(energy_j: float, base_energy_j: float | None
+                       ) -> tuple[float | None, float | None]:
+    """The gain of a simulated energy over the baseline case's: (gain [kWs], gain [%]).
+
+    Both are None where the baseline is infeasible (``base_energy_j`` None); the
+    percentage is None also where the baseline regenerates nothing (a percentage of a
+    base ≤ 0 misleads).
+    """
+    if base_energy_j is None:
+        return None, None
+    gain_kws = (energy_j - base_energy_j) / 1000.0
+    gain_percent = (100.0 * (energy_j / base_energy_j - 1.0) if base_energy_j > 0.0
+                    else None)
+    return gain_kws, gain_percent
 
 
 def best_constant_k(params: Parameters, xatol: float = 1e-4) -> tuple[float, float]:
@@ -471,9 +492,8 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
             cases.append(CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
                                     reason=pc.reason))
             continue
-        gain_kws = None if base is None else (sim.energy_j - base.energy_j) / 1000.0
-        gain_percent = (100.0 * (sim.energy_j / base.energy_j - 1.0)
-                        if base is not None and base.energy_j > 0.0 else None)
+        gain_kws, gain_percent = gain_over_baseline(
+            sim.energy_j, None if base is None else base.energy_j)
         cases.append(CaseResult(
             spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
             energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
@@ -482,9 +502,7 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
     if optimum:
         for case in _optimum_cases(params):
             if case.sim is not None and base is not None:
-                gain_kws = (case.sim.energy_j - base.energy_j) / 1000.0
-                gain_percent = (100.0 * (case.sim.energy_j / base.energy_j - 1.0)
-                                if base.energy_j > 0.0 else None)
+                gain_kws, gain_percent = gain_over_baseline(case.sim.energy_j, base.energy_j)
                 case = dataclasses.replace(case, gain_kws=gain_kws, gain_percent=gain_percent)
             cases.append(case)
     k_best = None

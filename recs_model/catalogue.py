@@ -407,6 +407,23 @@ def columns_for(view: str | None = None, *, paper: bool = True,
                  and (not csv or col.csv))
 
 
+SWEEP_COLUMN_NAMES: tuple[str, ...] = (
+    "case", "k", "t1_s", "distance_m", "energy_kws", "sim_energy_kws", "sim_distance_m",
+    "gain_percent", "feasible", "reason", "gain_kws", "copper_loss_kws", "slip_loss_kws",
+    "resistance_loss_kws", "friction_energy_kws", "inverter_loss_kws", "iron_loss_kws",
+    "mechanical_loss_kws", "peak_torque_front_nm", "peak_torque_rear_nm",
+    "peak_power_front_w", "peak_power_rear_w", "torque_use_front", "torque_use_rear",
+    "power_use_front", "power_use_rear",
+)
+"""The summary columns a parameter sweep (:mod:`recs_model.sweep`) reports per grid point
+and case, in its CSV order after the swept paths: entries of :data:`COLUMNS`, by name."""
+
+
+def sweep_columns() -> tuple[Column, ...]:
+    """The entries of :data:`COLUMNS` named in :data:`SWEEP_COLUMN_NAMES`, in that order."""
+    return tuple(column(name) for name in SWEEP_COLUMN_NAMES)
+
+
 def row(case: Any, table: Any, columns: Iterable[Column]) -> dict[str, Any]:
     """``{column name: value}`` of one case for ``columns``."""
     return {col.name: col.value(case, table) for col in columns}

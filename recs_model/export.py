@@ -26,6 +26,23 @@ def _fmt(value) -> str:
     return format(float(value), ".10g")
 
 
+def table_csv_text(names, rows) -> str:
+    """CSV of ``rows`` (dicts) with the columns ``names`` in order (numbers with 10
+    significant digits, None as an empty cell, booleans as true/false)."""
+    names = list(names)
+    lines = [",".join(names)]
+    for values in rows:
+        lines.append(",".join(_csv_cell(values.get(name)) for name in names))
+    return "\n".join(lines) + "\n"
+
+
+def _csv_cell(value) -> str:
+    text = _fmt(value)
+    if any(ch in text for ch in ',"\n'):  # a reason is prose and may hold a comma
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
 def case_csv_text(case: CaseResult) -> str:
     """Every sample of one case's simulation as CSV, one column per catalogue signal.
 

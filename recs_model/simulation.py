@@ -255,16 +255,30 @@ _POOL = ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, 8)),
                            thread_name_prefix="recs-sim")
 
 
-def _run(packed, record: bool):
-    """Run packed runs, shared out over the pool's threads (the kernel drops the GIL)."""
+def _buffers(total: int, workspace: dict | None):
+    """Flat record buffers for ``total`` samples; taken from ``workspace`` (grown there
+    when too small) so that a caller running many batches touches fresh memory once."""
+    if workspace is None:
+        return np.empty(total), np.empty(total * kern.N_STATES), np.empty(total * kern.N_ALG)
+    if workspace.get("rows", -1) < total:
+        workspace.update(rows=total, t=np.empty(total), y=np.empty(total * kern.N_STATES),
+                         alg=np.empty(total * kern.N_ALG))
+    return (workspace["t"][:total], workspace["y"][:total * kern.N_STATES],
+            workspace["alg"][:total * kern.N_ALG])
+
+
+def _run(packed, record: bool, workspace: dict | None = None):
+    """Run packed runs, shared out over the pool's threads (the kernel drops the GIL).
+
+    With ``workspace`` (a dict, kept by the caller between calls) the record buffers are
+    reused: the series returned are then views that the next call overwrites.
+    """
     p, tr, y0, n1, n2, hold = packed
     n_runs = len(p)
     rows = np.array([kern.rows_needed(a, b) for a, b in zip(n1, n2, strict=True)])
     offsets = np.concatenate([[0], np.cumsum(rows)]).astype(np.int64)
     total = int(offsets[-1]) if record else 0
-    t = np.empty(total)
-    y = np.empty(total * kern.N_STATES)
-    alg = np.empty(total * kern.N_ALG)
+    t, y, alg = _buffers(total, workspace)
     final = np.empty((n_runs, kern.N_STATES))
     # balance the chunks by step count, not by run count
     n_chunks = min(n_runs, _POOL._max_workers)
@@ -313,12 +327,13 @@ def _subset(packed, idx, factor: int):
     return p[idx], tr[idx], y0[idx], n1[idx] * factor, n2[idx] * factor, hold[idx]
 
 
-def _run_checked(packed, record: bool):
+def _run_checked(packed, record: bool, workspace: dict | None = None):
     """:func:`_run`, then every run whose energy balance does not close to
     :data:`BALANCE_RTOL` again with :data:`REFINE_FACTOR` times more steps (twice at most).
 
     The fixed steps suit the paper's range; at extreme settings (a light car on heavy
     wheels whose slip still chatters at standstill) they do not, and the balance shows it.
+    ``workspace``: see :func:`_run` (the first pass only; refined runs get fresh buffers).
 
     Returns
     -------
@@ -327,7 +342,7 @@ def _run_checked(packed, record: bool):
     refinements, residual : ndarray (n_runs,)
         Refinement rounds taken, and the balance residual of the run kept.
     """
-    offsets, t, y, alg, final = _run(packed, record)
+    offsets, t, y, alg, final = _run(packed, record, workspace)
     n_runs = len(final)
     series = ([(t[a:b], y[a:b], alg[a:b]) for a, b in itertools.pairwise(offsets)]
               if record else [])

@@ -1,0 +1,722 @@
+"""Design-space exploration: every case at every point of a grid over one or two parameters.
+
+A sweep axis is one of the configuration's own dotted paths (``scenario.v0_kmh``,
+``motors.rear.resistance_ohm``) with a range, ``PATH=START:STOP:N``. :func:`run_sweep`
+plans every point (:func:`~recs_model.cases.plan_case`), packs the feasible runs of many
+points together and integrates them with the compiled batch kernel across the cores,
+a chunk of a few hundred runs at a time (so that it can report progress and be
+cancelled between chunks), then builds one row per point and case from what each run
+ended with: the final state of the kernel (energies, distance, speed) and the peaks of
+the motor torques and powers over the run.
+
+The rows are those of :func:`~recs_model.cases.compare_cases` at the same parameters,
+value for value: the same plan, the same kernel and refinement, the same tracking check
+(:func:`~recs_model.cases.tracking_failure_at`) and the same gain rule
+(:func:`~recs_model.cases.gain_over_baseline`). The columns are entries of the output
+catalogue, :func:`recs_model.catalogue.sweep_columns`.
+
+With ``scheduler="tcp://HOST:PORT"`` the chunks run on a ``dask.distributed`` cluster
+instead (the optional ``dask`` extra); the result is the same.
+
+Examples
+--------
+>>> from recs_model.sweep import run_sweep
+>>> result = run_sweep(["scenario.v0_kmh=20:40:3"])
+>>> len(result.rows)
+18
+>>> result.best(case="F", column="sim_energy_kws")["scenario.v0_kmh"]
+40.0
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import threading
+import time
+import typing
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ValidationError
+
+from . import _kernel as kern
+from . import catalogue
+from .cases import (
+    PlannedCase,
+    gain_over_baseline,
+    plan_case,
+    reference_energy_j,
+    tracking_failure_at,
+)
+from .params import Parameters, describe_validation_error
+from .simulation import _pack, _run_checked, step_counts
+
+DEFAULT_MAX_POINTS = 10_000
+"""Largest grid :func:`run_sweep` accepts unless told otherwise (points, not runs)."""
+CHUNK_RUNS = 256
+"""Runs integrated per kernel call: progress and cancellation happen between chunks."""
+CHUNK_SAMPLES = 400_000
+"""Largest number of recorded samples per chunk (~100 MB of record buffers): long stops
+take many steps each, so a chunk of them holds fewer runs."""
+MAX_AXES = 2
+
+# what run_chunk returns per run after the final state: the peaks of the catalogue's
+# peak columns (|T| of one motor, |T ω| of one motor), over every recorded sample
+PEAK_NAMES = ("peak_torque_front_nm", "peak_torque_rear_nm", "peak_power_front_w",
+              "peak_power_rear_w")
+N_SUMMARY = kern.N_STATES + len(PEAK_NAMES)
+
+
+class SweepCancelled(Exception):  # noqa: N818 (it is not an error: the user asked)
+    """The sweep was cancelled between two chunks.
+
+    Attributes
+    ----------
+    done, total : int
+        Grid points finished before the cancellation, and in the grid.
+    """
+
+    def __init__(self, done: int, total: int):
+        super().__init__(f"sweep cancelled after {done} of {total} points")
+        self.done = done
+        self.total = total
+
+
+# --------------------------------------------------------------------------------------
+# axes
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept parameter: a dotted path of :class:`~recs_model.params.Parameters` and
+    its grid values.
+
+    Attributes
+    ----------
+    path : str
+        E.g. ``"scenario.v0_kmh"``; also the column name of the sweep's rows.
+    values : tuple of float (or int, for an integer field)
+        The grid, ``numpy.linspace(start, stop, n)``.
+    unit, title : str
+        The field's unit and title (from its schema).
+    """
+
+    path: str
+    values: tuple
+    unit: str = ""
+    title: str = ""
+
+    @property
+    def label(self) -> str:
+        """Axis title for plots, e.g. ``"scenario.v0_kmh [km/h]"``."""
+        return f"{self.path} [{self.unit}]" if self.unit and self.unit != "–" else self.path
+
+    @property
+    def step(self) -> float:
+        """Grid step (0 for a single value)."""
+        return 0.0 if len(self.values) < 2 else (self.values[-1] - self.values[0]) / (
+            len(self.values) - 1)
+
+    def to_dict(self) -> dict:
+        """``{"path", "unit", "values"}``."""
+        return {"path": self.path, "unit": self.unit, "values": list(self.values)}
+
+
+def _numeric_kind(annotation: Any) -> str | None:
+    """``"float"`` or ``"int"`` for a numeric field annotation (also ``float | None``),
+    else None (bools, literals, groups)."""
+    if annotation is bool:
+        return None
+    if annotation is float:
+        return "float"
+    if annotation is int:
+        return "int"
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    if len(args) == 1 and len(typing.get_args(annotation)) == 2:
+        return _numeric_kind(args[0])
+    return None
+
+
+def parameter_field(path: str):
+    """The pydantic field at a dotted ``path`` of :class:`Parameters` and its kind.
+
+    Returns
+    -------
+    (FieldInfo, {"float", "int"})
+
+    Raises
+    ------
+    ValueError
+        ``"PATH: …"`` for an unknown path, a group, or a field that is not a number.
+    """
+    model: type[BaseModel] = Parameters
+    parts = path.split(".")
+    if not path or any(not part for part in parts):
+        raise ValueError(f"{path or '(empty)'}: not a parameter path; give a dotted name "
+                         "such as scenario.v0_kmh")
+    for i, part in enumerate(parts):
+        fields = model.model_fields
+        if part not in fields:
+            where = ".".join(parts[:i]) or "the parameters"
+            raise ValueError(f"{path}: no parameter {part!r} in {where}; known: "
+                             f"{', '.join(fields)}")
+        info = fields[part]
+        annotation = info.annotation
+        is_group = isinstance(annotation, type) and issubclass(annotation, BaseModel)
+        if i < len(parts) - 1:
+            if not is_group:
+                raise ValueError(f"{path}: {'.'.join(parts[:i + 1])} is a parameter, "
+                                 "not a group")
+            model = annotation
+            continue
+        if is_group:
+            raise ValueError(f"{path}: a group of parameters, not a number; sweep one of "
+                             f"{', '.join(annotation.model_fields)}")
+        kind = _numeric_kind(annotation)
+        if kind is None:
+            raise ValueError(f"{path}: not a numeric parameter (a {_type_name(annotation)}); "
+                             "only numbers can be swept")
+        return info, kind
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _type_name(annotation: Any) -> str:
+    return getattr(annotation, "__name__", None) or str(annotation)
+
+
+def make_axis(path: str, start: float, stop: float, n: int) -> Axis:
+    """An :class:`Axis` of ``n`` values from ``start`` to ``stop`` (both included).
+
+    Raises
+    ------
+    ValueError
+        Naming the path: unknown or non-numeric field, a count below 1 (or 1 with
+        ``start != stop``), non-finite ends, non-integral values for an integer field.
+        Whether the values are within the field's bounds is checked when the grid's
+        parameters are built (:func:`run_sweep`).
+    """
+    info, kind = parameter_field(path)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise ValueError(f"{path}: the count N must be an integer, not {n!r}")
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"{path}: START and STOP must be finite numbers "
+                         f"(got {start!r}, {stop!r})")
+    if n < 1:
+        raise ValueError(f"{path}: the count N must be at least 1 (got {n})")
+    if n == 1 and start != stop:
+        raise ValueError(f"{path}: a count of 1 needs START = STOP (got {start:g}:{stop:g})")
+    values = np.linspace(float(start), float(stop), int(n))
+    if kind == "int":
+        rounded = np.round(values)
+        if np.any(np.abs(values - rounded) > 1e-9 * np.maximum(1.0, np.abs(values))):
+            raise ValueError(f"{path}: an integer parameter; {start:g}:{stop:g}:{n} gives "
+                             "fractional values (choose N so that the step is whole)")
+        grid: tuple = tuple(int(v) for v in rounded)
+    else:
+        grid = tuple(float(v) for v in values)
+    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+    return Axis(path=path, values=grid, unit=str(extra.get("unit", "")),
+                title=info.title or path)
+
+
+def parse_axis(spec: str) -> Axis:
+    """An :class:`Axis` from ``"PATH=START:STOP:N"``, e.g. ``"scenario.v0_kmh=20:60:21"``.
+
+    Raises
+    ------
+    ValueError
+        Naming the path (or the spec, where no path can be read) and what is wrong.
+    """
+    path, sep, rng = spec.partition("=")
+    path = path.strip()
+    if not sep or not path:
+        raise ValueError(f"{spec!r}: expected PATH=START:STOP:N, such as "
+                         "scenario.v0_kmh=20:60:21")
+    parameter_field(path)  # an unknown path is reported before a malformed range
+    parts = rng.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"{path}: expected START:STOP:N after '=', got {rng!r}")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"{path}: START and STOP must be numbers, got {parts[0]!r} and "
+                         f"{parts[1]!r}") from None
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise ValueError(f"{path}: the count N must be an integer, got {parts[2]!r}") from None
+    return make_axis(path, start, stop, n)
+
+
+def _as_axes(axes: Iterable[Axis | str]) -> tuple[Axis, ...]:
+    out = tuple(a if isinstance(a, Axis) else parse_axis(a) for a in axes)
+    if len(out) > MAX_AXES:
+        raise ValueError(f"sweep: at most {MAX_AXES} paths at once, got {len(out)} "
+                         f"({', '.join(a.path for a in out)})")
+    paths = [a.path for a in out]
+    for path in paths:
+        if paths.count(path) > 1:
+            raise ValueError(f"{path}: swept twice; give each path once")
+    return out
+
+
+def _point_parameters(base: Parameters, axes: Sequence[Axis], coords: Sequence) -> Parameters:
+    try:
+        return base.updated(dict(zip((a.path for a in axes), coords, strict=True)))
+    except (ValidationError, ValueError) as err:
+        at = ", ".join(f"{a.path} = {v:g}" for a, v in zip(axes, coords, strict=True))
+        raise ValueError(f"{at}: outside the valid parameters "
+                         f"({describe_validation_error(err)})") from None
+
+
+def grid_parameters(axes: Iterable[Axis | str], params: Parameters | None = None, *,
+                    max_points: int = DEFAULT_MAX_POINTS):
+    """The grid's coordinates and the validated parameters of every point.
+
+    Returns
+    -------
+    (tuple of Axis, list of tuple, list of Parameters)
+        The axes, each point's coordinates (the first axis varies slowest) and its
+        parameters, ``params.updated({path: value, …})``.
+
+    Raises
+    ------
+    ValueError
+        For a bad axis, a grid over the point budget ``max_points``, or a point whose
+        parameters are not valid (naming the path and the value).
+    """
+    base = Parameters() if params is None else params
+    axes = _as_axes(axes)
+    n_points = math.prod(len(a.values) for a in axes)
+    if n_points > max_points:
+        shape = " × ".join(f"{len(a.values)} ({a.path})" for a in axes)
+        raise ValueError(f"{axes[0].path}: {shape} = {n_points} points exceed the budget "
+                         f"of {max_points}; use fewer points (or raise max_points)")
+    coords = list(itertools.product(*(a.values for a in axes)))
+    return axes, coords, [_point_parameters(base, axes, c) for c in coords]
+
+
+# --------------------------------------------------------------------------------------
+# the chunk function (runs where the kernel runs: here, or on a dask worker)
+
+
+def run_chunk(packed, workspace: dict | None = None) -> np.ndarray:
+    """Integrate packed runs (``simulation._pack``) and summarise each.
+
+    Parameters
+    ----------
+    packed : tuple of ndarray
+        The kernel's inputs for n runs.
+    workspace : dict, optional
+        Record buffers kept between calls (see ``simulation._run``).
+
+    Returns
+    -------
+    ndarray, shape (n, N_STATES + 4)
+        The final state of every run (``_kernel.STATE_NAMES``), then the largest |T| of
+        one front and one rear motor [N m] and the largest |T ω| of one front and one
+        rear motor [W] over every recorded sample (the catalogue's peak columns).
+    """
+    final, series, _, _ = _run_checked(packed, record=True, workspace=workspace)
+    out = np.empty((len(final), N_SUMMARY))
+    out[:, :kern.N_STATES] = final
+    for i, (_t, y, alg) in enumerate(series):
+        tf, tr = alg[:, kern.A_T_F], alg[:, kern.A_T_R]
+        out[i, kern.N_STATES:] = (np.abs(tf).max(), np.abs(tr).max(),
+                                  np.abs(tf * y[:, kern.S_WF]).max(),
+                                  np.abs(tr * y[:, kern.S_WR]).max())
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# planning and rows
+
+
+@dataclass
+class _Chunk:
+    """Whole points (never split: a point's gains need its baseline) and their runs."""
+
+    index: int
+    points: list[int]
+    plans: list[tuple[PlannedCase, ...]]
+    runs: list[tuple[int, int]]  # (position in points, position in that plan)
+    packed: tuple | None = None
+    plan_s: float = 0.0
+
+
+def _wanted_specs(cases: Iterable[str] | None) -> tuple[tuple[catalogue.CaseSpec, ...],
+                                                        tuple[str, ...]]:
+    """The specs to plan (the baseline always: the gains need it) and the reported names."""
+    closed = [s for s in catalogue.CASES if not s.optimum]
+    names = tuple(s.name for s in closed)
+    if cases is None:
+        return tuple(closed), names
+    chosen = tuple(cases)
+    for name in chosen:
+        if name not in names:
+            raise ValueError(f"case {name!r}: not a case a sweep computes; known: "
+                             f"{', '.join(names)}")
+    keep = set(chosen) | {catalogue.BASELINE_CASE}
+    return (tuple(s for s in closed if s.name in keep),
+            tuple(n for n in names if n in chosen))
+
+
+def _plan_chunks(params: list[Parameters], specs, chunk_runs: int, chunk_samples: int,
+                 cancelled: Callable[[], bool], done: Callable[[], int]) -> Iterator[_Chunk]:
+    """Plan the points in order and cut them into chunks of whole points."""
+    chunk = _Chunk(0, [], [], [])
+    samples = 0
+    t0 = time.perf_counter()
+    for i, p in enumerate(params):
+        if i % 16 == 0 and cancelled():
+            raise SweepCancelled(done(), len(params))
+        plans = tuple(plan_case(p, spec) for spec in specs)
+        chunk.points.append(i)
+        chunk.plans.append(plans)
+        pos = len(chunk.points) - 1
+        for j, pc in enumerate(plans):
+            if pc.feasible:
+                chunk.runs.append((pos, j))
+                n1, n2 = step_counts(p, pc.trajectory)
+                samples += n1 + n2
+        if len(chunk.runs) >= chunk_runs or samples >= chunk_samples:
+            chunk.packed = _pack_chunk(chunk, params)
+            chunk.plan_s = time.perf_counter() - t0
+            yield chunk
+            chunk, samples, t0 = _Chunk(chunk.index + 1, [], [], []), 0, time.perf_counter()
+    if chunk.points:
+        chunk.packed = _pack_chunk(chunk, params)
+        chunk.plan_s = time.perf_counter() - t0
+        yield chunk
+
+
+def _pack_chunk(chunk: _Chunk, params: list[Parameters]):
+    runs = []
+    for pos, j in chunk.runs:
+        pc = chunk.plans[pos][j]
+        runs.append((params[chunk.points[pos]], pc.trajectory, pc.k))
+    return _pack(runs) if runs else None
+
+
+def _kws(joules: float) -> float:
+    return joules / 1000.0
+
+
+def _row_values(params: Parameters, pc: PlannedCase, summary: np.ndarray | None,
+                reason: str, gains: tuple[float | None, float | None]) -> dict[str, Any]:
+    """One row's catalogue values (names of :data:`catalogue.SWEEP_COLUMN_NAMES`), from
+    the plan and the run's summary (None where the case was not simulated or failed)."""
+    traj = pc.trajectory
+    row: dict[str, Any] = {
+        "case": pc.name, "k": pc.k,
+        "t1_s": None if traj is None else traj.t1_s,
+        "distance_m": None if traj is None else traj.distance(),
+        "feasible": not reason, "reason": reason,
+    }
+    names = catalogue.SWEEP_COLUMN_NAMES
+    if reason or summary is None:
+        for name in names:
+            row.setdefault(name, None)
+        return row
+    s = summary
+    front, rear = params.motors.front, params.motors.rear
+    peak = dict(zip(PEAK_NAMES, (float(v) for v in s[kern.N_STATES:]), strict=True))
+    row.update({
+        "energy_kws": _kws(reference_energy_j(params, pc.k, traj)),
+        "sim_energy_kws": _kws(float(s[kern.S_EREG])),
+        "sim_distance_m": float(s[kern.S_X]),
+        "gain_kws": gains[0], "gain_percent": gains[1],
+        "copper_loss_kws": _kws(float(s[kern.S_ECU])),
+        "slip_loss_kws": _kws(float(s[kern.S_ESLIP])),
+        "resistance_loss_kws": _kws(float(s[kern.S_ERES])),
+        "friction_energy_kws": _kws(float(s[kern.S_EFF]) + float(s[kern.S_EFR])),
+        "inverter_loss_kws": _kws(float(s[kern.S_EINV])),
+        "iron_loss_kws": _kws(float(s[kern.S_EFE])),
+        "mechanical_loss_kws": _kws(float(s[kern.S_EMECH])),
+        **peak,
+        "torque_use_front": peak["peak_torque_front_nm"] / front.max_torque_nm,
+        "torque_use_rear": peak["peak_torque_rear_nm"] / rear.max_torque_nm,
+        "power_use_front": peak["peak_power_front_w"] / front.max_power_w,
+        "power_use_rear": peak["peak_power_rear_w"] / rear.max_power_w,
+    })
+    return {name: row.get(name) for name in names}
+
+
+def _chunk_rows(chunk: _Chunk, summaries: np.ndarray | None, params: list[Parameters],
+                axes: Sequence[Axis], coords: list, report: tuple[str, ...]
+                ) -> dict[int, list[dict]]:
+    """Rows of every point of a chunk: the tracking check, then the gains over the
+    baseline of the same point, as :func:`~recs_model.cases.compare_cases` does."""
+    by_point: dict[int, dict[int, np.ndarray]] = {}
+    for r, (pos, j) in enumerate(chunk.runs):
+        by_point.setdefault(pos, {})[j] = summaries[r]
+    out = {}
+    for pos, (i, plans) in enumerate(zip(chunk.points, chunk.plans, strict=True)):
+        p = params[i]
+        runs = by_point.get(pos, {})
+        reasons = []
+        for j, pc in enumerate(plans):
+            s = runs.get(j)
+            reason = pc.reason
+            if not reason and s is not None:
+                reason = tracking_failure_at(pc, float(s[kern.S_X]), float(s[kern.S_V]))
+            reasons.append(reason)
+        base = None
+        for j, pc in enumerate(plans):
+            if pc.name == catalogue.BASELINE_CASE and not reasons[j]:
+                base = float(runs[j][kern.S_EREG])
+        point = dict(zip((a.path for a in axes), coords[i], strict=True))
+        rows = []
+        for j, pc in enumerate(plans):
+            if pc.name not in report:
+                continue
+            s = runs.get(j)
+            gains = ((None, None) if reasons[j] or s is None
+                     else gain_over_baseline(float(s[kern.S_EREG]), base))
+            rows.append({**point, **_row_values(p, pc, s, reasons[j], gains)})
+        out[i] = rows
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# result
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Every case at every point of a grid: one row per point and case.
+
+    Attributes
+    ----------
+    axes : tuple of Axis
+        The swept paths (none: the single point ``params``).
+    params : Parameters
+        The parameters every point starts from.
+    cases : tuple of str
+        The cases reported, in catalogue order.
+    rows : tuple of dict
+        ``{path: value, …, column: value, …}`` per point and case, points in grid order
+        (the first axis varies slowest), cases in catalogue order; the columns are
+        :func:`recs_model.catalogue.sweep_columns`, None where a case has no such value.
+    timings : dict
+        Seconds spent planning (``plan_s``), in the kernel (``kernel_s``, wall time of the
+        chunk calls), building rows (``rows_s``) and in total (``total_s``).
+    """
+
+    axes: tuple[Axis, ...]
+    params: Parameters
+    cases: tuple[str, ...]
+    rows: tuple[dict, ...]
+    timings: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Points per axis."""
+        return tuple(len(a.values) for a in self.axes)
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Column names of :attr:`rows` and of the CSV: the paths, then the catalogue's."""
+        return (*(a.path for a in self.axes), *catalogue.SWEEP_COLUMN_NAMES)
+
+    def to_csv_text(self) -> str:
+        """The rows as CSV (header :attr:`columns`)."""
+        from .export import table_csv_text
+
+        return table_csv_text(self.columns, self.rows)
+
+    def to_dict(self) -> dict:
+        """``{"axes": [...], "cases": [...], "columns": [...], "rows": [...]}``, JSON-ready."""
+        return {"axes": [a.to_dict() for a in self.axes], "cases": list(self.cases),
+                "columns": list(self.columns), "rows": [dict(r) for r in self.rows]}
+
+    def _check(self, case: str, column: str) -> None:
+        if case not in self.cases:
+            raise KeyError(f"case {case!r}: not in this sweep; it has {', '.join(self.cases)}")
+        if column not in self.columns:
+            raise KeyError(f"column {column!r}: no such column; known: "
+                           f"{', '.join(self.columns)}")
+
+    def case_rows(self, case: str) -> list[dict]:
+        """The rows of one case, in grid order (one per point)."""
+        self._check(case, "case")
+        return [r for r in self.rows if r["case"] == case]
+
+    def best(self, case: str = "F", column: str = "sim_energy_kws",
+             largest: bool = True) -> dict | None:
+        """The row of ``case`` with the largest (``largest=False``: smallest) value of
+        ``column`` among the points where it has one; None if it has none anywhere."""
+        self._check(case, column)
+        rows = [r for r in self.case_rows(case) if isinstance(r[column], (int, float))
+                and not isinstance(r[column], bool)]
+        if not rows:
+            return None
+        pick = max if largest else min
+        return pick(rows, key=lambda r: r[column])
+
+    def grid(self, case: str, column: str = "sim_energy_kws") -> np.ndarray:
+        """``column`` of ``case`` on the grid, shape :attr:`shape`, NaN where it has no
+        value (an infeasible point)."""
+        self._check(case, column)
+        values = [r[column] for r in self.case_rows(case)]
+        return np.array([np.nan if v is None else float(v) for v in values]).reshape(
+            self.shape)
+
+    def to_pandas(self):
+        """The rows as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self.rows), columns=list(self.columns))
+
+    def plot(self, column: str = "sim_energy_kws"):
+        """The sweep's figure (:func:`recs_model.study_figures.sweep_figure`)."""
+        from .study_figures import sweep_figure
+
+        return sweep_figure(self, column)
+
+
+# --------------------------------------------------------------------------------------
+# running
+
+
+def _cancel_check(cancel) -> Callable[[], bool]:
+    if cancel is None:
+        return lambda: False
+    if isinstance(cancel, threading.Event):
+        return cancel.is_set
+    if callable(cancel):
+        return lambda: bool(cancel())
+    raise TypeError("cancel: give a threading.Event or a callable returning True to stop")
+
+
+def run_sweep(axes: Iterable[Axis | str], params: Parameters | None = None, *,
+              cases: Iterable[str] | None = None, max_points: int = DEFAULT_MAX_POINTS,
+              progress: Callable[[int, int], Any] | None = None,
+              cancel: threading.Event | Callable[[], bool] | None = None,
+              scheduler: str | None = None, chunk_runs: int = CHUNK_RUNS,
+              chunk_samples: int = CHUNK_SAMPLES) -> SweepResult:
+    """Every case at every point of a grid over up to two parameters.
+
+    Parameters
+    ----------
+    axes : iterable of Axis or str
+        Up to two axes, each an :class:`Axis` or ``"PATH=START:STOP:N"``; none for the
+        single point ``params``.
+    params : Parameters, optional
+        What every point starts from (default: the paper's set-up).
+    cases : iterable of str, optional
+        Report only these cases (the baseline A is simulated anyway, for the gains).
+    max_points : int
+        Point budget; a larger grid is refused (ValueError).
+    progress : callable, optional
+        ``progress(done, total)`` in grid points, at the start and after every chunk.
+    cancel : threading.Event or callable, optional
+        Checked between chunks (and every few points while planning); when set or
+        true, :class:`SweepCancelled` is raised.
+    scheduler : str, optional
+        ``"tcp://HOST:PORT"`` of a ``dask.distributed`` scheduler to run the chunks on.
+    chunk_runs, chunk_samples : int
+        Chunk size in runs, and in recorded samples (a chunk ends at whichever is
+        reached first, on a whole point).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ValueError
+        A bad axis or case, a grid over budget, parameters a point makes invalid, or a
+        scheduler that cannot be reached, each naming what is wrong.
+    SweepCancelled
+        When cancelled.
+    """
+    t_start = time.perf_counter()
+    base = Parameters() if params is None else params
+    axes, coords, params_list = grid_parameters(axes, base, max_points=max_points)
+    specs, report = _wanted_specs(cases)
+    cancelled = _cancel_check(cancel)
+    total = len(params_list)
+    state = {"done": 0}
+    timings = {"plan_s": 0.0, "kernel_s": 0.0, "rows_s": 0.0}
+    rows_of: dict[int, list[dict]] = {}
+
+    def notify():
+        if progress is not None:
+            progress(state["done"], total)
+
+    def finish(chunk: _Chunk, summaries):
+        t = time.perf_counter()
+        rows_of.update(_chunk_rows(chunk, summaries, params_list, axes, coords, report))
+        timings["rows_s"] += time.perf_counter() - t
+        state["done"] += len(chunk.points)
+        notify()
+
+    chunks = _plan_chunks(params_list, specs, chunk_runs, chunk_samples, cancelled,
+                          lambda: state["done"])
+    notify()
+    if scheduler is None:
+        workspace: dict = {}
+        for chunk in chunks:
+            timings["plan_s"] += chunk.plan_s
+            if cancelled():
+                raise SweepCancelled(state["done"], total)
+            t = time.perf_counter()
+            summaries = None if chunk.packed is None else run_chunk(chunk.packed, workspace)
+            timings["kernel_s"] += time.perf_counter() - t
+            finish(chunk, summaries)
+            if cancelled() and state["done"] < total:
+                raise SweepCancelled(state["done"], total)
+    else:
+        _run_on_cluster(scheduler, chunks, finish, cancelled, state, total, timings)
+    ordered = tuple(row for i in range(total) for row in rows_of[i])
+    timings["total_s"] = time.perf_counter() - t_start
+    return SweepResult(axes=axes, params=base, cases=report, rows=ordered, timings=timings)
+
+
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def _run_on_cluster(address: str, chunks: Iterator[_Chunk], finish, cancelled, state,
+                    total: int, timings: dict) -> None:
+    """Submit every chunk to a dask.distributed cluster as it is planned, then take the
+    results as they come (the rows are put in grid order afterwards)."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ValueError(f"scheduler {address}: needs dask.distributed (pip install "
+                         "'recs-explorer[dask]')") from None
+    try:
+        client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise ValueError(f"scheduler {address}: cannot connect ({err})") from None
+    futures = []
+    try:
+        t = time.perf_counter()
+        by_key = {}
+        empty = []
+        for chunk in chunks:
+            timings["plan_s"] += chunk.plan_s
+            if chunk.packed is None:
+                empty.append(chunk)
+                continue
+            future = client.submit(run_chunk, chunk.packed, pure=False)
+            by_key[future.key] = chunk
+            futures.append(future)
+        for chunk in empty:
+            finish(chunk, None)
+        for future in as_completed(futures):
+            if cancelled():
+                raise SweepCancelled(state["done"], total)
+            summaries = future.result()
+            chunk = by_key[future.key]
+            chunk.packed = None  # free the inputs
+            finish(chunk, summaries)
+        timings["kernel_s"] += time.perf_counter() - t - timings["plan_s"]
+    finally:
+        if futures:
+            client.cancel(futures)
+        client.close()
