@@ -12,17 +12,25 @@ Examples
     recs calibrate --target energy
     recs cycle wltc --out results/wltc/
     recs cycle --trace my_drive.csv --format json
+    recs sweep scenario.v0_kmh=20:60:21 scenario.distance_m=15:60:21 --out results/map/
+    recs study t1 --out results/t1/ --images svg
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
+import threading
+import time
 
+from .images import IMAGE_FORMATS
 from .params import Parameters, load_parameters
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):
@@ -73,15 +81,48 @@ def cmd_cases(args) -> int:
     return 0
 
 
+def _check_images(args) -> None:
+    """Fail early (exit 2, one line) where ``--images`` cannot be written: no ``--out``,
+    or no browser for kaleido."""
+    if getattr(args, "images", None) is None:
+        return
+    if getattr(args, "out", None) is None:
+        raise UsageError("--images: needs --out DIR to write the images into")
+    from .images import ImageError, chromium_path
+
+    try:
+        chromium_path()
+    except ImageError as err:
+        raise UsageError(str(err)) from None
+
+
+def _write_images(figures: dict, out: str, fmt: str) -> list:
+    from .images import ImageError, write_images
+
+    try:
+        return write_images(figures, out, fmt)
+    except ImageError as err:
+        raise UsageError(str(err)) from None
+    except OSError as err:
+        raise UsageError(f"images: cannot write to {out}: {err.strerror}") from None
+
+
 def cmd_export(args) -> int:
     from .cases import compare_cases
     from .export import write_export
 
+    _check_images(args)
     table = compare_cases(_params(args), optimum=args.optimum)
     try:
         paths = write_export(table, args.out)
     except OSError as err:
         raise UsageError(f"export error: cannot write to {args.out}: {err.strerror}") from None
+    if args.images is not None:
+        from .figures import PLOTS, dashboard_figure, figure
+
+        figs = {f"plot_{entry.name}": figure(entry.name, table) for entry in PLOTS}
+        figs["plots"] = dashboard_figure(table)
+        paths.extend(_write_images(figs, args.out, args.images))
     for path in paths:
         print(path)
     return 0
@@ -255,6 +296,200 @@ def cmd_cycle(args) -> int:
     return 0
 
 
+class _Progress:
+    """A tqdm bar on stderr for ``progress(done, total)``, shown once stderr is a terminal
+    or the work has taken longer than ``delay_s`` (a quick run prints nothing)."""
+
+    def __init__(self, unit: str = "point", delay_s: float = 0.5):
+        self.unit = unit
+        self.delay_s = delay_s
+        self.start = time.monotonic()
+        self.bar = None
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            if not (self.tty or time.monotonic() - self.start > self.delay_s):
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit=self.unit, file=sys.stderr, leave=False,
+                            dynamic_ncols=True, mininterval=0.2)
+        self.bar.n = done
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+@contextlib.contextmanager
+def _sigint_cancels():
+    """While inside, the first SIGINT sets the yielded event (the sweep stops at its next
+    chunk); a second one raises KeyboardInterrupt at once."""
+    cancel = threading.Event()
+
+    def handler(signum, frame):
+        if cancel.is_set():
+            raise KeyboardInterrupt
+        cancel.set()
+
+    try:
+        old = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread: no handler, Ctrl-C as usual
+        yield cancel
+        return
+    try:
+        yield cancel
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _interrupted(what: str, progress: _Progress, err: BaseException | None = None) -> int:
+    progress.close()
+    print(f"recs: {err if err is not None else what + ' interrupted'}", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def _cell(name: str, value) -> tuple[str, str]:
+    """(header, text) of one value in a CLI table: catalogue columns by their format."""
+    from . import catalogue
+
+    try:
+        col = catalogue.column(name)
+    except KeyError:
+        text = "–" if value is None else (f"{value:.3f}" if isinstance(value, float)
+                                          else str(value))
+        return name, text
+    if name == "reason":
+        return "infeasible", (value.split(":", 1)[0] if value else "")
+    return col.header, col.format(value)
+
+
+def _rows_text(rows, names, paths=()) -> str:
+    """A fixed-width table of ``rows``: the swept ``paths`` (as ``%g``), then ``names``."""
+    heads = list(paths) + [_cell(n, None)[0] for n in names]
+    cells = [[f"{r[p]:g}" if r[p] is not None else "–" for p in paths]
+             + [_cell(n, r.get(n))[1] for n in names] for r in rows]
+    widths = [max([len(h), *(len(c[i]) for c in cells)]) for i, h in enumerate(heads)]
+    lines = [" ".join(f"{h:>{w}}" for h, w in zip(heads, widths, strict=True))]
+    lines.append("-" * len(lines[0]))
+    lines.extend(" ".join(f"{c:>{w}}" for c, w in zip(row, widths, strict=True))
+                 for row in cells)
+    return "\n".join(lines)
+
+
+SWEEP_TABLE_COLUMNS = ("case", "k", "t1_s", "energy_kws", "sim_energy_kws", "gain_percent",
+                       "friction_energy_kws", "reason")
+
+
+def _write_named(files: dict[str, str], out: str) -> list:
+    from .export import write_files
+
+    try:
+        return write_files(files, out)
+    except OSError as err:
+        raise UsageError(f"export error: cannot write to {out}: {err.strerror}") from None
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import SweepCancelled, parse_axis, run_sweep
+
+    params = _params(args)
+    if len(args.axes) > 2:
+        raise UsageError(f"sweep: at most two paths at once, got {len(args.axes)}")
+    try:
+        axes = [parse_axis(spec) for spec in args.axes]
+    except ValueError as err:
+        raise UsageError(f"sweep: {err}") from None
+    _check_images(args)
+    progress = _Progress()
+    with _sigint_cancels() as cancel:
+        try:
+            result = run_sweep(axes, params, max_points=args.max_points, progress=progress,
+                               cancel=cancel, scheduler=args.scheduler)
+        except SweepCancelled as err:
+            return _interrupted("sweep", progress, err)
+        except KeyboardInterrupt:
+            return _interrupted("sweep", progress)
+        except ValueError as err:
+            raise UsageError(f"sweep: {err}") from None
+        finally:
+            progress.close()
+    if args.out is not None:
+        from .export import sweep_export_files
+
+        paths = _write_named(sweep_export_files(result), args.out)
+        if args.images is not None:
+            paths.extend(_write_images({"sweep": result.plot()}, args.out, args.images))
+        for path in paths:  # stdout stays the chosen format
+            print(f"wrote {path}", file=sys.stderr)
+    if args.format == "json":
+        print(json.dumps(result.to_dict(), indent=2))
+    elif args.format == "csv":
+        sys.stdout.write(result.to_csv_text())
+    else:
+        shape = " × ".join(f"{len(a.values)} {a.path}" for a in result.axes)
+        print(f"sweep of {shape}: {len(result.rows)} rows "
+              f"({result.timings['total_s']:.2f} s)")
+        print(_rows_text(result.rows, SWEEP_TABLE_COLUMNS, [a.path for a in result.axes]))
+    return 0
+
+
+STUDY_TABLE_ROWS = 200
+"""Longest table ``recs study`` prints in its table format (maps: the summary only)."""
+
+
+def cmd_study(args) -> int:
+    from .studies import STUDIES, run_study
+    from .sweep import SweepCancelled
+
+    if args.name not in STUDIES:
+        raise UsageError(f"study: no study {args.name!r}; known: {', '.join(STUDIES)}")
+    params = _params(args)
+    _check_images(args)
+    options = {} if args.points is None else {"points": args.points}
+    if args.name == "bound" and options:
+        raise UsageError("study bound: --points does not apply (a single point)")
+    progress = _Progress()
+    with _sigint_cancels() as cancel:
+        try:
+            result = run_study(args.name, params, progress=progress, cancel=cancel, **options)
+        except SweepCancelled as err:
+            return _interrupted("study", progress, err)
+        except KeyboardInterrupt:
+            return _interrupted("study", progress)
+        except ValueError as err:
+            raise UsageError(f"study {args.name}: {err}") from None
+        finally:
+            progress.close()
+    if args.out is not None:
+        from .export import study_export_files
+
+        paths = _write_named(study_export_files(result), args.out)
+        if args.images is not None:
+            paths.extend(_write_images({f"study_{result.name}": result.plot()}, args.out,
+                                       args.images))
+        for path in paths:
+            print(f"wrote {path}", file=sys.stderr)
+    if args.format == "json":
+        print(json.dumps(result.to_dict(), indent=2))
+    elif args.format == "csv":
+        sys.stdout.write(result.to_csv_text())
+    else:
+        print(f"{result.title}")
+        print("\n".join(result.summary))
+        paths = [] if result.sweep is None else [a.path for a in result.sweep.axes]
+        if len(result.rows) <= STUDY_TABLE_ROWS:
+            names = [c for c in result.columns if c not in paths] if result.name == "bound" \
+                else SWEEP_TABLE_COLUMNS
+            print(_rows_text(result.rows, names, paths))
+        else:
+            print(f"({len(result.rows)} rows: --format csv or json for all of them)")
+    return 0
+
+
 def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     """The parser of the model's commands; ``extra(subparsers)`` may add more."""
     parser = argparse.ArgumentParser(
@@ -277,8 +512,14 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("table", "json", "csv"), default="table")
     p.set_defaults(func=cmd_cases)
 
-    p = with_optimum(with_config(sub.add_parser("export", help="CSV per case, summary, "
-                                                 "plots, parameters")))
+    def with_images(p):
+        p.add_argument("--images", choices=IMAGE_FORMATS, help="also write every figure as "
+                       "a static image (kaleido with the system's Chromium: BROWSER_PATH, "
+                       "else /usr/bin/chromium)")
+        return p
+
+    p = with_images(with_optimum(with_config(sub.add_parser(
+        "export", help="CSV per case, summary, plots, parameters"))))
     p.add_argument("--out", metavar="DIR", required=True)
     p.set_defaults(func=cmd_export)
 
@@ -306,6 +547,34 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="write cycle.csv (per sample), cycle.html "
                    "(plots, offline) and parameters.json")
     p.set_defaults(func=cmd_cycle)
+
+    from .studies import STUDY_HELP
+    from .sweep import DEFAULT_MAX_POINTS
+
+    p = with_images(with_config(sub.add_parser(
+        "sweep", help="every case over a grid of one or two parameters")))
+    p.add_argument("axes", nargs="+", metavar="PATH=START:STOP:N",
+                   help="a parameter by its dotted config name and N values from START to "
+                   "STOP, e.g. scenario.v0_kmh=20:60:21 (one or two)")
+    p.add_argument("--format", choices=("table", "json", "csv"), default="table")
+    p.add_argument("--out", metavar="DIR", help="write sweep.csv, sweep.html (the maps, "
+                   "offline) and parameters.json")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the chunks on a "
+                   "dask.distributed cluster (the dask extra)")
+    p.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS, metavar="N",
+                   help=f"point budget (default {DEFAULT_MAX_POINTS})")
+    p.set_defaults(func=cmd_sweep)
+
+    p = with_images(with_config(sub.add_parser(
+        "study", help="a built-in study: " + ", ".join(STUDY_HELP))))
+    p.add_argument("name", metavar="NAME", help="; ".join(f"{k}: {v}"
+                                                          for k, v in STUDY_HELP.items()))
+    p.add_argument("--format", choices=("table", "json", "csv"), default="table")
+    p.add_argument("--out", metavar="DIR", help="write study_NAME.csv, study_NAME.html "
+                   "(offline) and parameters.json")
+    p.add_argument("--points", type=int, metavar="N", help="grid points (per axis) instead "
+                   "of the study's default")
+    p.set_defaults(func=cmd_study)
 
     if extra is not None:
         extra(sub)

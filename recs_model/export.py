@@ -173,3 +173,41 @@ def write_cycle_export(result, out_dir: str | Path) -> list[Path]:
         path.write_text(text, encoding="utf-8", newline="")
         paths.append(path)
     return paths
+
+
+# --------------------------------------------------------------------------------------
+# sweeps and studies (recs sweep --out, recs study --out)
+
+
+def write_files(files: dict[str, str], out_dir: str | Path) -> list[Path]:
+    """Write ``{file name: text}`` into ``out_dir`` (created if missing); return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, text in files.items():
+        path = out / name
+        path.write_text(text, encoding="utf-8", newline="")
+        paths.append(path)
+    return paths
+
+
+def _html(fig, div_id: str) -> str:
+    # a fixed div id: equal inputs give byte-equal files
+    return fig.to_html(include_plotlyjs=True, full_html=True, div_id=div_id)
+
+
+def sweep_export_files(result) -> dict[str, str]:
+    """``recs sweep --out``: ``sweep.csv`` (one row per point and case), ``sweep.html``
+    (the maps, plotly.js embedded) and ``parameters.json`` (what every point starts
+    from) of a :class:`~recs_model.sweep.SweepResult`."""
+    return {"sweep.csv": result.to_csv_text(),
+            "sweep.html": _html(result.plot(), "recs-sweep-plots"),
+            "parameters.json": parameters_json_text(result.params)}
+
+
+def study_export_files(result) -> dict[str, str]:
+    """``recs study NAME --out``: ``study_NAME.csv``, ``study_NAME.html`` and
+    ``parameters.json`` of a :class:`~recs_model.studies.StudyResult`."""
+    return {f"study_{result.name}.csv": result.to_csv_text(),
+            f"study_{result.name}.html": _html(result.plot(), f"recs-study-{result.name}"),
+            "parameters.json": parameters_json_text(result.params)}

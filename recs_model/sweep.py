@@ -708,7 +708,7 @@ def _run_on_cluster(address: str, chunks: Iterator[_Chunk], finish, cancelled, s
             futures.append(future)
         for chunk in empty:
             finish(chunk, None)
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=client.loop):
             if cancelled():
                 raise SweepCancelled(state["done"], total)
             summaries = future.result()
