@@ -62,7 +62,7 @@ def _page_generator():
     plotly_js = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
     if not plotly_js.is_file():
         raise ImageError(f"images: plotly.js not found at {plotly_js}")
-    return PageGenerator(plotly=str(plotly_js), mathjax=False)
+    return PageGenerator(plotly=(plotly_js.as_uri(), "utf-8"), mathjax=False)
 
 
 def _figure_dict(fig: Any) -> dict:

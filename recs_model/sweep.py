@@ -502,8 +502,10 @@ class SweepResult:
         (the first axis varies slowest), cases in catalogue order; the columns are
         :func:`recs_model.catalogue.sweep_columns`, None where a case has no such value.
     timings : dict
-        Seconds spent planning (``plan_s``), in the kernel (``kernel_s``, wall time of the
-        chunk calls), building rows (``rows_s``) and in total (``total_s``).
+        Seconds spent building and validating the grid's parameters (``grid_s``),
+        planning and packing the runs (``plan_s``), in the kernel (``kernel_s``: wall time
+        of the chunk calls; on a cluster, waiting for it), building rows (``rows_s``:
+        tracking check, gains, reference energies) and in total (``total_s``).
     """
 
     axes: tuple[Axis, ...]
@@ -641,7 +643,8 @@ def run_sweep(axes: Iterable[Axis | str], params: Parameters | None = None, *,
     cancelled = _cancel_check(cancel)
     total = len(params_list)
     state = {"done": 0}
-    timings = {"plan_s": 0.0, "kernel_s": 0.0, "rows_s": 0.0}
+    timings = {"grid_s": time.perf_counter() - t_start, "plan_s": 0.0, "kernel_s": 0.0,
+               "rows_s": 0.0}
     rows_of: dict[int, list[dict]] = {}
 
     def notify():
