@@ -320,14 +320,28 @@ def run_chunk(packed, workspace: dict | None = None) -> np.ndarray:
         one front and one rear motor [N m] and the largest |T ω| of one front and one
         rear motor [W] over every recorded sample (the catalogue's peak columns).
     """
-    final, series, _, _ = _run_checked(packed, record=True, workspace=workspace)
+    ws = {} if workspace is None else workspace
+    final, series, refinements, _ = _run_checked(packed, record=True, workspace=ws)
     out = np.empty((len(final), N_SUMMARY))
     out[:, :kern.N_STATES] = final
-    for i, (_t, y, alg) in enumerate(series):
-        tf, tr = alg[:, kern.A_T_F], alg[:, kern.A_T_R]
+    # the first pass recorded run after run into the workspace (``simulation._run``'s
+    # layout: rows_needed samples each): the peaks of all runs in one reduction
+    rows = np.array([kern.rows_needed(a, b) for a, b in zip(packed[3], packed[4],
+                                                            strict=True)])
+    starts = np.concatenate(([0], np.cumsum(rows)[:-1]))
+    total = int(rows.sum())
+    y = ws["y"][:total * kern.N_STATES].reshape(total, kern.N_STATES)
+    alg = ws["alg"][:total * kern.N_ALG].reshape(total, kern.N_ALG)
+    torque = alg[:, [kern.A_T_F, kern.A_T_R]]
+    power = np.abs(torque * y[:, [kern.S_WF, kern.S_WR]])
+    out[:, kern.N_STATES:kern.N_STATES + 2] = np.maximum.reduceat(np.abs(torque), starts)
+    out[:, kern.N_STATES + 2:] = np.maximum.reduceat(power, starts)
+    for i in np.flatnonzero(refinements):  # integrated again, into buffers of their own
+        _t, yi, ai = series[i]
+        tf, tr = ai[:, kern.A_T_F], ai[:, kern.A_T_R]
         out[i, kern.N_STATES:] = (np.abs(tf).max(), np.abs(tr).max(),
-                                  np.abs(tf * y[:, kern.S_WF]).max(),
-                                  np.abs(tr * y[:, kern.S_WR]).max())
+                                  np.abs(tf * yi[:, kern.S_WF]).max(),
+                                  np.abs(tr * yi[:, kern.S_WR]).max())
     return out
 
 

@@ -96,6 +96,23 @@ def test_rows_equal_compare_cases_where_the_closed_loop_fails():
     _assert_rows_equal(result, base)
 
 
+def test_rows_equal_compare_cases_where_a_run_is_integrated_again():
+    # a 4.8 t car at 115 km/h on very unequal motors: case D's energy balance does not
+    # close at the default steps and it is integrated again; its peaks must then come
+    # from the second run (they differ from the first pass's in the last digit)
+    base = Parameters().updated({
+        "scenario.v0_kmh": 114.536, "scenario.distance_m": 108.49, "vehicle.mass_kg": 4759.382,
+        "motors.front.resistance_ohm": 0.003, "motors.rear.resistance_ohm": 0.011,
+        "motors.front.torque_constant_nm_per_a": 0.085,
+        "motors.rear.torque_constant_nm_per_a": 7.421, "tire.d_peak": 0.857,
+        "tire.b_stiffness": 11.739, "controller.nominal_slip": 0.176,
+        "resistance.viscous_n_s_per_m": 192.016})
+    result = run_sweep(["controller.pole_rad_s=42.323:42.323:1"], base)
+    table = compare_cases(base.updated({"controller.pole_rad_s": 42.323}))
+    assert table["D"].sim.refinements >= 1 and table["D"].feasible
+    _assert_rows_equal(result, base)
+
+
 def test_a_2d_sweep_has_one_row_per_point_and_case_in_grid_order():
     result = run_sweep(["scenario.v0_kmh=20:40:3", "scenario.distance_m=20:40:4"])
     assert result.shape == (3, 4)
