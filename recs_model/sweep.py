@@ -728,7 +728,12 @@ def _run_on_cluster(address: str, chunks: Iterator[_Chunk], finish, cancelled, s
         for future in as_completed(futures, loop=client.loop):
             if cancelled():
                 raise SweepCancelled(state["done"], total)
-            summaries = future.result()
+            try:
+                summaries = future.result()
+            except Exception as err:  # raised on a worker (e.g. recs_model not importable)
+                raise ValueError(f"scheduler {address}: a chunk failed on the cluster "
+                                 f"({type(err).__name__}: {err}); the workers need the "
+                                 "same recs_model importable") from None
             chunk = by_key[future.key]
             chunk.packed = None  # free the inputs
             finish(chunk, summaries)
