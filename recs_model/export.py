@@ -26,6 +26,23 @@ def _fmt(value) -> str:
     return format(float(value), ".10g")
 
 
+def table_csv_text(names, rows) -> str:
+    """CSV of ``rows`` (dicts) with the columns ``names`` in order (numbers with 10
+    significant digits, None as an empty cell, booleans as true/false)."""
+    names = list(names)
+    lines = [",".join(names)]
+    for values in rows:
+        lines.append(",".join(_csv_cell(values.get(name)) for name in names))
+    return "\n".join(lines) + "\n"
+
+
+def _csv_cell(value) -> str:
+    text = _fmt(value)
+    if any(ch in text for ch in ',"\n'):  # a reason is prose and may hold a comma
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
 def case_csv_text(case: CaseResult) -> str:
     """Every sample of one case's simulation as CSV, one column per catalogue signal.
 
@@ -163,3 +180,41 @@ def write_cycle_export(result, out_dir: str | Path) -> list[Path]:
         path.write_text(text, encoding="utf-8", newline="")
         paths.append(path)
     return paths
+
+
+# --------------------------------------------------------------------------------------
+# sweeps and studies (recs sweep --out, recs study --out)
+
+
+def write_files(files: dict[str, str], out_dir: str | Path) -> list[Path]:
+    """Write ``{file name: text}`` into ``out_dir`` (created if missing); return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, text in files.items():
+        path = out / name
+        path.write_text(text, encoding="utf-8", newline="")
+        paths.append(path)
+    return paths
+
+
+def _html(fig, div_id: str) -> str:
+    # a fixed div id: equal inputs give byte-equal files
+    return fig.to_html(include_plotlyjs=True, full_html=True, div_id=div_id)
+
+
+def sweep_export_files(result) -> dict[str, str]:
+    """``recs sweep --out``: ``sweep.csv`` (one row per point and case), ``sweep.html``
+    (the maps, plotly.js embedded) and ``parameters.json`` (what every point starts
+    from) of a :class:`~recs_model.sweep.SweepResult`."""
+    return {"sweep.csv": result.to_csv_text(),
+            "sweep.html": _html(result.plot(), "recs-sweep-plots"),
+            "parameters.json": parameters_json_text(result.params)}
+
+
+def study_export_files(result) -> dict[str, str]:
+    """``recs study NAME --out``: ``study_NAME.csv``, ``study_NAME.html`` and
+    ``parameters.json`` of a :class:`~recs_model.studies.StudyResult`."""
+    return {f"study_{result.name}.csv": result.to_csv_text(),
+            f"study_{result.name}.html": _html(result.plot(), f"recs-study-{result.name}"),
+            "parameters.json": parameters_json_text(result.params)}
