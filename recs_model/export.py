@@ -66,11 +66,16 @@ def summary_csv_text(table: CaseTable) -> str:
 
     The paper's reference columns are there only for the paper's own set-up.
     """
+    import csv
+
     columns = table.columns(csv=True)
-    lines = [",".join(col.name for col in columns)]
+    buf = io.StringIO()
+    # quoted where a cell needs it (a reason with a comma), as any CSV reader expects
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow([col.name for col in columns])
     for values in table.rows(csv=True):
-        lines.append(",".join(_fmt(values[col.name]) for col in columns))
-    return "\n".join(lines) + "\n"
+        writer.writerow([_fmt(values[col.name]) for col in columns])
+    return buf.getvalue()
 
 
 def scenario_stem(params: Parameters) -> str:

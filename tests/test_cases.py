@@ -145,3 +145,16 @@ def test_the_papers_scenario_is_unchanged_since_the_limits_came():
     assert new["k_opt"] == old["k_opt"]
     for before, now in zip(old["cases"], new["cases"], strict=True):
         assert {key: now[key] for key in before} == before
+
+
+def test_summary_csv_reads_back_with_a_reason_that_has_commas():
+    import csv
+    import io
+
+    from recs_model.export import summary_csv_text
+
+    table = compare_cases(Parameters().updated({"scenario.distance_m": 3}))
+    rows = list(csv.DictReader(io.StringIO(summary_csv_text(table))))
+    assert [row["case"] for row in rows] == list("ABCDEF")
+    for row, case in zip(rows, table.cases, strict=True):
+        assert "," in case.reason and row["reason"] == case.reason
