@@ -96,7 +96,11 @@ def expected(v0: float, x: float, k: float) -> dict[str, str] | str:
     except ValueError as err:
         return str(err)
     table = compare_cases(params)
-    return {c.name: f"{j_to_kws(c.sim.energy_j):.2f}" for c in table.cases}
+    if not any(c.feasible for c in table.cases):
+        return "No case can be computed"
+    # an infeasible case is a row with its reason and no energy
+    return {c.name: f"{j_to_kws(c.sim.energy_j):.2f}" if c.feasible else "–"
+            for c in table.cases}
 
 
 class Server:
@@ -142,7 +146,7 @@ async def open_session(url: str) -> ViserClient:
 async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list):
     rng = random.Random(seed)
     client = await open_session(url)
-    v0s, xs, ks = client.find("V0 ["), client.find("X ["), client.find("k [")
+    v0s, xs, ks = client.find("V0 ["), client.find("X ["), client.find("k (rear share)")
     state = {"v0": 30.0, "x": 27.38, "k": 0.5}
     end = time.monotonic() + seconds
     try:
