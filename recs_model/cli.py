@@ -142,14 +142,11 @@ def _write_images(figures: dict, out: str, fmt: str) -> list:
 
 def cmd_export(args) -> int:
     from .cases import compare_cases
-    from .export import write_export
+    from .export import export_files
 
     _check_images(args)
     table = compare_cases(_params(args), optimum=args.optimum)
-    try:
-        paths = write_export(table, args.out)
-    except OSError as err:
-        raise UsageError(f"export error: cannot write to {args.out}: {err.strerror}") from None
+    paths = _write_named(export_files(table), args.out)
     if args.images is not None:
         from .figures import PLOTS, dashboard_figure, figure
 
@@ -310,13 +307,9 @@ def cmd_cycle(args) -> int:
     except ValueError as err:
         raise UsageError(f"cycle error: {err}") from None
     if args.out is not None:
-        from .export import write_cycle_export
+        from .export import cycle_export_files
 
-        try:
-            paths = write_cycle_export(result, args.out)
-        except OSError as err:
-            raise UsageError(f"export error: cannot write to {args.out}: "
-                             f"{err.strerror}") from None
+        paths = _write_named(cycle_export_files(result), args.out)
         for path in paths:  # stdout stays the chosen format
             print(f"wrote {path}", file=sys.stderr)
     if args.format == "json":
@@ -427,8 +420,27 @@ def _write_named(files: dict[str, str], out: str) -> list:
         raise UsageError(f"export error: cannot write to {out}: {err.strerror}") from None
 
 
+def _run_cancellable(what: str, run):
+    """``run(progress, cancel)`` with a progress bar, Ctrl-C cancelling it: its result, or
+    the exit status of an interrupted run; a ValueError is the usage error of ``what``."""
+    from .sweep import SweepCancelled
+
+    progress = _Progress()
+    with _sigint_cancels() as cancel:
+        try:
+            return run(progress, cancel)
+        except SweepCancelled as err:
+            return _interrupted(what.split()[0], progress, err)
+        except KeyboardInterrupt:
+            return _interrupted(what.split()[0], progress)
+        except ValueError as err:
+            raise UsageError(f"{what}: {err}") from None
+        finally:
+            progress.close()
+
+
 def cmd_sweep(args) -> int:
-    from .sweep import SweepCancelled, parse_axis, run_sweep
+    from .sweep import parse_axis, run_sweep
 
     params = _params(args)
     if len(args.axes) > 2:
@@ -438,19 +450,11 @@ def cmd_sweep(args) -> int:
     except ValueError as err:
         raise UsageError(f"sweep: {err}") from None
     _check_images(args)
-    progress = _Progress()
-    with _sigint_cancels() as cancel:
-        try:
-            result = run_sweep(axes, params, max_points=args.max_points, progress=progress,
-                               cancel=cancel, scheduler=args.scheduler)
-        except SweepCancelled as err:
-            return _interrupted("sweep", progress, err)
-        except KeyboardInterrupt:
-            return _interrupted("sweep", progress)
-        except ValueError as err:
-            raise UsageError(f"sweep: {err}") from None
-        finally:
-            progress.close()
+    result = _run_cancellable("sweep", lambda progress, cancel: run_sweep(
+        axes, params, max_points=args.max_points, progress=progress, cancel=cancel,
+        scheduler=args.scheduler))
+    if isinstance(result, int):
+        return result
     if args.out is not None:
         from .export import sweep_export_files
 
@@ -477,7 +481,6 @@ STUDY_TABLE_ROWS = 200
 
 def cmd_study(args) -> int:
     from .studies import STUDIES, run_study
-    from .sweep import SweepCancelled
 
     if args.name not in STUDIES:
         raise UsageError(f"study: no study {args.name!r}; known: {', '.join(STUDIES)}")
@@ -486,18 +489,10 @@ def cmd_study(args) -> int:
     options = {} if args.points is None else {"points": args.points}
     if args.name == "bound" and options:
         raise UsageError("study bound: --points does not apply (a single point)")
-    progress = _Progress()
-    with _sigint_cancels() as cancel:
-        try:
-            result = run_study(args.name, params, progress=progress, cancel=cancel, **options)
-        except SweepCancelled as err:
-            return _interrupted("study", progress, err)
-        except KeyboardInterrupt:
-            return _interrupted("study", progress)
-        except ValueError as err:
-            raise UsageError(f"study {args.name}: {err}") from None
-        finally:
-            progress.close()
+    result = _run_cancellable(f"study {args.name}", lambda progress, cancel: run_study(
+        args.name, params, progress=progress, cancel=cancel, **options))
+    if isinstance(result, int):
+        return result
     if args.out is not None:
         from .export import study_export_files
 

@@ -91,11 +91,18 @@ def parameters_json_text(params: Parameters) -> str:
 
 def plots_html_text(table: CaseTable) -> str:
     """All plots in one self-contained HTML page (plotly.js embedded, works offline)."""
-    from .figures import OFFLINE_CONFIG, dashboard_figure
+    from .figures import dashboard_figure
 
-    # a fixed div id: equal inputs give byte-equal files (plotly picks a random one)
-    return dashboard_figure(table).to_html(include_plotlyjs=True, full_html=True,
-                                           div_id="recs-plots", config=OFFLINE_CONFIG)
+    return offline_html(dashboard_figure(table), "recs-plots")
+
+
+def offline_html(fig, div_id: str) -> str:
+    """A figure as a self-contained page: plotly.js embedded, no cloud button, and a
+    fixed div id, so that equal inputs give byte-equal files (plotly picks a random one)."""
+    from .figures import OFFLINE_CONFIG
+
+    return fig.to_html(include_plotlyjs=True, full_html=True, div_id=div_id,
+                       config=OFFLINE_CONFIG)
 
 
 def export_files(table: CaseTable, include_html: bool = True) -> dict[str, str]:
@@ -111,14 +118,7 @@ def export_files(table: CaseTable, include_html: bool = True) -> dict[str, str]:
 
 def write_export(table: CaseTable, out_dir: str | Path) -> list[Path]:
     """Write :func:`export_files` into ``out_dir`` (created if missing); return the paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, text in export_files(table).items():
-        path = out / name
-        path.write_text(text, encoding="utf-8", newline="")
-        paths.append(path)
-    return paths
+    return write_files(export_files(table), out_dir)
 
 
 def export_zip_bytes(table: CaseTable, include_html: bool = False) -> bytes:
@@ -160,11 +160,8 @@ def cycle_samples_csv_text(result) -> str:
 def cycle_html_text(result) -> str:
     """The drive-cycle plots in one self-contained HTML page (plotly.js embedded)."""
     from .cycle_figures import cycle_figure
-    from .figures import OFFLINE_CONFIG
 
-    # a fixed div id: equal inputs give byte-equal files
-    return cycle_figure(result).to_html(include_plotlyjs=True, full_html=True,
-                                        div_id="recs-cycle-plots", config=OFFLINE_CONFIG)
+    return offline_html(cycle_figure(result), "recs-cycle-plots")
 
 
 def cycle_export_files(result) -> dict[str, str]:
@@ -177,14 +174,7 @@ def cycle_export_files(result) -> dict[str, str]:
 
 def write_cycle_export(result, out_dir: str | Path) -> list[Path]:
     """Write :func:`cycle_export_files` into ``out_dir`` (created if missing)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, text in cycle_export_files(result).items():
-        path = out / name
-        path.write_text(text, encoding="utf-8", newline="")
-        paths.append(path)
-    return paths
+    return write_files(cycle_export_files(result), out_dir)
 
 
 # --------------------------------------------------------------------------------------
@@ -203,17 +193,12 @@ def write_files(files: dict[str, str], out_dir: str | Path) -> list[Path]:
     return paths
 
 
-def _html(fig, div_id: str) -> str:
-    # a fixed div id: equal inputs give byte-equal files
-    return fig.to_html(include_plotlyjs=True, full_html=True, div_id=div_id)
-
-
 def sweep_export_files(result) -> dict[str, str]:
     """``recs sweep --out``: ``sweep.csv`` (one row per point and case), ``sweep.html``
     (the maps, plotly.js embedded) and ``parameters.json`` (what every point starts
     from) of a :class:`~recs_model.sweep.SweepResult`."""
     return {"sweep.csv": result.to_csv_text(),
-            "sweep.html": _html(result.plot(), "recs-sweep-plots"),
+            "sweep.html": offline_html(result.plot(), "recs-sweep-plots"),
             "parameters.json": parameters_json_text(result.params)}
 
 
@@ -221,5 +206,5 @@ def study_export_files(result) -> dict[str, str]:
     """``recs study NAME --out``: ``study_NAME.csv``, ``study_NAME.html`` and
     ``parameters.json`` of a :class:`~recs_model.studies.StudyResult`."""
     return {f"study_{result.name}.csv": result.to_csv_text(),
-            f"study_{result.name}.html": _html(result.plot(), f"recs-study-{result.name}"),
+            f"study_{result.name}.html": offline_html(result.plot(), f"recs-study-{result.name}"),
             "parameters.json": parameters_json_text(result.params)}
