@@ -11,6 +11,13 @@ without touching code:
     widget values still win and the last change is never dropped.
 ``RECS_MAX_UPLOAD_BYTES`` (default 65536)
     Largest parameters JSON accepted by the import button [bytes].
+``RECS_MAX_PARALLEL_SWEEPS`` (default 2)
+    Sweeps and studies of the "Explore" tab running at once in the whole process; a
+    session beyond it waits for a slot (its status says "queued (n ahead)"). Each session
+    runs one at a time anyway.
+``RECS_MAX_SWEEP_POINTS`` (default 2000)
+    Largest grid (points, not runs) the "Explore" tab runs; a larger one is refused with
+    a message naming this variable.
 
 A value that is not a number in range stops the server at start-up with a message that
 names the variable (:class:`ConfigError`), rather than being ignored.
@@ -20,17 +27,22 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+import threading
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 DEFAULT_MAX_SESSIONS = 50
 DEFAULT_MIN_RECOMPUTE_INTERVAL_S = 0.0
 DEFAULT_MAX_UPLOAD_BYTES = 65536
+DEFAULT_MAX_PARALLEL_SWEEPS = 2
+DEFAULT_MAX_SWEEP_POINTS = 2000
 
 # Upper bounds guard against typos (an extra zero or two) as much as against abuse.
 _MAX_SESSIONS_LIMIT = 10_000
 _MAX_INTERVAL_LIMIT_S = 60.0
 _MAX_UPLOAD_LIMIT = 16 * 1024 * 1024
+_MAX_PARALLEL_SWEEPS_LIMIT = 256
+_MAX_SWEEP_POINTS_LIMIT = 1_000_000
 
 
 class ConfigError(ValueError):
@@ -49,11 +61,17 @@ class Config:
         Smallest spacing of the recomputes of one session [s]; 0 means none.
     max_upload_bytes : int
         Size limit of an imported parameters file [bytes].
+    max_parallel_sweeps : int
+        Explore-tab runs at once in the process (the others queue).
+    max_sweep_points : int
+        Point budget of one Explore-tab run.
     """
 
     max_sessions: int = DEFAULT_MAX_SESSIONS
     min_recompute_interval_s: float = DEFAULT_MIN_RECOMPUTE_INTERVAL_S
     max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
+    max_parallel_sweeps: int = DEFAULT_MAX_PARALLEL_SWEEPS
+    max_sweep_points: int = DEFAULT_MAX_SWEEP_POINTS
 
 
 def _int_var(env: Mapping[str, str], name: str, default: int, upper: int) -> int:
@@ -109,4 +127,83 @@ def load_config(env: Mapping[str, str] | None = None) -> Config:
                                             _MAX_INTERVAL_LIMIT_S),
         max_upload_bytes=_int_var(env, "RECS_MAX_UPLOAD_BYTES", DEFAULT_MAX_UPLOAD_BYTES,
                                   _MAX_UPLOAD_LIMIT),
+        max_parallel_sweeps=_int_var(env, "RECS_MAX_PARALLEL_SWEEPS",
+                                     DEFAULT_MAX_PARALLEL_SWEEPS, _MAX_PARALLEL_SWEEPS_LIMIT),
+        max_sweep_points=_int_var(env, "RECS_MAX_SWEEP_POINTS", DEFAULT_MAX_SWEEP_POINTS,
+                                  _MAX_SWEEP_POINTS_LIMIT),
     )
+
+
+class SweepSlots:
+    """A process-wide counting semaphore for the Explore tab's runs, first come first
+    served, whose waiters can tell how many are ahead of them and give up when cancelled.
+
+    Parameters
+    ----------
+    limit : int
+        Runs holding a slot at once.
+    """
+
+    def __init__(self, limit: int) -> None:
+        self.limit = int(limit)
+        self._cond = threading.Condition()
+        self._running = 0
+        self._queue: list[object] = []
+
+    @property
+    def running(self) -> int:
+        """Slots held now."""
+        with self._cond:
+            return self._running
+
+    def acquire(self, cancel: threading.Event | None = None,
+                on_wait: Callable[[int], None] | None = None, poll_s: float = 0.1) -> bool:
+        """Take a slot, waiting in line if none is free.
+
+        ``on_wait(n_ahead)`` is called whenever the number of waiters ahead (plus the one
+        slot to be freed: 1 means next) changes. Returns False, without a slot, if
+        ``cancel`` is set meanwhile.
+        """
+        ticket = object()
+        shown = None
+        with self._cond:
+            self._queue.append(ticket)
+            try:
+                while True:
+                    if cancel is not None and cancel.is_set():
+                        return False
+                    ahead = self._queue.index(ticket)
+                    if ahead == 0 and self._running < self.limit:
+                        self._running += 1
+                        return True
+                    if on_wait is not None and ahead + 1 != shown:
+                        shown = ahead + 1
+                        self._cond.release()
+                        try:
+                            on_wait(shown)
+                        finally:
+                            self._cond.acquire()
+                        continue
+                    self._cond.wait(poll_s)
+            finally:
+                self._queue.remove(ticket)
+                self._cond.notify_all()
+
+    def release(self) -> None:
+        """Give a slot back."""
+        with self._cond:
+            self._running -= 1
+            self._cond.notify_all()
+
+
+_slots_lock = threading.Lock()
+_slots: dict[int, SweepSlots] = {}
+
+
+def sweep_slots(limit: int) -> SweepSlots:
+    """The process's :class:`SweepSlots` of ``limit`` (one per limit, shared by every
+    session of the server)."""
+    with _slots_lock:
+        if limit not in _slots:
+            _slots[limit] = SweepSlots(limit)
+        return _slots[limit]

@@ -43,6 +43,7 @@ from recs_model.params import describe_validation_error, parameters_from_json
 from .config import Config
 from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
+from .explore_panel import ExplorePanel
 from .playback import SPEEDS, Player
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
@@ -183,6 +184,8 @@ class Session:
                                  on_select=self._plot_selected)
         self.cycles = CyclePanel(client, panel, params_provider=lambda: self.table.params,
                                  max_upload_bytes=config.max_upload_bytes)
+        self.explore = ExplorePanel(client, panel, params_provider=lambda: self.table.params,
+                                    config=config, apply_params=self.apply_changes)
         client.flush()
         # Give the browser a moment to lay out the controls and the table before the
         # heavy part arrives (plotly.js, meshes, shaders), so they show up first.
@@ -314,6 +317,17 @@ class Session:
             self._base = params.model_dump()
         self.controls.set_values(params)
         self._show_status(f"Imported {upload.name}; computing …", "busy")
+        self._controls_changed()
+
+    def apply_changes(self, changes: dict) -> None:
+        """Set the parameters at the dotted paths of ``changes`` (on top of the last valid
+        ones) in the controls and recompute, as an import does (the Explore tab's "Use
+        best"). Raises ValueError for values the parameters do not accept."""
+        table = self.table
+        params = (table.params if table is not None else Parameters()).updated(changes)
+        with self._lock:
+            self._base = params.model_dump()
+        self.controls.set_values(params)
         self._controls_changed()
 
     def _send(self, filename: str, content: bytes) -> None:
@@ -453,6 +467,7 @@ class Session:
         self._redraw = False
         if new_table:
             self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
+            self.explore.parameters_changed()  # restart a running sweep, if any
         fit = self._camera_fit
         if fit is not None and abs(math.log(distance_m / fit.distance_m)) > math.log(
                 REFIT_RATIO):
@@ -538,3 +553,4 @@ class Session:
         self.worker.stop()
         self.player.stop()
         self.cycles.close()
+        self.explore.close()
