@@ -34,6 +34,8 @@ SCENE_CASES = catalogue.case_names(optimum=True)
 SLUGS = {spec.name: spec.slug for spec in catalogue.CASES}
 ARROW_M_PER_N = 1.0 / 2500.0
 """Length of a force arrow over the vehicle [m per N of axle braking force]."""
+ARROW_STEP_N = 100.0
+"""An arrow is resized when its force changed by more than this (4 cm of arrow) [N]."""
 REGEN_RGB = (40, 170, 70)
 FRICTION_RGB = (215, 45, 35)
 BLOCKED_RGB = (120, 120, 120)
@@ -124,12 +126,10 @@ def _wheel_quaternions(angles_rad: np.ndarray) -> np.ndarray:
 
 
 def _same_pose(sent, pose) -> bool:
-    """Whether ``pose`` (x, wheel wxyz, forces) would look the same as the one ``sent``
-    (forces within 20 N: under 1 cm of arrow)."""
+    """Whether ``pose`` (x, wheel wxyz, …) would look the same as the one ``sent``."""
     if sent is None:
         return False
-    return (abs(sent[0] - pose[0]) < 1e-4 and bool(np.allclose(sent[1], pose[1], atol=1e-5))
-            and float(np.max(np.abs(sent[2] - pose[2]))) <= 20.0)
+    return abs(sent[0] - pose[0]) < 1e-4 and bool(np.allclose(sent[1], pose[1], atol=1e-5))
 
 
 @dataclass(frozen=True)
@@ -280,6 +280,7 @@ class RoadScene:
         self.vehicles: dict = {}
         self.wheels: dict = {}
         self.arrows: dict = {}
+        self._arrow_forces: dict[str, np.ndarray] = {}
         self._build_vehicles()
 
     # -- static parts ------------------------------------------------------------------
@@ -329,7 +330,7 @@ class RoadScene:
             # Braking force per axle: regenerative (green) and friction (red) arrows.
             self.arrows[name] = self._scene.add_arrows(
                 f"{path}/forces", self._arrow_points(np.zeros(4)), arrow_colors,
-                shaft_radius=0.05, head_radius=0.12, head_length=0.18)
+                shaft_radius=0.05, head_radius=0.12, head_length=0.18, visible=False)
             self.vehicles[name] = frame
             self._sent[name] = (0.0, _wheel_quaternions(np.zeros(4)), np.zeros(4))
 
@@ -426,8 +427,17 @@ class RoadScene:
 
     # -- dynamic parts -----------------------------------------------------------------
     def set_results(self, kinematics: Mapping[str, Kinematics]) -> None:
-        """Use new simulated cases (called before the next :meth:`draw`)."""
+        """Use new simulated cases (called before the next :meth:`draw`).
+
+        The force arrows are hidden until the next playback frame sizes them: resizing an
+        arrow rebuilds its geometry in the browser (~20 ms each in software WebGL), which
+        every slider step would pay six times over.
+        """
         self._kinematics = dict(kinematics)
+        for name, arrows in self.arrows.items():
+            if self._arrow_forces.get(name) is not None:
+                arrows.visible = False
+        self._arrow_forces = {}
 
     def set_visible(self, names: Iterable[str]) -> None:
         """Show only the vehicles of ``names``."""
@@ -458,8 +468,10 @@ class RoadScene:
                          kin.forces_at(time_s))
         return out
 
-    def draw(self, time_s: float, atomic) -> None:
-        """Move the vehicles, turn the wheels and size the force arrows to ``time_s``.
+    def draw(self, time_s: float, atomic, arrows: bool = False) -> None:
+        """Move the vehicles and turn the wheels to ``time_s``; with ``arrows``, size the
+        force arrows too (the player does it at a few hertz while playing: see
+        :meth:`set_results` for why not on every frame or update).
 
         ``atomic`` is the client's ``atomic()`` context: the poses of one frame reach the
         browser together, so no vehicle is drawn a frame ahead of its wheels.
@@ -469,15 +481,22 @@ class RoadScene:
         # render a frame, which is costly without a GPU (e.g. new results at t = 0).
         changed = {name: pose for name, pose in poses.items()
                    if not _same_pose(self._sent.get(name), pose)}
-        if not changed:
+        resize = {}
+        if arrows:
+            for name, (_x, _w, forces) in poses.items():
+                shown = self._arrow_forces.get(name)
+                if shown is None or np.max(np.abs(shown - forces)) > ARROW_STEP_N:
+                    resize[name] = forces
+        if not changed and not resize:
             return
         with atomic():
             for name, (x, wheel_wxyzs, forces) in changed.items():
                 self.vehicles[name].position = (x, self.lane_y_m(name), 0.0)
                 self.wheels[name].batched_wxyzs = wheel_wxyzs
-                sent = self._sent.get(name)
-                if sent is None or np.max(np.abs(sent[2] - forces)) > 20.0:
-                    self.arrows[name].points = self._arrow_points(forces)
-                else:
-                    forces = sent[2]
                 self._sent[name] = (x, wheel_wxyzs, forces)
+            for name, forces in resize.items():
+                handle = self.arrows[name]
+                handle.points = self._arrow_points(forces)
+                if self._arrow_forces.get(name) is None:
+                    handle.visible = True
+                self._arrow_forces[name] = forces

@@ -500,8 +500,9 @@ class Session:
     def _render(self, time_s: float, playing: bool) -> None:
         if not self._ready:
             return
-        self.scene.draw(time_s, self.client.atomic)
         self._frame += 1
+        self.scene.draw(time_s, self.client.atomic,
+                        arrows=playing and self._frame % CURSOR_EVERY_FRAMES == 0)
         # The cursor script makes the browser render a 3D frame too: skip it (and the
         # slider) when the time has not moved, e.g. when new results arrive paused.
         if (not playing or self._frame % CURSOR_EVERY_FRAMES == 0) and \
