@@ -47,6 +47,7 @@ from recs_model.cycles import (
 from recs_model.export import cycle_html_text, cycle_samples_csv_text
 from recs_model.units import KMH_PER_MPS
 
+from .guards import guarded
 from .views import PLOT_CONFIG, FigureJson, status_html
 from .worker import LatestWins
 
@@ -217,22 +218,7 @@ def ok_message(result: CycleResult, elapsed_s: float | None, recomputed: bool = 
     return text, "ok"
 
 
-def _guarded(callback):
-    """Wrap a widget callback: an unexpected error becomes the panel's status message
-    and one log entry, not a traceback from viser's thread pool."""
-
-    @functools.wraps(callback)
-    def wrapper(self, event) -> None:
-        try:
-            callback(self, event)
-        except Exception as err:
-            logger.exception("cycle panel of session %s: %s failed",
-                             getattr(self.client, "client_id", "?"),
-                             callback.__name__.strip("_"))
-            self._show_status(f"Something went wrong ({type(err).__name__}: {err}); "
-                              "the result shown is the last valid one.", "error")
-
-    return wrapper
+_guarded = guarded("cycle panel", "the result shown is the last valid one")
 
 
 class CyclePanel:

@@ -43,6 +43,7 @@ from recs_model.study_figures import study_spec, sweep_spec
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 
 from .config import Config, sweep_slots
+from .guards import guarded
 from .views import PLOT_CONFIG, FigureJson, status_html
 from .wording import label_of
 from .worker import LatestWins
@@ -232,19 +233,7 @@ def export_files(result: SweepResult | StudyResult) -> dict[str, str]:
     return study_export_files(result)
 
 
-def _guarded(callback):
-    @functools.wraps(callback)
-    def wrapper(self, event) -> None:
-        try:
-            callback(self, event)
-        except Exception as err:
-            logger.exception("explore panel of session %s: %s failed",
-                             getattr(self.client, "client_id", "?"),
-                             callback.__name__.strip("_"))
-            self._show_status(f"Something went wrong ({type(err).__name__}: {err}); "
-                              "the result shown is the last valid one.", "error")
-
-    return wrapper
+_guarded = guarded("explore panel", "the result shown is the last valid one")
 
 
 class ExplorePanel:

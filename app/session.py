@@ -44,6 +44,7 @@ from .config import Config
 from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
+from .guards import guarded
 from .playback import SPEEDS, Player
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
@@ -59,21 +60,7 @@ REFIT_RATIO = 1.5  # refit the camera when X changes by more than this factor
 STAGE_DELAY_S = 0.4  # a new session: between the controls + table and the rest
 
 
-def _guarded(callback):
-    """Wrap a widget callback: an unexpected error becomes a status message and one log
-    entry, instead of a traceback from viser's thread pool."""
-
-    @functools.wraps(callback)
-    def wrapper(self, event) -> None:
-        try:
-            callback(self, event)
-        except Exception as err:
-            logger.exception("session %s: %s failed", self.client.client_id,
-                             callback.__name__.strip("_"))
-            self._show_status(f"Something went wrong ({type(err).__name__}: {err}); "
-                              "the results shown are the last valid ones.", "error")
-
-    return wrapper
+_guarded = guarded("dashboard")
 
 
 @functools.cache
