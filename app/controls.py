@@ -356,6 +356,13 @@ class Controls:
             set_path(out, ("losses", name), on)
         return out
 
+    def set_shown(self, visible: Iterable[str], optimum: bool) -> None:
+        """Tick the cases ``visible`` and the optimum toggle (without ``on_change``)."""
+        names = set(visible)
+        for name, box in self._visible.items():
+            box.value = name in names
+        self.optimum.value = bool(optimum)
+
     def visible(self) -> tuple[str, ...]:
         """Names of the cases ticked in "Cases shown" (with E*, F* when asked for)."""
         names = tuple(name for name, box in self._visible.items() if box.value)

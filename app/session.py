@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import ValidationError
 
-from recs_model import CaseTable, Parameters, compare_cases
+from recs_model import CaseTable, Parameters, catalogue, compare_cases
 from recs_model.cases import distance_band_m
 from recs_model.export import (
     export_zip_bytes,
@@ -46,8 +46,10 @@ from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
 from .guards import guarded
 from .playback import SPEEDS, Player
+from .restore import RESTORE_LABEL, parse_state, restore_script, save_script, state_json
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
+from .viser_compat import run_script
 from .wording import in_user_words
 from .worker import LatestWins
 
@@ -183,6 +185,7 @@ class Session:
         self.fit_camera(table.params.scenario.distance_m)
         client.camera.on_update(self._camera_changed)
         self._ready = True
+        run_script(gui, restore_script())  # a reconnected tab hands back its settings
         self._controls_changed()  # anything changed while the session was being built
         # Start paused at t = 0: a session costs nothing until someone presses Play.
         self.player.seek(0.0)
@@ -221,6 +224,12 @@ class Session:
             self.pin_button.on_click(self._pin_clicked)
             gui.add_button("Reset to paper defaults", color="gray").on_click(self._reset)
             gui.add_button("Reset view", color="gray").on_click(self._reset_view)
+        with gui.add_folder("Session", expand_by_default=False):
+            # the page types this tab's kept settings in here after a reconnect
+            self.restore_box = gui.add_text(
+                RESTORE_LABEL, "", hint="Filled by the page itself when the connection "
+                "was lost: the settings of this tab, restored")
+            self.restore_box.on_update(self._restore)
 
     # -- callbacks (viser thread pool): store, signal, return ---------------------------------
     def _controls_changed(self) -> None:
@@ -304,6 +313,27 @@ class Session:
             self._base = params.model_dump()
         self.controls.set_values(params)
         self._show_status(f"Imported {upload.name}; computing …", "busy")
+        self._controls_changed()
+
+    @_guarded
+    def _restore(self, event) -> None:
+        """The page handed back this tab's settings from before a reconnect."""
+        text = self.restore_box.value
+        if event.client is None or not text:
+            return
+        try:
+            data, visible, optimum = parse_state(text)
+            params = Parameters.model_validate(data)
+        except (ValueError, ValidationError) as err:
+            logger.info("session %s: kept state not restored: %s", self.client.client_id, err)
+            return
+        with self._lock:
+            self._base = params.model_dump()
+        self.controls.set_values(params)
+        self.controls.set_shown(visible, optimum)
+        self.restore_box.value = ""
+        self._show_status("Restored the settings of this tab after the connection was lost; "
+                          "computing …", "busy")
         self._controls_changed()
 
     def apply_changes(self, changes: dict) -> None:
@@ -450,6 +480,10 @@ class Session:
                 self.time_slider.max = slider_max
         self.player.set_duration(duration_s)
         self._shown = Shown(table=table, visible=visible)
+        if self._ready:  # not the first draw: that would overwrite what the tab kept
+            run_script(self.client.gui, save_script(state_json(
+                table.params.model_dump(mode="json"), visible,
+                any(catalogue.case_spec(name).optimum for name in visible))))
         self._stale = False
         self._redraw = False
         if new_table:

@@ -366,6 +366,31 @@ def test_a_pinned_scenario_shows_deltas_and_ghosts(dashboard):
                            ".includes('Δ pinned')", timeout=UPDATE_TIMEOUT_MS)
 
 
+def test_a_dropped_connection_brings_the_settings_back(browser):
+    # a replica restart: the websocket drops, the page reconnects to a new server process
+    # on the same port, which knows nothing of this tab; the tab hands its settings back
+    server = start_server()
+    context, page, _ = open_page(browser, server.url)
+    try:
+        state = wait_loaded(page)
+        set_value(page, "V0 [km/h]", 45)
+        state = wait_update(page, state["rev"])
+        field_input(page, "C").uncheck()
+        wait_update(page, state["rev"])
+        rows = table_rows(page)
+        assert server.stop() == 0
+        server = start_server(port=server.port)
+        page.get_by_text("Restored the settings of this tab").wait_for(timeout=LOAD_TIMEOUT_MS)
+        page.locator(".recs-status-ok").wait_for(timeout=LOAD_TIMEOUT_MS)
+        assert field_input(page, "V0 [km/h]").input_value() == "45"
+        assert not field_input(page, "C").is_checked()
+        assert "V0 = 45 km/h" in status_text(page)
+        assert table_rows(page) == rows
+    finally:
+        context.close()
+        server.stop()
+
+
 def test_exported_csv_is_byte_for_byte_the_cli_export(dashboard, tmp_path):
     page, _ = dashboard
     state = wait_loaded(page)

@@ -439,3 +439,17 @@ def test_sigint_stops_the_server_cleanly():
     assert server.process.wait(10) == 0
     assert time.monotonic() - started < 5.0
     assert "Traceback" not in server.log()
+
+
+def test_a_kept_state_round_trips_and_bad_ones_are_refused():
+    from app.restore import parse_state, restore_script, save_script, state_json
+
+    data = Parameters().updated({"scenario.v0_kmh": 45.0}).model_dump(mode="json")
+    text = state_json(data, ("A", "B"), optimum=True)
+    params, visible, optimum = parse_state(text)
+    assert Parameters.model_validate(params).scenario.v0_kmh == 45.0
+    assert visible == ("A", "B") and optimum is True
+    assert "sessionStorage.setItem" in save_script(text) and "recs-state" in restore_script()
+    for bad in ("not json", "[1, 2]", '{"visible": []}', '{"params": {}, "visible": 3}'):
+        with pytest.raises(ValueError, match="restore: not a saved state"):
+            parse_state(bad)
