@@ -461,6 +461,11 @@ class Session:
         prepared = (self.views.prepare(table, visible, rev, self.player.time_s)
                     if draw_views else None)
         with self.client.atomic():
+            if self._ready:  # (not the first draw: that would overwrite what the tab kept)
+                # kept by the tab before the table arrives: what is shown is also kept
+                run_script(self.client.gui, save_script(state_json(
+                    table.params.model_dump(mode="json"), visible,
+                    any(catalogue.case_spec(name).optimum for name in visible))))
             if status is not None:
                 self._show_status(*status)
             if prepared is not None:
@@ -480,10 +485,6 @@ class Session:
                 self.time_slider.max = slider_max
         self.player.set_duration(duration_s)
         self._shown = Shown(table=table, visible=visible)
-        if self._ready:  # not the first draw: that would overwrite what the tab kept
-            run_script(self.client.gui, save_script(state_json(
-                table.params.model_dump(mode="json"), visible,
-                any(catalogue.case_spec(name).optimum for name in visible))))
         self._stale = False
         self._redraw = False
         if new_table:

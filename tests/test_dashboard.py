@@ -380,8 +380,9 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
         rows = table_rows(page)
         assert server.stop() == 0
         server = start_server(port=server.port)
-        page.get_by_text("Restored the settings of this tab").wait_for(timeout=LOAD_TIMEOUT_MS)
-        page.locator(".recs-status-ok").wait_for(timeout=LOAD_TIMEOUT_MS)
+        # ("Restored the settings of this tab" shows while it computes, then the results)
+        page.locator(".recs-status-ok", has_text="V0 = 45 km/h").wait_for(
+            timeout=LOAD_TIMEOUT_MS)
         assert field_input(page, "V0 [km/h]").input_value() == "45"
         assert not field_input(page, "C").is_checked()
         assert "V0 = 45 km/h" in status_text(page)

@@ -262,13 +262,11 @@ def test_two_replicas_behind_nginx(nginx, browser, tmp_path):
         rows_b50 = table_rows(page_b)
         assert all(_w_sim(rows_b50)[c] > _w_sim(rows_b25)[c] for c in CASES), rows_b50
 
-        # A's page reconnects through nginx, lands on the survivor, gets a fresh dashboard.
+        # A's page reconnects through nginx, lands on the survivor in a new session, and
+        # hands it the settings it kept (app/restore.py): V0 = 45 again, not the defaults
         _wait(lambda: _opened(survivor) == 2, 30, "A's page to reconnect to the survivor")
-        page_a.wait_for_function(
-            "() => { const t = document.querySelector('.recs-table');"
-            " return t && Number(t.dataset.rev) === 1; }", timeout=60_000)
-        wait_loaded(page_a)
-        assert table_rows(page_a) == rows_a  # the defaults again: a new session
+        page_a.locator(".recs-status-ok", has_text="V0 = 45 km/h").wait_for(timeout=60_000)
+        assert table_rows(page_a) == rows_a45
         assert table_rows(page_b) == rows_b50  # which leaves B's, now on the same replica
         assert not re.search(r"session \d+ closed", survivor.log()), \
             f"B's session was closed\n{evidence()}"
