@@ -88,6 +88,11 @@ def run_script(gui, source: str) -> bool:
         gui._websock_interface.queue_message(RunJavascriptMessage(source=source))
     except (ImportError, AttributeError):  # pragma: no cover - other viser versions
         return False
+    except RuntimeError as err:
+        # viser 1.1 pulses an asyncio.Event from the calling thread after the message is
+        # in its buffer; under load that races the event loop ("deque mutated during
+        # iteration", seen in the 50-session soak). The message is queued all the same.
+        logger.debug("run_script: viser's wake-up raced the event loop: %s", err)
     return True
 
 

@@ -44,7 +44,7 @@ from app.viser_client import ViserClient
 from recs_model import Parameters, compare_cases
 from recs_model.units import j_to_kws
 
-ROW = re.compile(r"<tr data-case='([A-F])'>(.*?)</tr>", re.S)
+ROW = re.compile(r"<tr data-case='([A-F])'[^>]*>(.*?)</tr>", re.S)  # infeasible rows too
 CELL = re.compile(r"<td[^>]*>(.*?)</td>", re.S)
 TAG = re.compile(r"<[^>]+>")
 
