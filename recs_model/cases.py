@@ -299,10 +299,11 @@ class CaseTable:
         raise KeyError(f"case {name!r}: no such case in the table; it has "
                        f"{', '.join(c.name for c in self.cases)}")
 
-    @property
+    @functools.cached_property
     def is_paper_setup(self) -> bool:
         """True for the paper's vehicle, motors, tires and scenario (numerical settings
-        aside): only then are the paper's Table III–IV values comparable."""
+        aside): only then are the paper's Table III–IV values comparable. Derived once
+        per table (every column list asks, several times per dashboard update)."""
         return self.params.model_dump(exclude={"simulation"}) == _paper_setup()
 
     @property
