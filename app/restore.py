@@ -2,15 +2,22 @@
 
 viser starts a new session for every websocket, so a laptop that slept, a proxy timeout
 or a replica restart would otherwise greet the user with the paper's defaults. After
-every update the session stores its parameters, shown cases and the optimum toggle in
-the tab's ``sessionStorage`` (:func:`save_script`); a new session asks the page for them
-(:func:`restore_script`), which types them into the session's "Restore state" text box,
-so they reach the server as an ordinary widget update and are validated like an import.
-Nothing leaves the browser tab but to its own server.
+every update the session puts its parameters, shown cases and the optimum toggle in a
+hidden element of the page (:func:`keep_html`), and a watcher installed once per session
+(:func:`keeper_script`) copies them to the tab's ``sessionStorage``; a new session asks
+the page for them (:func:`restore_script`), which types them into the session's "Restore
+state" text box, so they reach the server as an ordinary widget update and are validated
+like an import. Nothing leaves the browser tab but to its own server.
+
+Why an element and not a script per update: viser's page applies a batch of widget
+updates at once, but a batch with a script in it waits for a 3D frame and then keeps the
+3D view rendering for a quarter of a second. In a software-rendered browser that is
+60–100 ms a frame, and it was most of an update's latency.
 """
 
 from __future__ import annotations
 
+import html
 import json
 from typing import Any
 
@@ -24,9 +31,25 @@ def state_json(params_data: dict[str, Any], visible: tuple[str, ...], optimum: b
                       separators=(",", ":"))
 
 
-def save_script(state: str) -> str:
-    """JavaScript that keeps ``state`` in the tab's ``sessionStorage``."""
-    return f"sessionStorage.setItem({json.dumps(STORAGE_KEY)}, {json.dumps(state)});"
+KEEP_CLASS = "recs-keep"
+
+
+def keep_html(state: str) -> str:
+    """A hidden element holding ``state``, which :func:`keeper_script` keeps."""
+    return f"<div class='{KEEP_CLASS}' hidden data-state='{html.escape(state, quote=True)}'></div>"
+
+
+def keeper_script() -> str:
+    """JavaScript, run once per session, that copies the state of the :func:`keep_html`
+    element to ``sessionStorage`` whenever it changes."""
+    return (
+        "(function(){if(window.__recsKeeper)return;var last=null;"
+        "function keep(){var el=document.querySelector('." + KEEP_CLASS + "');"
+        "var s=el&&el.getAttribute('data-state');if(s&&s!==last){last=s;"
+        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}}"
+        "window.__recsKeeper=new MutationObserver(keep);"
+        "window.__recsKeeper.observe(document.body,{childList:true,subtree:true,"
+        "attributes:true,attributeFilter:['data-state']});keep();})();")
 
 
 def restore_script() -> str:

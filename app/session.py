@@ -45,8 +45,16 @@ from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
 from .guards import guarded
+from .page_fixes import key_guard_script
 from .playback import SPEEDS, Player
-from .restore import RESTORE_LABEL, parse_state, restore_script, save_script, state_json
+from .restore import (
+    RESTORE_LABEL,
+    keep_html,
+    keeper_script,
+    parse_state,
+    restore_script,
+    state_json,
+)
 from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import run_script
@@ -154,6 +162,7 @@ class Session:
         table, kinematics, figures = default_start()
         gui = client.gui
         gui.set_panel_label("RECS Explorer")
+        run_script(gui, key_guard_script())  # a slider's arrow keys do not turn the camera
         gui.main_panel.dock_left()
         gui.main_panel.set_width(330)
         self.status = gui.add_html(status_html(*self._ok_message(table, None)))
@@ -185,7 +194,8 @@ class Session:
         self.fit_camera(table.params.scenario.distance_m)
         client.camera.on_update(self._camera_changed)
         self._ready = True
-        run_script(gui, restore_script())  # a reconnected tab hands back its settings
+        # a reconnected tab hands back its settings; from now on the tab keeps them
+        run_script(gui, keeper_script() + restore_script())
         self._controls_changed()  # anything changed while the session was being built
         # Start paused at t = 0: a session costs nothing until someone presses Play.
         self.player.seek(0.0)
@@ -230,6 +240,7 @@ class Session:
                 RESTORE_LABEL, "", hint="Filled by the page itself when the connection "
                 "was lost: the settings of this tab, restored")
             self.restore_box.on_update(self._restore)
+            self.keep = gui.add_html("")  # the state the tab keeps (app.restore)
 
     # -- callbacks (viser thread pool): store, signal, return ---------------------------------
     def _controls_changed(self) -> None:
@@ -462,10 +473,12 @@ class Session:
                     if draw_views else None)
         with self.client.atomic():
             if self._ready:  # (not the first draw: that would overwrite what the tab kept)
-                # kept by the tab before the table arrives: what is shown is also kept
-                run_script(self.client.gui, save_script(state_json(
+                # kept by the tab with the table: what is shown is also kept
+                keep = keep_html(state_json(
                     table.params.model_dump(mode="json"), visible,
-                    any(catalogue.case_spec(name).optimum for name in visible))))
+                    any(catalogue.case_spec(name).optimum for name in visible)))
+                if keep != self.keep.content:
+                    self.keep.content = keep
             if status is not None:
                 self._show_status(*status)
             if prepared is not None:

@@ -5,8 +5,10 @@ with a stand-in client, and the server's start-up and shutdown behaviour.
 
 from __future__ import annotations
 
+import html
 import json
 import math
+import re
 import signal
 import socket
 import struct
@@ -442,14 +444,17 @@ def test_sigint_stops_the_server_cleanly():
 
 
 def test_a_kept_state_round_trips_and_bad_ones_are_refused():
-    from app.restore import parse_state, restore_script, save_script, state_json
+    from app.restore import keep_html, keeper_script, parse_state, restore_script, state_json
 
     data = Parameters().updated({"scenario.v0_kmh": 45.0}).model_dump(mode="json")
     text = state_json(data, ("A", "B"), optimum=True)
     params, visible, optimum = parse_state(text)
     assert Parameters.model_validate(params).scenario.v0_kmh == 45.0
     assert visible == ("A", "B") and optimum is True
-    assert "sessionStorage.setItem" in save_script(text) and "recs-state" in restore_script()
+    assert "recs-state" in keeper_script() and "recs-state" in restore_script()
+    # the kept element carries the state intact through HTML attribute quoting
+    attribute = re.search(r"data-state='([^']*)'", keep_html(text)).group(1)
+    assert html.unescape(attribute) == text
     for bad in ("not json", "[1, 2]", '{"visible": []}', '{"params": {}, "visible": 3}'):
         with pytest.raises(ValueError, match="restore: not a saved state"):
             parse_state(bad)
