@@ -143,6 +143,7 @@ class Session:
         self._shown: Shown | None = None
         self._kinematics: dict[str, Kinematics] = {}
         self._rev = 0
+        self._compute_s = 0.0  # compare_cases time of the update being processed [s]
         self._frame = 0
         self._cursor_s = 0.0  # playback time last shown by the plots' cursor
         self._camera_fit: CameraFit | None = None
@@ -411,6 +412,7 @@ class Session:
         started = time.perf_counter()
         table = compare_cases(params, optimum=state.optimum)
         elapsed_s = time.perf_counter() - started
+        self._compute_s = elapsed_s
         if not any(case.feasible for case in table.cases):
             reasons = "; ".join(f"case {c.name}: {c.reason}" for c in table.cases)
             return None, (f"No case can be computed: {reasons} — the results shown are the "
@@ -441,6 +443,7 @@ class Session:
         if self._closed or not self._ready:
             return
         started = time.perf_counter()
+        self._compute_s = 0.0
         table, message, kind = self._compute(state)
         invalid = table is None
         if invalid:
@@ -455,8 +458,9 @@ class Session:
         else:
             self._publish(table, state.visible, status=(message, kind))
         # everything of this update is queued for the websocket now
-        timing_logger.debug("session %s: recompute-to-send %.1f ms", self.client.client_id,
-                            1e3 * (time.perf_counter() - started))
+        timing_logger.debug("session %s: recompute-to-send %.1f ms (compute %.1f ms)",
+                            self.client.client_id, 1e3 * (time.perf_counter() - started),
+                            1e3 * self._compute_s)
 
     def _publish(self, table: CaseTable, visible: tuple[str, ...], *,
                  status: tuple[str, str] | None = None, draw_views: bool = True) -> None:
@@ -467,8 +471,11 @@ class Session:
             kinematics = self._kinematics
         new_table = self._shown is None or self._shown.table is not table
         distance_m = table.params.scenario.distance_m
-        # Build first, then send everything of this update in one atomic batch: every
-        # separate batch costs the browser a layout and paint of its own.
+        # Build first, then send the widgets of this update in one atomic batch (every
+        # batch costs the browser a layout and paint of its own), and the 3D scene's
+        # changes in a second: viser's page applies a batch of widgets only at once, but
+        # waits for a 3D frame (60–100 ms in software WebGL) before applying a batch
+        # with anything of the scene in it.
         prepared = (self.views.prepare(table, visible, rev, self.player.time_s)
                     if draw_views else None)
         with self.client.atomic():
@@ -484,18 +491,20 @@ class Session:
             if prepared is not None:
                 self.views.apply(prepared)
             if new_table:
+                self.controls.show_k_opt(table.k_opt)
+                self.controls.fit_distance_range(*distance_band_m(table.params))
+                self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
+        with self.client.atomic():
+            if new_table:
                 self.scene.set_lanes(case.name for case in table.cases)
                 self.scene.build_road(distance_m)
                 self.scene.set_blocked({c.name: c.reason for c in table.infeasible})
                 self.scene.set_results(kinematics)
-                self.controls.show_k_opt(table.k_opt)
-                self.controls.fit_distance_range(*distance_band_m(table.params))
-                self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
             self.scene.set_visible(name for name in visible if name in kinematics)
-            duration_s = self.scene.duration_s
-            slider_max = max(0.01, round(duration_s + 0.005, 2))
-            if self.time_slider.max != slider_max:
-                self.time_slider.max = slider_max
+        duration_s = self.scene.duration_s
+        slider_max = max(0.01, round(duration_s + 0.005, 2))
+        if self.time_slider.max != slider_max:
+            self.time_slider.max = slider_max
         self.player.set_duration(duration_s)
         self._shown = Shown(table=table, visible=visible)
         self._stale = False

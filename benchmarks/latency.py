@@ -7,7 +7,10 @@ Measures, on the real page:
 * update latency: from a key press on the V0 slider (one step, 1 km/h) to the frame in
   which the new table *and* every shown plot are drawn, over ``--changes`` changes
   (median and 95th percentile);
-* data per update: websocket bytes the browser received for one change.
+* data per update: websocket bytes the browser received for one change;
+* dragging (``--drag``): the V0 slider's thumb dragged across its whole range for 2 s
+  with the mouse; the updates drawn meanwhile (frames shown) and the lag from the last
+  mouse move to the frame showing its value (newest value wins, no backlog).
 
 All times are taken inside the page (``performance.now()``): the key press by a
 capturing ``keydown`` listener, the result by a ``requestAnimationFrame`` loop that
@@ -20,6 +23,8 @@ Usage::
     python benchmarks/latency.py                # starts its own server
     python benchmarks/latency.py --url http://127.0.0.1:8080 --changes 40
     python benchmarks/latency.py --playing      # with the playback running meanwhile
+    python benchmarks/latency.py --slider "X [m]"   # another slider's steps
+    python benchmarks/latency.py --drag         # also drag V0 across its range
 
 It is not a test: it prints the figures against the targets and exits 0 unless the page
 failed to load (use ``--strict`` to exit 1 when a target is missed).
@@ -29,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import socket
 import statistics
@@ -49,7 +55,8 @@ TARGETS = {"p95_ms": 80.0, "median_ms": 50.0, "load_s": 2.0, "update_kb": 300.0}
 # and, every animation frame, whether the table and all plots show the same revision.
 INSTRUMENT_JS = """
 (() => {
-  const marks = window.__recs = {keydown: null, drawn: {}, first: {}};
+  const marks = window.__recs = {keydown: null, drawn: {}, first: {}, status: {},
+                                  valueAt: null};
   const state = () => {
     const table = document.querySelector('.recs-table');
     const plots = [...document.querySelectorAll('.js-plotly-plot')]
@@ -68,7 +75,11 @@ INSTRUMENT_JS = """
     const complete = s.rev >= 1 && s.plots.length === __N_PLOTS__
         && s.plots.every(r => r === s.rev);
     if (complete && s.canvas && marks.first.complete === undefined) marks.first.complete = now;
-    if (complete && marks.drawn[s.rev] === undefined) marks.drawn[s.rev] = now;
+    if (complete && marks.drawn[s.rev] === undefined) {
+      marks.drawn[s.rev] = now;
+      const status = document.querySelector('.recs-status');
+      marks.status[s.rev] = status ? status.textContent : '';
+    }
     marks.rev = s.rev;
     requestAnimationFrame(frame);
   };
@@ -90,13 +101,21 @@ def start_server() -> tuple[subprocess.Popen, str, Path]:
     with open(log_path, "w", encoding="utf-8") as log:
         process = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)],
                                    cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
-                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                                   env={**os.environ, "PYTHONUNBUFFERED": "1",
+                                        "RECS_LOG_TIMING": "1"})
     deadline = time.monotonic() + 120.0
     while "ready at" not in log_path.read_text(encoding="utf-8"):
         if process.poll() is not None or time.monotonic() > deadline:
             raise SystemExit(f"server did not start:\n{log_path.read_text()}")
         time.sleep(0.1)
     return process, f"http://127.0.0.1:{port}", log_path
+
+
+def server_costs(log_text: str) -> tuple[list[float], list[float]]:
+    """The server's recompute-to-send time of every update and its compare_cases part
+    [ms], from its ``RECS_LOG_TIMING`` lines."""
+    pairs = re.findall(r"recompute-to-send ([0-9.]+) ms \(compute ([0-9.]+) ms\)", log_text)
+    return [float(a) for a, _ in pairs], [float(b) for _, b in pairs]
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -108,7 +127,57 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
 
 
-def run(url: str, changes: int, playing: bool, chromium: str) -> dict:
+def drag(page, label: str, seconds: float = 2.0, moves_per_s: float = 60.0) -> dict:
+    """Drag the thumb of slider ``label`` from its right end to its left end.
+
+    (For V0 this ends on a computable setting at the paper's X: 120 km/h is not.)
+
+    Returns the number of updates drawn during the drag and until the final value was
+    drawn, and the lag from the last change of the thumb's value (its ``aria-valuenow``)
+    to the frame drawing that value.
+    """
+    uid = page.locator("label").filter(has_text=label).first.get_attribute("for")
+    root = page.locator(f'[id="{uid}"]')
+    thumb = root.locator('[role="slider"]')
+    box = root.bounding_box()
+    y = box["y"] + box["height"] / 2
+    start_rev = page.evaluate("window.__recs.rev")
+    thumb.evaluate("t => new MutationObserver(() => { window.__recs.valueAt = performance.now(); })"
+                   ".observe(t, {attributes: true, attributeFilter: ['aria-valuenow']})")
+    thumb_box = thumb.bounding_box()
+    page.mouse.move(thumb_box["x"] + thumb_box["width"] / 2, y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + box["width"] - 1, y, steps=5)  # to the range's right end
+    steps = int(seconds * moves_per_s)
+    started = time.perf_counter()
+    for i in range(1, steps + 1):
+        page.mouse.move(box["x"] + box["width"] - 1 - (box["width"] - 2) * i / steps, y)
+        pause = started + i / moves_per_s - time.perf_counter()
+        if pause > 0:
+            time.sleep(pause)
+    page.mouse.up()
+    final = float(field_box(page, label).input_value())
+    want = f"{label.split()[0]} = {final:g} "
+    page.wait_for_function(
+        "(w) => Object.entries(window.__recs.status).some(([r, s]) => s.includes(w))",
+        arg=want, timeout=30_000)
+    marks = page.evaluate("window.__recs")
+    revs = sorted(int(r) for r in marks["drawn"] if int(r) > start_rev)
+    final_rev = min(r for r in revs if want in marks["status"][str(r)])
+    return {"frames": len([r for r in revs if r <= final_rev]),
+            "lag_ms": marks["drawn"][str(final_rev)] - marks["valueAt"],
+            "final": final, "moves": steps}
+
+
+def field_box(page, label: str):
+    """The number box beside slider ``label``."""
+    uid = page.locator("label").filter(has_text=label).first.get_attribute("for")
+    return page.locator(f'[id="{uid}"]').locator("xpath=following-sibling::*").locator(
+        "input").first
+
+
+def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 [km/h]",
+        drags: int = 0) -> dict:
     """Drive the page and return the measurements."""
     from playwright.sync_api import sync_playwright
 
@@ -132,7 +201,7 @@ def run(url: str, changes: int, playing: bool, chromium: str) -> dict:
         if playing:
             page.get_by_role("button", name="Play").click()
             page.get_by_role("checkbox", name="Loop").check()
-        uid = page.locator("label").filter(has_text="V0 [km/h]").first.get_attribute("for")
+        uid = page.locator("label").filter(has_text=slider).first.get_attribute("for")
         thumb = page.locator(f'[id="{uid}"] [role="slider"]')
         thumb.focus()
 
@@ -153,10 +222,18 @@ def run(url: str, changes: int, playing: bool, chromium: str) -> dict:
                 arrival = max(received, key=lambda item: item[1])[0]
                 turnarounds.append(1e3 * (arrival - sent))
             page.wait_for_timeout(150)  # a person between two key presses
+        dragged = []
+        for _ in range(drags):
+            page.wait_for_timeout(500)
+            dragged.append(drag(page, "V0 [km/h]"))
+            # back to the paper's V0, without timing it
+            field_box(page, "V0 [km/h]").fill("30")
+            field_box(page, "V0 [km/h]").press("Tab")
+            page.wait_for_timeout(800)
         browser.close()
     return {"interactive_s": first["interactive"] / 1e3, "complete_s": first["complete"] / 1e3,
             "load_bytes": load_bytes, "latencies_ms": latencies, "sizes": sizes,
-            "turnaround_ms": turnarounds,
+            "turnaround_ms": turnarounds, "drags": dragged, "slider": slider,
             "console_errors": console_errors}
 
 
@@ -173,7 +250,8 @@ def report(result: dict, playing: bool) -> bool:
          f"{result['complete_s']:.2f} s", None, ""),
         ("first load, websocket data", f"{result['load_bytes'] / 1024 / 1024:.2f} MiB", None,
          ""),
-        (f"update latency, median of {len(lat)} V0 changes", f"{median:.0f} ms",
+        (f"update latency, median of {len(lat)} {result['slider'].split()[0]} changes",
+         f"{median:.0f} ms",
          median <= TARGETS["median_ms"], f"≤ {TARGETS['median_ms']:g} ms"),
         ("update latency, 95th percentile", f"{p95:.0f} ms", p95 <= TARGETS["p95_ms"],
          f"≤ {TARGETS['p95_ms']:g} ms"),
@@ -183,6 +261,21 @@ def report(result: dict, playing: bool) -> bool:
         ("data per update, median / max", f"{statistics.median(kb):.0f} / {max(kb):.0f} kB",
          max(kb) <= TARGETS["update_kb"], f"≤ {TARGETS['update_kb']:g} kB"),
     ]
+    total, compute = result.get("server_ms", ([], []))
+    if total:
+        besides = [a - b for a, b in zip(total, compute, strict=True)]
+        rows.append((f"server, recompute-to-send besides compare_cases ({len(total)} updates)",
+                     f"{statistics.median(besides):.1f} / {percentile(besides, 0.95):.1f} ms",
+                     statistics.median(besides) <= 10.0 and percentile(besides, 0.95) <= 25.0,
+                     "≤ 10 / 25 ms"))
+        rows.append(("server, compare_cases of an update (median / p95)",
+                     f"{statistics.median(compute):.1f} / {percentile(compute, 0.95):.1f} ms",
+                     statistics.median(compute) <= 2.5, "≤ 2.5 ms"))
+    for i, d in enumerate(result["drags"]):
+        rows.append((f"drag {i + 1}: V0 120 → 5 km/h in 2 s ({d['moves']} mouse moves)",
+                     f"{d['frames']} frames", None, ""))
+        rows.append(("  last value change to its results drawn (lag)", f"{d['lag_ms']:.0f} ms",
+                     d["lag_ms"] <= TARGETS["p95_ms"], f"≤ {TARGETS['p95_ms']:g} ms"))
     print(f"RECS Explorer latency benchmark (playback {'running' if playing else 'paused'}, "
           "headless chromium, software WebGL)")
     ok = True
@@ -201,20 +294,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--url", help="a running dashboard (default: start one)")
     parser.add_argument("--changes", type=int, default=40, help="V0 changes to time (≥ 30)")
     parser.add_argument("--playing", action="store_true", help="keep the playback running")
+    parser.add_argument("--slider", default="V0 [km/h]", help="the slider to step")
+    parser.add_argument("--drag", type=int, nargs="?", const=3, default=0, metavar="N",
+                        help="also drag V0 across its range N times (default 3)")
     parser.add_argument("--chromium", default="/usr/bin/chromium")
     parser.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
     args = parser.parse_args(argv)
-    process = None
+    process = log_path = None
     if args.url is None:
-        process, url, _ = start_server()
+        process, url, log_path = start_server()
     else:
         url = args.url
     try:
-        result = run(url, max(args.changes, 1), args.playing, args.chromium)
+        result = run(url, max(args.changes, 1), args.playing, args.chromium, args.slider,
+                     args.drag)
     finally:
         if process is not None:
             process.send_signal(signal.SIGTERM)
             process.wait(15)
+    if log_path is not None:  # (the server's own timing: only for a server started here)
+        result["server_ms"] = server_costs(log_path.read_text(encoding="utf-8"))
     ok = report(result, args.playing)
     return 1 if args.strict and not ok else 0
 
