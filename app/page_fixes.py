@@ -1,4 +1,7 @@
-"""Scripts that correct how viser's page treats keys meant for the controls.
+"""Scripts that correct two things viser's page does on its own.
+
+Keys meant for the controls
+---------------------------
 
 viser 1.1 moves the 3D camera with the arrow keys (and W A S D Q E) from a ``keydown``
 listener on ``document``. It ignores keys typed into text fields, but not keys sent to
@@ -11,9 +14,18 @@ slider step, and the view turned under the user's hands.
 them (React listens on the page's root element, below ``document.body``) and before
 they reach viser's listener on ``document``. Keys pressed with nothing focused, or with
 the 3D canvas focused, still move the camera as viser intends.
+
+A success toast for a refused file
+----------------------------------
+viser's upload button announces "File uploaded successfully." as soon as the bytes have
+arrived, before the server has read them. When the file is then refused, the page would
+show a green success beside the red reason. :func:`hide_upload_toast_script` hides that
+toast of the refused file (the status line says what happened).
 """
 
 from __future__ import annotations
+
+import json
 
 CAMERA_KEYS = ("ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight",
                "KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE")
@@ -31,3 +43,19 @@ def key_guard_script() -> str:
         "e.stopPropagation();}"
         "document.body.addEventListener('keydown',guard);"
         "document.body.addEventListener('keyup',guard);})();")
+
+
+UPLOAD_TOAST_TEXT = "File uploaded successfully."
+"""What viser 1.1's upload button says once a file's bytes have arrived."""
+
+
+def hide_upload_toast_script(filename: str) -> str:
+    """JavaScript that hides viser's upload success toast of ``filename`` (for a file
+    that was refused). It looks for the toast for up to 3 s, as it may not be up yet."""
+    return (
+        "(function(name){var n=0;(function hide(){var done=false;"
+        "document.querySelectorAll('.mantine-Notification-root').forEach(function(el){"
+        "var text=el.textContent||'';if(text.indexOf(" + json.dumps(UPLOAD_TOAST_TEXT) + ")>=0"
+        "&&text.indexOf(name)>=0){el.style.display='none';el.setAttribute('data-recs-refused','');"
+        "done=true;}});if(!done&&n++<30)setTimeout(hide,100);})();})"
+        f"({json.dumps(filename)});")

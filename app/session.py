@@ -45,7 +45,7 @@ from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
 from .guards import guarded
-from .page_fixes import key_guard_script
+from .page_fixes import hide_upload_toast_script, key_guard_script
 from .playback import SPEEDS, Player
 from .restore import (
     RESTORE_LABEL,
@@ -312,20 +312,26 @@ class Session:
         upload = event.target.value
         limit = self._config.max_upload_bytes
         if len(upload.content) > limit:
-            self._show_status(f"Import of {upload.name}: the file has {len(upload.content)} "
-                              f"bytes, more than the limit of {limit}; nothing changed.",
-                              "error")
+            self._refuse_upload(upload.name, f"Import of {upload.name}: the file has "
+                                f"{len(upload.content)} bytes, more than the limit of "
+                                f"{limit}; nothing changed.")
             return
         try:
             params = parameters_from_json(upload.content, source=upload.name or "upload")
         except ValueError as err:
-            self._show_status(f"Import failed, nothing changed: {err}", "error")
+            self._refuse_upload(upload.name, f"Import failed, nothing changed: {err}")
             return
         with self._lock:
             self._base = params.model_dump()
         self.controls.set_values(params)
         self._show_status(f"Imported {upload.name}; computing …", "busy")
         self._controls_changed()
+
+    def _refuse_upload(self, filename: str, message: str) -> None:
+        """Say why an uploaded file was refused, without viser's success toast beside it."""
+        with self.client.atomic():
+            self._show_status(message, "error")
+            run_script(self.client.gui, hide_upload_toast_script(filename or ""))
 
     @_guarded
     def _restore(self, event) -> None:

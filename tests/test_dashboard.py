@@ -493,6 +493,13 @@ def test_import_updates_widgets_and_rejects_bad_files(dashboard, tmp_path):
     error = page.locator(".recs-status-error")
     error.wait_for(timeout=UPDATE_TIMEOUT_MS)
     assert "scenario.v0_kmh" in error.inner_text()
+    # viser's own "File uploaded successfully." toast of the refused file is hidden at
+    # once, well before it would close by itself (4 s), and never beside the red reason
+    from playwright.sync_api import expect
+
+    toast = page.locator(".mantine-Notification-root", has_text="bad.json")
+    toast.first.wait_for(state="attached", timeout=UPDATE_TIMEOUT_MS)
+    expect(toast.first).to_be_hidden(timeout=1500)
     big = tmp_path / "big.json"
     big.write_text(" " * 70_000 + "{}")
     upload.set_input_files(str(big))
