@@ -1,4 +1,4 @@
-"""Scripts that correct two things viser's page does on its own.
+"""Scripts that correct three things viser's page does on its own.
 
 Keys meant for the controls
 ---------------------------
@@ -15,6 +15,14 @@ them (React listens on the page's root element, below ``document.body``) and bef
 they reach viser's listener on ``document``. Keys pressed with nothing focused, or with
 the 3D canvas focused, still move the camera as viser intends.
 
+Tooltips over the controls
+--------------------------
+viser shows a control's help (``hint``) as a tooltip above it after half a second of
+hover, and keeps it up while the pointer stays, also while the user types into the
+control's number box: the help then covers the controls above the one in use, for as
+long as it is used. :data:`TOOLTIP_CSS` hides tooltips while a text field has the focus.
+(Mantine's tooltips already let clicks through and close when a control is pressed.)
+
 A success toast for a refused file
 ----------------------------------
 viser's upload button announces "File uploaded successfully." as soon as the bytes have
@@ -30,6 +38,19 @@ import json
 CAMERA_KEYS = ("ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight",
                "KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE")
 """Key codes viser's camera controls react to."""
+
+
+TOOLTIP_CSS = ("body:has(input:focus) .mantine-Tooltip-tooltip,"
+               "body:has(textarea:focus) .mantine-Tooltip-tooltip{visibility:hidden}")
+"""Tooltips are hidden while a control is typed into."""
+
+
+def page_fixes_script() -> str:
+    """JavaScript (idempotent) that installs every fix of this module but the toast's."""
+    return key_guard_script() + (
+        "(function(){if(document.getElementById('recs-page-css'))return;"
+        "var s=document.createElement('style');s.id='recs-page-css';"
+        f"s.textContent={json.dumps(TOOLTIP_CSS)};document.head.appendChild(s);}})();")
 
 
 def key_guard_script() -> str:

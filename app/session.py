@@ -45,7 +45,7 @@ from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
 from .guards import guarded
-from .page_fixes import hide_upload_toast_script, key_guard_script
+from .page_fixes import hide_upload_toast_script, page_fixes_script
 from .playback import SPEEDS, Player
 from .restore import (
     RESTORE_LABEL,
@@ -163,7 +163,8 @@ class Session:
         table, kinematics, figures = default_start()
         gui = client.gui
         gui.set_panel_label("RECS Explorer")
-        run_script(gui, key_guard_script())  # a slider's arrow keys do not turn the camera
+        # a slider's arrow keys do not turn the camera; tooltips stay out of the way
+        run_script(gui, page_fixes_script())
         gui.main_panel.dock_left()
         gui.main_panel.set_width(330)
         self.status = gui.add_html(status_html(*self._ok_message(table, None)))

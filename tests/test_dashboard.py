@@ -242,6 +242,28 @@ def test_a_slider_arrow_key_steps_the_slider_and_leaves_the_camera(dashboard):
     assert record.console_errors == []
 
 
+def test_tooltips_help_without_getting_in_the_way(dashboard):
+    # a control's help shows on hover, but not while the control is pressed or typed into
+    page, record = dashboard
+    wait_loaded(page)
+    uid = page.locator("label").filter(has_text="X [m]").first.get_attribute("for")
+    thumb = page.locator(f'[id="{uid}"] [role="slider"]')
+    tooltip = page.locator(".mantine-Tooltip-tooltip").filter(has_text="Braking distance")
+    visibility = "e => getComputedStyle(e).visibility"
+    thumb.hover()
+    tooltip.wait_for(state="visible", timeout=5_000)
+    assert tooltip.evaluate("e => getComputedStyle(e).pointerEvents") == "none"
+    box = field_input(page, "X [m]")
+    box.focus()  # typing into the number box, the pointer still over the control
+    assert tooltip.evaluate(visibility) == "hidden"
+    box.blur()
+    assert tooltip.evaluate(visibility) == "visible"
+    page.mouse.down()  # pressing the control closes it (Mantine's own behaviour)
+    tooltip.wait_for(state="hidden", timeout=5_000)
+    page.mouse.up()
+    assert record.console_errors == []
+
+
 def test_invalid_input_shows_message_and_keeps_results(dashboard):
     page, _ = dashboard
     state = wait_loaded(page)
