@@ -2,12 +2,14 @@
 
 viser starts a new session for every websocket, so a laptop that slept, a proxy timeout
 or a replica restart would otherwise greet the user with the paper's defaults. After
-every update the session puts its parameters, shown cases and the optimum toggle in a
-hidden element of the page (:func:`keep_html`), and a watcher installed once per session
-(:func:`keeper_script`) copies them to the tab's ``sessionStorage``; a new session asks
-the page for them (:func:`restore_script`), which types them into the session's "Restore
+every update the session puts its parameters, shown cases, the optimum toggle and the
+pinned reference's parameters in a hidden element of the page (:func:`keep_html`), and a
+watcher installed once per session (:func:`keeper_script`) copies them, and the name of
+the results panel's open tab, to the tab's ``sessionStorage``; a new session asks the
+page for them (:func:`restore_script`), which types them into the session's "Restore
 state" text box, so they reach the server as an ordinary widget update and are validated
-like an import. Nothing leaves the browser tab but to its own server.
+like an import, and opens the tab that was open. Nothing leaves the browser tab but to
+its own server.
 
 Why an element and not a script per update: viser's page applies a batch of widget
 updates at once, but a batch with a script in it waits for a 3D frame and then keeps the
@@ -19,15 +21,33 @@ from __future__ import annotations
 
 import html
 import json
-from typing import Any
+from typing import Any, NamedTuple
 
 STORAGE_KEY = "recs-state"
+TAB_KEY = "recs-tab"
 RESTORE_LABEL = "Restore state"
 
 
-def state_json(params_data: dict[str, Any], visible: tuple[str, ...], optimum: bool) -> str:
-    """The state a tab keeps: the parameters (JSON of the model), cases, optimum toggle."""
-    return json.dumps({"params": params_data, "visible": list(visible), "optimum": optimum},
+class KeptState(NamedTuple):
+    """What a tab keeps of its session."""
+
+    params: dict[str, Any]
+    """The parameters (JSON of the model)."""
+    visible: tuple[str, ...]
+    """The cases shown."""
+    optimum: bool
+    """The numerical optima asked for."""
+    pinned: dict[str, Any] | None = None
+    """The pinned reference's parameters, if one is pinned."""
+    pinned_optimum: bool = False
+    """The pinned reference holds the numerical optima."""
+
+
+def state_json(params_data: dict[str, Any], visible: tuple[str, ...], optimum: bool,
+               pinned: dict[str, Any] | None = None, pinned_optimum: bool = False) -> str:
+    """The state a tab keeps (see :class:`KeptState`) as compact JSON."""
+    return json.dumps({"params": params_data, "visible": list(visible), "optimum": optimum,
+                       "pinned": pinned, "pinned_optimum": pinned_optimum},
                       separators=(",", ":"))
 
 
@@ -40,23 +60,35 @@ def keep_html(state: str) -> str:
 
 
 def keeper_script() -> str:
-    """JavaScript, run once per session, that copies the state of the :func:`keep_html`
-    element to ``sessionStorage`` whenever it changes."""
+    """JavaScript, run once per page, that copies the state of the :func:`keep_html`
+    element and the name of the open tab to ``sessionStorage`` whenever they change.
+
+    (The tab is kept only once the state is: the first session of a tab does not
+    overwrite what a restore is about to hand back.)
+    """
     return (
         "(function(){if(window.__recsKeeper)return;var last=null;"
         "function keep(){var el=document.querySelector('." + KEEP_CLASS + "');"
         "var s=el&&el.getAttribute('data-state');if(s&&s!==last){last=s;"
-        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}}"
+        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}"
+        "var tab=document.querySelector('[role=tab][aria-selected=true]');"
+        "if(last&&tab)sessionStorage.setItem(" + json.dumps(TAB_KEY) + ",tab.textContent);}"
         "window.__recsKeeper=new MutationObserver(keep);"
         "window.__recsKeeper.observe(document.body,{childList:true,subtree:true,"
-        "attributes:true,attributeFilter:['data-state']});keep();})();")
+        "attributes:true,attributeFilter:['data-state','aria-selected']});keep();})();")
 
 
 def restore_script() -> str:
-    """JavaScript that types a kept state into the "Restore state" box (once it exists)."""
+    """JavaScript that types a kept state into the "Restore state" box (once it exists)
+    and opens the tab that was open (once it exists)."""
     return (
         "(function(){var s=sessionStorage.getItem(" + json.dumps(STORAGE_KEY) + ");"
-        "if(!s)return;var n=0;(function put(){"
+        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),m=0;"
+        "if(t)(function open(){var tab=[...document.querySelectorAll('[role=tab]')].find("
+        "function(e){return e.textContent===t;});"
+        "if(!tab){if(m++<150)setTimeout(open,100);return;}"
+        "if(tab.getAttribute('aria-selected')!=='true')tab.click();})();"
+        "var n=0;(function put(){"
         "var lab=[...document.querySelectorAll('label')].find(function(l){"
         "return l.textContent.trim()===" + json.dumps(RESTORE_LABEL) + ";});"
         # the label's own row is its nearest ancestor holding an input
@@ -67,8 +99,8 @@ def restore_script() -> str:
         "set.call(el,s);el.dispatchEvent(new Event('input',{bubbles:true}));})();})();")
 
 
-def parse_state(text: str) -> tuple[dict[str, Any], tuple[str, ...], bool]:
-    """(parameters, visible cases, optimum) from a kept state.
+def parse_state(text: str) -> KeptState:
+    """The :class:`KeptState` of a kept state's text.
 
     Raises
     ------
@@ -82,4 +114,8 @@ def parse_state(text: str) -> tuple[dict[str, Any], tuple[str, ...], bool]:
     if not (isinstance(data, dict) and isinstance(data.get("params"), dict)
             and isinstance(data.get("visible"), list)):
         raise ValueError("restore: not a saved state (keys params, visible, optimum)")
-    return data["params"], tuple(str(v) for v in data["visible"]), bool(data.get("optimum"))
+    pinned = data.get("pinned")
+    if pinned is not None and not isinstance(pinned, dict):
+        raise ValueError("restore: not a saved state (pinned is not parameters)")
+    return KeptState(data["params"], tuple(str(v) for v in data["visible"]),
+                     bool(data.get("optimum")), pinned, bool(data.get("pinned_optimum")))

@@ -263,15 +263,18 @@ class Session:
             shown = self._shown
         if shown is None:
             return
-        if self.views.pinned is None:
-            self.views.pinned = shown.table
-            sc = shown.table.params.scenario
-            self.pin_button.label = f"Unpin (V0 {sc.v0_kmh:g}, X {sc.distance_m:g})"
-        else:
-            self.views.pinned = None
-            self.pin_button.label = "Pin as reference"
+        self._set_pinned(shown.table if self.views.pinned is None else None)
         self._redraw = True  # the worker redraws the same results with (or without) it
         self._controls_changed()
+
+    def _set_pinned(self, table: CaseTable | None) -> None:
+        """Keep ``table`` as the reference (None: none), and say so on the pin button."""
+        self.views.pinned = table
+        if table is None:
+            self.pin_button.label = "Pin as reference"
+        else:
+            sc = table.params.scenario
+            self.pin_button.label = f"Unpin (V0 {sc.v0_kmh:g}, X {sc.distance_m:g})"
 
     @_guarded
     def _play_clicked(self, _event) -> None:
@@ -341,15 +344,19 @@ class Session:
         if event.client is None or not text:
             return
         try:
-            data, visible, optimum = parse_state(text)
-            params = Parameters.model_validate(data)
+            kept = parse_state(text)
+            params = Parameters.model_validate(kept.params)
+            pinned = (None if kept.pinned is None
+                      else Parameters.model_validate(kept.pinned))
         except (ValueError, ValidationError) as err:
             logger.info("session %s: kept state not restored: %s", self.client.client_id, err)
             return
         with self._lock:
             self._base = params.model_dump()
+        if pinned is not None:
+            self._set_pinned(compare_cases(pinned, optimum=kept.pinned_optimum))
         self.controls.set_values(params)
-        self.controls.set_shown(visible, optimum)
+        self.controls.set_shown(kept.visible, kept.optimum)
         self.restore_box.value = ""
         self._show_status("Restored the settings of this tab after the connection was lost; "
                           "computing …", "busy")
@@ -488,9 +495,12 @@ class Session:
         with self.client.atomic():
             if self._ready:  # (not the first draw: that would overwrite what the tab kept)
                 # kept by the tab with the table: what is shown is also kept
+                pinned = self.views.pinned
                 keep = keep_html(state_json(
                     table.params.model_dump(mode="json"), visible,
-                    any(catalogue.case_spec(name).optimum for name in visible)))
+                    any(catalogue.case_spec(name).optimum for name in visible),
+                    None if pinned is None else pinned.params.model_dump(mode="json"),
+                    pinned is not None and any(c.spec.optimum for c in pinned.cases)))
                 if keep != self.keep.content:
                     self.keep.content = keep
             if status is not None:

@@ -416,6 +416,8 @@ def test_a_pinned_scenario_shows_deltas_and_ghosts(dashboard):
 def test_a_dropped_connection_brings_the_settings_back(browser):
     # a replica restart: the websocket drops, the page reconnects to a new server process
     # on the same port, which knows nothing of this tab; the tab hands its settings back
+    from playwright.sync_api import expect
+
     server = start_server()
     context, page, _ = open_page(browser, server.url)
     try:
@@ -423,16 +425,28 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
         set_value(page, "V0 [km/h]", 45)
         state = wait_update(page, state["rev"])
         field_input(page, "C").uncheck()
+        state = wait_update(page, state["rev"])
+        page.get_by_role("button", name="Pin as reference").click()
+        state = wait_update(page, state["rev"])
+        set_value(page, "X [m]", 40)
         wait_update(page, state["rev"])
         rows = table_rows(page)
+        assert "Δ pinned [kWs]" in rows["A"]
+        page.get_by_role("tab", name="Explore").click()
         assert server.stop() == 0
         server = start_server(port=server.port)
         # ("Restored the settings of this tab" shows while it computes, then the results)
-        page.locator(".recs-status-ok", has_text="V0 = 45 km/h").wait_for(
+        page.locator(".recs-status-ok", has_text="X = 40 m").wait_for(
             timeout=LOAD_TIMEOUT_MS)
         assert field_input(page, "V0 [km/h]").input_value() == "45"
         assert not field_input(page, "C").is_checked()
         assert "V0 = 45 km/h" in status_text(page)
+        # the pinned reference (V0 45, X 27.38) and the open tab came back too
+        page.get_by_role("button", name="Unpin (V0 45, X 27.38)").wait_for(
+            timeout=UPDATE_TIMEOUT_MS)
+        expect(page.get_by_role("tab", name="Explore")).to_have_attribute(
+            "aria-selected", "true", timeout=UPDATE_TIMEOUT_MS)
+        page.get_by_role("tab", name="Results").click()
         assert table_rows(page) == rows
     finally:
         context.close()

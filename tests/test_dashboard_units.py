@@ -447,14 +447,19 @@ def test_a_kept_state_round_trips_and_bad_ones_are_refused():
     from app.restore import keep_html, keeper_script, parse_state, restore_script, state_json
 
     data = Parameters().updated({"scenario.v0_kmh": 45.0}).model_dump(mode="json")
-    text = state_json(data, ("A", "B"), optimum=True)
-    params, visible, optimum = parse_state(text)
-    assert Parameters.model_validate(params).scenario.v0_kmh == 45.0
-    assert visible == ("A", "B") and optimum is True
+    pinned = Parameters().model_dump(mode="json")
+    text = state_json(data, ("A", "B"), optimum=True, pinned=pinned)
+    kept = parse_state(text)
+    assert Parameters.model_validate(kept.params).scenario.v0_kmh == 45.0
+    assert kept.visible == ("A", "B") and kept.optimum is True
+    assert Parameters.model_validate(kept.pinned) == Parameters()
+    assert kept.pinned_optimum is False
+    assert parse_state(state_json(data, ("A",), optimum=False)).pinned is None
     assert "recs-state" in keeper_script() and "recs-state" in restore_script()
     # the kept element carries the state intact through HTML attribute quoting
     attribute = re.search(r"data-state='([^']*)'", keep_html(text)).group(1)
     assert html.unescape(attribute) == text
-    for bad in ("not json", "[1, 2]", '{"visible": []}', '{"params": {}, "visible": 3}'):
+    for bad in ("not json", "[1, 2]", '{"visible": []}', '{"params": {}, "visible": 3}',
+                '{"params": {}, "visible": [], "pinned": 7}'):
         with pytest.raises(ValueError, match="restore: not a saved state"):
             parse_state(bad)
