@@ -1,6 +1,6 @@
 """Every use of a viser private name, in one place.
 
-The dashboard otherwise uses only viser's public API. Three things need more, and each
+The dashboard otherwise uses only viser's public API. Four things need more, and each
 is fenced here, with :data:`PRIVATE_NAMES` listing what it touches so that
 :func:`missing_private_names` (run by the test suite) fails CI, not users, when a viser
 upgrade moves one:
@@ -23,6 +23,13 @@ upgrade moves one:
 that connection with status 1003 and one warning line. The wrappers call viser's own
 code for every well-formed message, so nothing else changes. :func:`install` must run
 before the ``ViserServer`` is built. Pinned to viser 1.1.x (pyproject).
+
+4. **The type hints of a handle's properties** (:func:`install`): viser 1.1 works them
+   out with ``typing.get_type_hints`` once per handle (30–190 µs) in a
+   ``functools.cached_property``, which in Python 3.11 takes one lock shared by every
+   handle of every session: fifty sessions creating scene nodes queued on it (8 % of the
+   server's time in the 50-session soak). :func:`install` caches them per properties
+   class instead, without a lock (the hints of a class never change).
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ PRIVATE_NAMES = (
     ("viser._gui_api", "GuiApi._gui_input_handle_from_uuid"),
     ("viser._gui_api", "GuiApi._websock_interface"),
     ("viser.infra._infra", "_message_consumer"),
+    ("viser._assignable_props_api", "AssignablePropsBase._prop_hints"),
 )
 """(module, attribute path) of every private viser name used here."""
 
@@ -142,7 +150,27 @@ def install(on_reject: RejectCallback) -> None:
             await websocket.close(1003, "malformed message")
 
     _infra._message_consumer = guarded_consumer
+    _cache_prop_hints()
     _installed = True
+
+
+_PROP_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _cache_prop_hints() -> None:
+    """Share the type hints of each properties class among its handles (see item 4)."""
+    from typing import get_type_hints
+
+    from viser import _assignable_props_api
+
+    def prop_hints(self) -> dict[str, Any]:
+        cls = type(self._impl.props)
+        hints = _PROP_HINTS.get(cls)
+        if hints is None:  # (two threads may both compute it: the same dict either way)
+            hints = _PROP_HINTS[cls] = get_type_hints(cls)
+        return hints
+
+    _assignable_props_api.AssignablePropsBase._prop_hints = property(prop_hints)
 
 
 def describe_rejection(label: str, updates: dict[str, Any], error: Exception) -> str:

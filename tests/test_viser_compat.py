@@ -121,3 +121,25 @@ def test_a_garbage_frame_closes_only_that_connection(server):
     rogue_closed, bystander_closed = _run(scenario())
     assert rogue_closed is not None and "1003" in rogue_closed
     assert bystander_closed is None
+
+
+def test_handles_share_their_property_hints_and_still_cast_and_send(server):
+    from typing import get_type_hints
+
+    srv, *_ = server
+    first = srv.scene.add_label("/probe/a", "a", position=(0.0, 0.0, 0.0))
+    second = srv.scene.add_label("/probe/b", "b", position=(1.0, 0.0, 0.0))
+    box = srv.scene.add_box("/probe/box", color=(10, 20, 30), dimensions=(1.0, 2.0, 3.0))
+    try:
+        # one dict per properties class, equal to what viser itself would work out
+        assert first._prop_hints is second._prop_hints
+        assert first._prop_hints == get_type_hints(type(first._impl.props))
+        assert box._prop_hints == get_type_hints(type(box._impl.props))
+        # assignment still goes through viser's checks and reaches the properties
+        second.text = "b2"
+        box.dimensions = (2.0, 2.0, 2.5)
+        assert second.text == "b2" and tuple(box.dimensions) == (2.0, 2.0, 2.5)
+        assert second._impl.props.text == "b2"
+    finally:
+        for handle in (first, second, box):
+            handle.remove()
