@@ -22,6 +22,7 @@ import time
 
 from . import viser_compat
 from .config import Config, ConfigError, load_config
+from .memory import tune_malloc
 
 logger = logging.getLogger("recs.serve")
 
@@ -246,6 +247,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
         print(f"recs serve: {err}", file=sys.stderr)
         return EXIT_PORT_IN_USE
 
+    tune_malloc()  # before the big allocations of the sessions (app.memory)
     _warm_up()
     if stop.is_set():
         return EXIT_OK

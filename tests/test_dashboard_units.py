@@ -463,3 +463,15 @@ def test_a_kept_state_round_trips_and_bad_ones_are_refused():
                 '{"params": {}, "visible": [], "pinned": 7}'):
         with pytest.raises(ValueError, match="restore: not a saved state"):
             parse_state(bad)
+
+
+def test_the_allocator_is_tuned_on_glibc_and_the_environment_wins(monkeypatch):
+    import platform
+
+    from app import memory
+
+    monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_", raising=False)
+    if platform.libc_ver()[0] == "glibc":
+        assert memory.tune_malloc() is True
+    monkeypatch.setenv("MALLOC_MMAP_THRESHOLD_", "65536")
+    assert memory.tune_malloc() is False
