@@ -47,6 +47,7 @@ from recs_model.cycles import (
 from recs_model.export import cycle_html_text, cycle_samples_csv_text
 from recs_model.units import KMH_PER_MPS
 
+from .cycle_scene import CycleScene
 from .guards import guarded
 from .views import PLOT_CONFIG, FigureJson, status_html
 from .worker import LatestWins
@@ -238,15 +239,22 @@ class CyclePanel:
         Largest trace file accepted by the upload button [bytes].
     min_interval_s : float, optional
         Smallest time between the starts of two computations [s].
+    on_enter_3d : callable, optional
+        With it, the tab can play the shown cycle in the 3D view
+        (:class:`~app.cycle_scene.CycleScene`, which calls ``on_enter_3d()`` when it takes
+        the view over); without it, the tab has no 3D mode.
 
     Attributes
     ----------
     tab : viser.GuiTabHandle
         The tab, labelled :data:`TAB_LABEL`.
+    scene3d : CycleScene or None
+        The 3D mode (None without ``on_enter_3d``).
     """
 
     def __init__(self, client, panel, params_provider: Callable[[], Parameters | None], *,
-                 max_upload_bytes: int, min_interval_s: float = 0.0) -> None:
+                 max_upload_bytes: int, min_interval_s: float = 0.0,
+                 on_enter_3d: Callable[[], None] | None = None) -> None:
         self.client = client
         self._gui = gui = client.gui
         self._params_provider = params_provider
@@ -260,6 +268,8 @@ class CyclePanel:
         self._rev = 0
         self._plots: dict = {}
         self._options: dict[str, DriveCycle] = dict(shipped_cycles())
+        self.scene3d = (CycleScene(client, on_enter=on_enter_3d)
+                        if on_enter_3d is not None else None)
         labels = tuple(self._options)
         self.tab = panel.add_tab(TAB_LABEL)
         with self.tab:
@@ -283,6 +293,8 @@ class CyclePanel:
                 "Export cycle plots (HTML)", disabled=True,
                 hint="The plots in one offline page, as `recs cycle --out` (cycle.html)")
             self.export_html.on_click(self._export_html)
+            if self.scene3d is not None:
+                self.scene3d.add_controls(gui)
             self.status = gui.add_html("")
             self.table = gui.add_html(hint_html())
 
@@ -325,13 +337,24 @@ class CyclePanel:
         if cycle is not None:
             self.request(cycle)
 
+    def leave_3d(self) -> bool:
+        """Give the 3D view back to the braking scene if the cycle holds it (True then)."""
+        return self.scene3d is not None and self.scene3d.leave()
+
+    def reset_view_3d(self) -> bool:
+        """Aim the camera at the cycle's cars if they hold the 3D view (True then)."""
+        return self.scene3d is not None and self.scene3d.reset_view()
+
     def close(self) -> None:
-        """Stop the worker (the session is closing); later requests are ignored."""
+        """Stop the worker and the 3D mode (the session is closing); later requests are
+        ignored."""
         with self._lock:
             self._closed = True
             worker = self._worker
         if worker is not None:
             worker.stop()
+        if self.scene3d is not None:
+            self.scene3d.close()
 
     # -- callbacks (viser thread pool) ---------------------------------------------------
     @_guarded
@@ -434,6 +457,8 @@ class CyclePanel:
                         self._plots[name] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
             self.export_csv.disabled = False
             self.export_html.disabled = False
+        if self.scene3d is not None:
+            self.scene3d.set_result(result)
 
     def _show_status(self, message: str, kind: str) -> None:
         content = status_html(message, kind, css_class=STATUS_CLASS)

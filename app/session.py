@@ -172,7 +172,8 @@ class Session:
         self.views = ResultViews(gui, tab, table, state.visible, rev=1,
                                  on_select=self._plot_selected)
         self.cycles = CyclePanel(client, panel, params_provider=lambda: self.table.params,
-                                 max_upload_bytes=config.max_upload_bytes)
+                                 max_upload_bytes=config.max_upload_bytes,
+                                 on_enter_3d=self._hand_over_to_cycle)
         self.explore = ExplorePanel(client, panel, params_provider=lambda: self.table.params,
                                     config=config, apply_params=self.apply_changes)
         client.flush()
@@ -260,8 +261,15 @@ class Session:
         self._redraw = True  # the worker redraws the same results with (or without) it
         self._controls_changed()
 
+    def _hand_over_to_cycle(self) -> None:
+        """The Drive cycle tab takes the 3D view (and gives it back when the braking
+        scene is played or the controls change): pause the braking playback."""
+        self.player.pause()
+        self._set_play_label(False)
+
     @_guarded
     def _play_clicked(self, _event) -> None:
+        self.cycles.leave_3d()
         playing = self.player.toggle()
         self._set_play_label(playing)
 
@@ -269,6 +277,7 @@ class Session:
     def _scrubbed(self, event) -> None:
         if event.client is None:  # our own update from the player thread
             return
+        self.cycles.leave_3d()
         self.player.pause()
         self.player.seek(self.time_slider.value)
         self._set_play_label(False)
@@ -291,6 +300,8 @@ class Session:
 
     @_guarded
     def _reset_view(self, _event) -> None:
+        if self.cycles.reset_view_3d():
+            return
         table = self.table
         if table is not None:
             self.fit_camera(table.params.scenario.distance_m)
@@ -449,6 +460,7 @@ class Session:
 
     def _publish(self, table: CaseTable, visible: tuple[str, ...], *,
                  status: tuple[str, str] | None = None, draw_views: bool = True) -> None:
+        self.cycles.leave_3d()  # new braking results: the road shows them again
         with self._lock:
             if draw_views:
                 self._rev += 1
