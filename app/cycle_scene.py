@@ -370,6 +370,12 @@ class CycleScene:
             return self._player
 
     @property
+    def braking_frames(self) -> tuple:
+        """The braking scene's root frames, hidden while the mode is on (empty until it
+        is first entered)."""
+        return tuple(self._braking_roots)
+
+    @property
     def motions(self) -> tuple[LaneMotion, ...]:
         """The lanes of the result being played."""
         with self._lock:
