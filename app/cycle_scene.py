@@ -469,9 +469,9 @@ class CycleScene:
             if self._on_enter is not None:
                 self._on_enter()
             with self._draw_lock:
-                self._build()
                 self._saved_camera = self._camera_pose()
-                with self.client.atomic():
+                with self.client.atomic():  # the braking scene and the cars swap at once
+                    self._build()
                     for root in self._braking_roots:
                         root.visible = False
                     self._root.visible = True
@@ -563,13 +563,14 @@ class CycleScene:
 
     # -- scene nodes -------------------------------------------------------------------
     def _build(self) -> None:
-        """Make every node of the mode, once (hidden until shown by :meth:`enter`)."""
+        """Make every node of the mode, once: the cars' root hidden, the braking scene's
+        roots too (:meth:`enter` shows the one and keeps the others hidden)."""
         if self._built:
             return
         scene = self.client.scene
         # Real frames over the braking scene's roots (viser holds them as anchors
         # until then): hiding one hides its subtree and leaves every node in it as it is.
-        self._braking_roots = [scene.add_frame(name, show_axes=False)
+        self._braking_roots = [scene.add_frame(name, show_axes=False, visible=False)
                                for name in BRAKING_ROOTS]
         self._root = scene.add_frame(ROOT, show_axes=False, visible=False)
         lanes = len(self._motions)
