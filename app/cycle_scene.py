@@ -80,8 +80,8 @@ LINE_PIECE_M = 25.0
 """Length of one piece of a lane line [m]."""
 READOUT_X_M = -2.5
 """The readouts stand on the road just behind the trailing car [m]."""
-CAMERA_POSITION = (-16.0, -4.0, 6.5)
-CAMERA_LOOK_AT = (30.0, 0.5, 0.0)
+CAMERA_POSITION = (-17.0, -4.0, 9.5)
+CAMERA_LOOK_AT = (40.0, 0.5, 0.0)
 PLAY_LABEL = "Play cycle in 3D"
 LEAVE_LABEL = "Back to the braking scene"
 
@@ -603,14 +603,15 @@ class CycleScene:
             self._slot_nodes.append(scene.add_frame(path, show_axes=False,
                                                     position=(-1e4, 0.0, 0.0)))
             scene.add_line_segments(f"{path}/tick", tick, colors=LINE_RGB, thickness=0.1)
+            # on the left, away from the labels of the cars ahead in the right lanes
             self._slot_labels.append(scene.add_label(
-                f"{path}/label", "", position=(0.0, -0.5 * width - 2.2, 0.0),
+                f"{path}/label", "", position=(0.0, 0.5 * width + 2.2, 0.0),
                 anchor="top-center", font_screen_scale=LABEL_SCALE))
         self._finish = scene.add_box(f"{ROOT}/marks/finish", color=STOP_RGB,
                                      dimensions=(0.6, width + 1.0, 0.014),
                                      position=(0.0, 0.0, 0.0), cast_shadow=False)
         self._finish_label = scene.add_label(
-            f"{ROOT}/marks/finish/label", "", position=(0.0, 0.5 * width + 1.2, 0.0),
+            f"{ROOT}/marks/finish/label", "", position=(0.0, -0.5 * width - 1.2, 0.0),
             anchor="bottom-center", font_screen_scale=LABEL_SCALE)
 
         geometry = vehicle_geometry()
@@ -689,7 +690,8 @@ class CycleScene:
             self._cost_s = [0.0, 0.0]
 
     def _draw_marks(self, offset_m: float, distance_m: float) -> None:
-        if self._sent_offset is None:  # first frame since entering: the finish line
+        if self._sent_offset is None:  # first frame since entering or a new result
+            self._slots = [None] * MARK_SLOTS  # every mark again: the end may have moved
             self._finish.position = (distance_m, 0.0, 0.0)
             text = f"end of cycle {distance_m / 1000.0:.2f} km"
             if self._finish_label.text != text:

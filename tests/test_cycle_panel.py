@@ -289,3 +289,28 @@ def test_closed_panel_ignores_requests(panel):
     panel.request(cp.shipped_cycles()["EPA UDDS"])
     panel.parameters_changed()
     assert panel.worker is None and panel.result is None
+
+
+def test_with_a_3d_hook_the_result_goes_to_the_3d_mode(viser_server):
+    client = _Client(viser_server)
+    handle = viser_server.gui.add_panel()
+    entered = []
+    panel = cp.CyclePanel(client, handle, params_provider=_Params(PARAMS),
+                          max_upload_bytes=4096, on_enter_3d=lambda: entered.append(1))
+    try:
+        mode = panel.scene3d
+        assert mode is not None and mode.play_button.disabled
+        assert not panel.leave_3d() and not panel.reset_view_3d()  # not on
+        _upload(panel, "launch.csv", GOOD_TRACE)
+        _idle(panel)
+        assert not mode.play_button.disabled
+        assert [m.name for m in mode.motions] == list(catalogue.cycle_strategy_names())
+        assert mode.motions[0].time_s is panel.result.time_s
+        assert entered == [] and mode.player is None  # nothing started until Play
+    finally:
+        panel.close()
+        handle.remove()
+
+
+def test_without_a_3d_hook_there_is_no_3d_mode(panel):
+    assert panel.scene3d is None and not panel.leave_3d()

@@ -345,6 +345,29 @@ def test_a_new_result_while_playing_starts_the_cars_again(mode, short):
     mode.leave()
 
 
+def test_a_shorter_cycle_drops_the_marks_past_its_end(mode, short):
+    udds = evaluate_cycle(PARAMS, load_cycle("udds"))
+    mode.set_result(udds)
+    mode.enter(play=False)
+    mode.player.pause()
+    time.sleep(0.1)
+    # where the trailing car has driven 550 m of the UDDS: the marks 400 m to 700 m
+    trailing = np.min([m.position_m for m in mode.motions], axis=0)
+    t_s = float(np.interp(550.0, trailing, udds.time_s))
+    mode._render(t_s, False)
+    shown = sorted(n for n, node in zip(mode._slots, mode._slot_nodes, strict=True)
+                   if node.visible)
+    assert shown == [4, 5, 6, 7]
+    mode.set_result(short)  # 528 m: at its end the same marks, but 600 m and 700 m go
+    mode._render(60.0, False)
+    shown = sorted(n for n, node in zip(mode._slots, mode._slot_nodes, strict=True)
+                   if node.visible)
+    assert shown == [4, 5]
+    assert mode._finish.position[0] == pytest.approx(short.cycle.distance_m)
+    assert mode._finish_label.text == "end of cycle 0.53 km"
+    mode.leave()
+
+
 def test_a_closed_mode_ignores_everything(mode, short):
     mode.close()
     mode.set_result(short)

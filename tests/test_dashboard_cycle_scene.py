@@ -121,10 +121,14 @@ def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server
             str(m.get("name", "")).startswith(root + "/") for root in cs.BRAKING_ROOTS)]
         assert touched == []
 
-        # -- seek to the end: each readout shows its strategy's net energy
-        set_value(page, "Cycle t [s]", 60)
+        # -- pause, seek to the end: each readout shows its strategy's net energy (paused
+        # first: the player moves the slider while playing, under the typing)
+        pause = page.get_by_role("button", name="Pause cycle")
+        if pause.count():  # (a slow machine may have played to the end by now)
+            pause.click()
         page.get_by_role("button", name="Play cycle", exact=True).wait_for(
             timeout=TIMEOUT_S * 1e3)
+        set_value(page, "Cycle t [s]", 60)
         expected = evaluate_cycle(Parameters(), parse_trace(TRACE, source="launch.csv"))
         for strategy in expected.strategies:
             name = f"/cycle/readouts/{strategy.name}"
