@@ -14,8 +14,9 @@ them (:func:`view_offset_m`). Everything else is built once, when the mode is fi
 entered: per frame the player moves the marks' frame and the cars whose offset changed,
 and a few times a second rewrites the readouts whose text changed (one label per
 lane: cycle time, speed, distance, net energy so far). A mark that falls behind the
-view is moved to the front with its new kilometre text (:func:`mark_slots`), so no label
-text changes except there.
+view is moved to the front with its new kilometre text (:func:`mark_slots`): a mark's
+text changes only then. Lane lines are solid and wheels stand still, as at ×10 and more
+(tens of metres a frame) dashes and spokes would only strobe.
 
 Entering the mode hides the braking scene of :mod:`app.scene` by its root frames
 (:data:`BRAKING_ROOTS`): its nodes are not touched, so leaving shows it exactly as it
@@ -26,6 +27,7 @@ World frame as in :mod:`app.scene`: X along the road, Y to the left, Z up, metre
 
 from __future__ import annotations
 
+import html
 import logging
 import math
 import threading
@@ -316,6 +318,7 @@ class CycleScene:
         self._frame = 0
         self._cost_s = [0.0, 0.0]  # sum and largest server time of the frames [s]
         self._button_label = PLAY_LABEL
+        self._button_lock = threading.Lock()  # the play button's label, from any thread
         self.play_button = self.factor = self.time_slider = self.leave_button = None
         self.note = None
 
@@ -344,7 +347,7 @@ class CycleScene:
     def _show_status(self, message: str, kind: str) -> None:  # for the guard
         if self.note is not None:
             self.note.content = (f"<div style='font-size:11px;color:#a33;padding:0 8px'>"
-                                 f"{message}</div>")
+                                 f"{html.escape(message)}</div>")
 
     def _note(self) -> str:
         result = self._result
@@ -352,7 +355,7 @@ class CycleScene:
             return ""
         duration = result.cycle.duration_s
         return (f"<div class='recs-cycle3d-note' style='font-size:11px;color:#555;"
-                f"padding:0 8px'>{result.cycle.title}: {duration:g} s of cycle at "
+                f"padding:0 8px'>{html.escape(result.cycle.title)}: {duration:g} s of cycle at "
                 f"{factor_label(self._factor)} play in {duration / self._factor:.0f} s."
                 "</div>")
 
@@ -453,9 +456,10 @@ class CycleScene:
         if self.play_button is None:
             return
         label = ("Pause cycle" if playing else "Play cycle") if self.active else PLAY_LABEL
-        if label != self._button_label:
-            self._button_label = label
-            self.play_button.label = label
+        with self._button_lock:
+            if label != self._button_label:
+                self._button_label = label
+                self.play_button.label = label
 
     # -- hand-over of the 3D view ----------------------------------------------------
     def enter(self, play: bool = True) -> bool:
