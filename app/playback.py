@@ -3,7 +3,8 @@
 :class:`PlaybackClock` is plain arithmetic (simulated time from wall time, speed and
 duration) so it can be tested without threads. :class:`Player` owns one session's frame
 thread: it calls a render function ~25 times a second while playing and sleeps on a
-condition while paused, so an idle session costs nothing.
+condition while paused, so an idle session costs nothing. :class:`InputHold` keeps the
+playback from writing into a time box the user is typing in.
 """
 
 from __future__ import annotations
@@ -17,6 +18,53 @@ logger = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 """Playback speeds offered in the dashboard (simulated seconds per wall second)."""
+INPUT_HOLD_S = 1.5
+"""How long after the user's last keystroke or drag on the time slider the playback
+leaves its value alone [s]."""
+
+
+class InputHold:
+    """Whether the user touched a widget within the last ``hold_s`` seconds.
+
+    While playing, the player writes the time into the slider a few times a second,
+    and viser's number box shows every write at once: without a hold, a time being
+    typed is overwritten after its first digit. Each user edit seeks the player (which
+    plays on from there) and :meth:`touch` es the hold; the player skips its writes
+    while :attr:`active`.
+
+    Parameters
+    ----------
+    hold_s : float
+        How long a touch holds [s].
+    clock : callable
+        Monotonic time [s] (``time.monotonic``; a fake one in tests).
+
+    Examples
+    --------
+    >>> now = [0.0]
+    >>> hold = InputHold(1.5, clock=lambda: now[0])
+    >>> hold.active
+    False
+    >>> hold.touch(); now[0] = 1.0; hold.active
+    True
+    >>> now[0] = 1.6; hold.active
+    False
+    """
+
+    def __init__(self, hold_s: float = INPUT_HOLD_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.hold_s = float(hold_s)
+        self._clock = clock
+        self._until = -float("inf")
+
+    def touch(self) -> None:
+        """The user just edited the widget."""
+        self._until = self._clock() + self.hold_s
+
+    @property
+    def active(self) -> bool:
+        """Whether the last edit is less than ``hold_s`` ago."""
+        return self._clock() < self._until
 
 
 class PlaybackClock:

@@ -1,11 +1,16 @@
 """The 3D scene of one session: the road to the stop line and one vehicle per case.
 
-Each case drives on its own lane, tinted with its colour from
-:data:`recs_model.catalogue.CASES` and labelled with its letter. A vehicle moves by
-its *simulated* position and its four wheels spin by the simulated wheel speeds, so the
-lanes show how differently the cases stop. Nothing here is physics: the wheel angle is
-the integral of the simulated ω, taken once per result (:class:`Kinematics`), and a frame
-is an interpolation of those arrays at the playback time.
+Each case drives on its own lane; its vehicle is tinted with its colour from
+:data:`recs_model.catalogue.CASES`, and a readout below the start of the lane gives its
+case, speed and regenerated energy so far. A vehicle moves by its *simulated* position
+and its four wheels spin by the simulated wheel speeds, so the lanes show how
+differently the cases stop. Nothing here is physics: the wheel angle is the integral
+of the simulated ω, taken once per result (:class:`Kinematics`), and a frame is an
+interpolation of those arrays at the playback time.
+
+Where the camera goes and where every label goes (so that none covers another or a
+vehicle) is worked out in :mod:`app.road_layout`, for the view the camera was framed
+with; :meth:`RoadScene.set_layout` puts it into the scene.
 
 World frame: X along the road (driving direction), Y to the left, Z up, metres; the
 origin is where each vehicle's reference point (on the ground below its centre of
@@ -14,9 +19,11 @@ gravity) starts braking.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import struct
+import threading
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
@@ -26,6 +33,25 @@ from scipy.integrate import cumulative_trapezoid
 from assets import asset_path, vehicle_geometry
 from recs_model import SimResult, catalogue
 from recs_model.figures import case_colors
+
+from .framing import CameraPose, Rect
+from .road_layout import (  # noqa: F401 (re-exported: the scene's geometry, as before)
+    BLOCKED_NOTE,
+    LANE_WIDTH_M,
+    MARK_SPACINGS_M,
+    ROAD_AFTER_STOP_M,
+    ROAD_BEFORE_START_M,
+    TICK_INNER_M,
+    TICK_OUTER_M,
+    VIEW_DIRECTION,
+    VIEW_FOV_RAD,
+    RoadLayout,
+    frame_road,
+    lane_y_m,
+    mark_positions_m,
+    mark_spacing,
+    readout_text,
+)
 
 CASE_NAMES = catalogue.case_names()
 """The cases on the road by default (the paper's six)."""
@@ -39,20 +65,19 @@ ARROW_STEP_N = 100.0
 REGEN_RGB = (40, 170, 70)
 FRICTION_RGB = (215, 45, 35)
 BLOCKED_RGB = (120, 120, 120)
-LANE_WIDTH_M = 3.5
-ROAD_BEFORE_START_M = 8.0
-ROAD_AFTER_STOP_M = 10.0
 ASPHALT_RGB = (72, 76, 82)
 GROUND_RGB = (178, 188, 170)
 LINE_RGB = (236, 236, 230)
 STOP_RGB = (214, 40, 40)
-MARK_SPACINGS_M = (5.0, 10.0, 20.0, 25.0, 50.0, 100.0)
 # The ground and the road fill most of the view. A physically based material there costs
 # ~0.3 s per frame in a software WebGL renderer (no GPU); a toon material looks the same
 # on a flat surface and is several times cheaper.
 FLAT_MATERIAL = "toon3"
 # One size for every label: the browser rasterises a glyph atlas per label size.
 LABEL_SCALE = 1.3
+"""(Unused by the road's labels, which are sized in the scene: ``font_size_mode="scene"``.)"""
+LEADER_PX = 2.0
+"""Thickness of a readout's leader line on screen [px]."""
 
 
 def hex_to_rgb(color: str) -> tuple[int, int, int]:
@@ -100,19 +125,6 @@ def tint_glb(glb: bytes, material: str, color: str) -> bytes:
             + struct.pack("<II", len(chunk), json_type) + chunk + rest)
 
 
-def mark_spacing(distance_m: float, max_marks: int = 12) -> float:
-    """Spacing of the distance marks [m]: the finest that gives at most ``max_marks``."""
-    for spacing in MARK_SPACINGS_M:
-        if distance_m / spacing <= max_marks:
-            return spacing
-    return 10.0 ** math.ceil(math.log10(distance_m / max_marks))
-
-
-def lane_y_m(index: int, lanes: int = len(CASE_NAMES)) -> float:
-    """Lateral position of lane ``index`` (0 = leftmost, case A) [m]."""
-    return ((lanes - 1) / 2.0 - index) * LANE_WIDTH_M
-
-
 def _wheel_quaternions(angles_rad: np.ndarray) -> np.ndarray:
     """wxyz of rotations by ``angles_rad`` about +Y (the wheel's spin axis).
 
@@ -151,6 +163,10 @@ class Kinematics:
     forces_n: np.ndarray | None = None
     """(n, 4) braking forces of the axles [N], positive braking: regenerative front,
     friction front, regenerative rear, friction rear."""
+    speed_mps: np.ndarray | None = None
+    """Vehicle speed [m/s]."""
+    energy_j: np.ndarray | None = None
+    """Regenerated energy so far, −∫Pin dt [J] (the simulation's cumulative signal)."""
 
     @classmethod
     def from_sim(cls, sim: SimResult, wheel_radius_m: float) -> Kinematics:
@@ -165,7 +181,17 @@ class Kinematics:
                                                         initial=0.0),
                    angle_rear_rad=cumulative_trapezoid(sim["omega_rear_rad_s"], t,
                                                        initial=0.0),
-                   forces_n=np.maximum(forces, 0.0))
+                   forces_n=np.maximum(forces, 0.0),
+                   speed_mps=np.asarray(sim["v_mps"], dtype=float),
+                   energy_j=np.asarray(sim["energy_j"], dtype=float))
+
+    def readout_at(self, time_s: float) -> tuple[float, float] | None:
+        """(speed [m/s], regenerated energy so far [J]) at ``time_s``: linear
+        interpolation of the simulated signals, held after the end; None without them."""
+        if self.speed_mps is None or self.energy_j is None:
+            return None
+        return (float(np.interp(time_s, self.time_s, self.speed_mps)),
+                float(np.interp(time_s, self.time_s, self.energy_j)))
 
     def forces_at(self, time_s: float) -> np.ndarray:
         """The four axle braking forces at ``time_s`` [N] (zeros without forces)."""
@@ -190,76 +216,56 @@ class Kinematics:
                 float(np.interp(time_s, t, self.angle_rear_rad)))
 
 
-@dataclass(frozen=True)
-class CameraPose:
-    """A viewpoint: camera position, the point looked at, and the up direction."""
-
-    position: tuple[float, float, float]
-    look_at: tuple[float, float, float]
-    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
-
-
-VIEW_DIRECTION = (-0.20, -0.58, 0.79)
-"""From the scene towards the camera: right of the lanes, a little behind, raised."""
+def _lane_names(lanes: int) -> tuple[str, ...]:
+    """Case names for ``lanes`` lanes (the readouts' widths depend on the names)."""
+    if lanes <= len(SCENE_CASES):
+        return SCENE_CASES[:lanes]
+    return (*SCENE_CASES, *(f"L{i}" for i in range(len(SCENE_CASES), lanes)))
 
 
 def overview_camera(distance_m: float, fov_rad: float, aspect: float,
-                    lanes: int = len(CASE_NAMES), margin: float = 0.92) -> CameraPose:
-    """The closest view along :data:`VIEW_DIRECTION` that holds every lane and the road
-    from the start to the stop line.
+                    lanes: int | Iterable[str] = len(CASE_NAMES), margin: float = 0.94,
+                    window: Rect | None = None) -> CameraPose:
+    """The closest view along :data:`VIEW_DIRECTION` that holds every lane, the road
+    from behind the start to past the stop line, and the road's labels
+    (:func:`app.road_layout.frame_road`).
 
     Parameters
     ----------
     distance_m : float
         Position of the stop line X [m].
     fov_rad, aspect : float
-        The client's vertical field of view [rad] and width/height ratio.
+        The camera's vertical field of view [rad] and the canvas' width/height ratio.
+    lanes : int or iterable of str
+        How many lanes, or the cases on them in order.
     margin : float
-        Fraction of the view the road may fill.
+        Fraction of the view the road and its labels may fill.
+    window : Rect, optional
+        The part of the canvas nothing covers [NDC]; the whole canvas by default.
     """
-    half_width = 0.5 * lanes * LANE_WIDTH_M
-    # The lanes from just behind the start to past the stop line, with the distance
-    # labels on the right-hand side and the vehicles' letters above them.
-    corners = np.array([(x, y, z) for x in (-4.0, distance_m + 6.0)
-                        for y in (-half_width - 4.0, half_width + 1.0) for z in (0.0, 2.2)])
-    target = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
-    target[2] = 0.0
-    back = np.asarray(VIEW_DIRECTION) / np.linalg.norm(VIEW_DIRECTION)
-    forward = -back
-    right = np.cross(forward, (0.0, 0.0, 1.0))
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    tan_v = math.tan(0.5 * fov_rad) * margin
-    tan_h = tan_v * max(aspect, 1e-3)
-
-    def fits(distance: float) -> bool:
-        rel = corners - (target + distance * back)
-        depth = rel @ forward
-        if np.any(depth <= 0.1):
-            return False
-        return bool(np.all(np.abs(rel @ right) <= tan_h * depth)
-                    and np.all(np.abs(rel @ up) <= tan_v * depth))
-
-    near, far = 1.0, 5000.0
-    for _ in range(40):  # bisection on the camera distance
-        middle = 0.5 * (near + far)
-        near, far = (near, middle) if fits(middle) else (middle, far)
-    position = target + far * back
-    return CameraPose(position=tuple(float(v) for v in position),
-                      look_at=tuple(float(v) for v in target))
+    names = _lane_names(lanes) if isinstance(lanes, int) else tuple(lanes)
+    pose, _ = frame_road(distance_m, names, fov_rad, aspect, window=window, margin=margin)
+    return pose
 
 
 class RoadScene:
-    """The road, the stop line and the six vehicles in one client's scene.
+    """The road, the stop line, the vehicles and their readouts in one client's scene.
 
     Parameters
     ----------
     scene : viser.SceneApi
         ``client.scene``, so that every session has its own vehicles.
+
+    Notes
+    -----
+    The worker (new results), viser's callbacks (a refit of the camera) and the player
+    (frames) all reach the scene; its methods take one lock, so a frame never sees a
+    half-replaced layout.
     """
 
     def __init__(self, scene) -> None:
         self._scene = scene
+        self._lock = threading.RLock()
         # Lighting for machines without a GPU too (software WebGL): the cascaded sun's
         # shadows cost ~0.4 s a frame there and the image-based environment several
         # seconds at load, for little on a view of a road. A sky/ground hemisphere
@@ -270,16 +276,21 @@ class RoadScene:
                                    ground_color=(120, 112, 100), intensity=1.2)
         self._geometry = vehicle_geometry()
         self._road_nodes: list = []
+        self._layout_nodes: list = []
         self._blocked_nodes: dict[str, list] = {}
+        self._blocked: dict[str, str] = {}
         self._distance_m: float | None = None
         self._lanes: tuple[str, ...] = CASE_NAMES
         self._road_lanes = 0
+        self._layout: RoadLayout | None = None
         self._kinematics: dict[str, Kinematics] = {}
         self._visible: tuple[str, ...] = CASE_NAMES
         self._sent: dict[str, tuple] = {}
+        self._readout_sent: dict[str, str] = {}
         self.vehicles: dict = {}
         self.wheels: dict = {}
         self.arrows: dict = {}
+        self.readouts: dict = {}
         self._arrow_forces: dict[str, np.ndarray] = {}
         self._build_vehicles()
 
@@ -289,6 +300,16 @@ class RoadScene:
         lanes = self._lanes
         index = lanes.index(name) if name in lanes else len(lanes)
         return lane_y_m(index, max(len(lanes), 1))
+
+    @property
+    def lanes(self) -> tuple[str, ...]:
+        """The cases on the road, in lane order."""
+        return self._lanes
+
+    @property
+    def layout(self) -> RoadLayout | None:
+        """The labels' layout the scene shows (None before the first)."""
+        return self._layout
 
     def _arrow_points(self, forces_n: np.ndarray) -> np.ndarray:
         """(4, 2, 3) arrows over the axles, pointing backwards (a braking force on the
@@ -324,52 +345,55 @@ class RoadScene:
             self.wheels[name] = self._scene.add_batched_glb(
                 f"{path}/wheels", wheel, batched_wxyzs=_wheel_quaternions(np.zeros(4)),
                 batched_positions=self._wheel_offsets, lod="off")
-            self._scene.add_label(f"{path}/label", name,
-                                  position=(0.2, 0.0, self._geometry["height_m"] + 0.45),
-                                  anchor="bottom-center", font_screen_scale=LABEL_SCALE)
             # Braking force per axle: regenerative (green) and friction (red) arrows.
             self.arrows[name] = self._scene.add_arrows(
                 f"{path}/forces", self._arrow_points(np.zeros(4)), arrow_colors,
                 shaft_radius=0.05, head_radius=0.12, head_length=0.18, visible=False)
             self.vehicles[name] = frame
             self._sent[name] = (0.0, _wheel_quaternions(np.zeros(4)), np.zeros(4))
+            # The lane's readout: placed (and shown) by the first layout.
+            self.readouts[name] = self._scene.add_label(
+                f"/readouts/{SLUGS[name]}", name, font_size_mode="scene",
+                font_scene_height=0.5, anchor="top-center", visible=False)
 
     def set_lanes(self, names: Iterable[str]) -> None:
         """Put the cases ``names`` on the road, one lane each, in this order."""
         names = tuple(names)
-        if names == self._lanes:
-            return
-        self._lanes = names
-        self._sent = {}  # every vehicle moves to its new lane at the next frame
-        if self._distance_m is not None:
-            distance, self._distance_m = self._distance_m, None
-            self.build_road(distance)
+        with self._lock:
+            if names == self._lanes:
+                return
+            self._lanes = names
+            self._sent = {}  # every vehicle moves to its new lane at the next frame
+            if self._distance_m is not None:
+                distance, self._distance_m = self._distance_m, None
+                self.build_road(distance)
 
     def set_blocked(self, reasons: Mapping[str, str]) -> None:
-        """Grey out the lanes of the infeasible cases, each with its reason."""
-        for name in set(self._blocked_nodes) - set(reasons):
-            for node in self._blocked_nodes.pop(name):
-                node.remove()
-        length = (self._distance_m or 10.0) + ROAD_AFTER_STOP_M
-        for name, reason in reasons.items():
-            if name in self._blocked_nodes or name not in self._lanes:
-                continue
-            y = self.lane_y_m(name)
-            slug = SLUGS[name]
-            short = reason.split(";")[0]
-            if len(short) > 90:
-                short = short[:87] + "…"
-            self._blocked_nodes[name] = [
-                self._scene.add_box(f"/lanes/{slug}/blocked", color=BLOCKED_RGB,
-                                    dimensions=(length, LANE_WIDTH_M * 0.9, 0.03),
-                                    position=(0.5 * length - 2.0, y, 0.0), opacity=0.75,
-                                    cast_shadow=False, material=FLAT_MATERIAL),
-                self._scene.add_label(f"/lanes/{slug}/reason", f"{name} not computed: {short}",
-                                      position=(1.0, y, 0.05), anchor="center-left",
-                                      font_screen_scale=LABEL_SCALE * 0.8)]
+        """Grey out the lanes of the infeasible cases; their readouts say so (the
+        reason itself is in the status line and under the table)."""
+        with self._lock:
+            self._blocked = dict(reasons)
+            for name in set(self._blocked_nodes) - set(reasons):
+                for node in self._blocked_nodes.pop(name):
+                    node.remove()
+            length = (self._distance_m or 10.0) + ROAD_AFTER_STOP_M
+            for name in reasons:
+                if name in self._blocked_nodes or name not in self._lanes:
+                    continue
+                self._blocked_nodes[name] = [self._scene.add_box(
+                    f"/lanes/{SLUGS[name]}/blocked", color=BLOCKED_RGB,
+                    dimensions=(length, LANE_WIDTH_M * 0.9, 0.03),
+                    position=(0.5 * length - 2.0, self.lane_y_m(name), 0.0), opacity=0.75,
+                    cast_shadow=False, material=FLAT_MATERIAL)]
 
     def build_road(self, distance_m: float) -> None:
-        """(Re)draw the road, its distance marks and the stop line at ``distance_m``."""
+        """(Re)draw the road, its lane lines and the start and stop lines at
+        ``distance_m``. The distance marks and the labels come with the layout
+        (:meth:`set_layout`): how many marks fit depends on the view."""
+        with self._lock:
+            self._build_road(distance_m)
+
+    def _build_road(self, distance_m: float) -> None:
         lanes = len(self._lanes)
         if (self._distance_m is not None and math.isclose(distance_m, self._distance_m)
                 and lanes == self._road_lanes):
@@ -404,26 +428,66 @@ class RoadScene:
                 segments.append(((xs, y, 0.005), (xs + 3.0, y, 0.005)))
         add(scene.add_line_segments("/road/lines", np.array(segments, dtype=np.float32),
                                     colors=LINE_RGB, thickness=0.12))
-
-        spacing = mark_spacing(distance_m)
-        ticks = []
-        for x in np.arange(0.0, distance_m - 0.25 * spacing, spacing):
-            ticks.append(((x, 0.5 * width + 0.3, 0.006), (x, 0.5 * width + 1.6, 0.006)))
-            ticks.append(((x, -0.5 * width - 0.3, 0.006), (x, -0.5 * width - 1.6, 0.006)))
-            add(scene.add_label(f"/road/marks/{x:g}", f"{x:g} m",
-                                position=(x, -0.5 * width - 2.2, 0.0),
-                                anchor="top-center", font_screen_scale=LABEL_SCALE))
-        if ticks:
-            add(scene.add_line_segments("/road/ticks", np.array(ticks, dtype=np.float32),
-                                        colors=LINE_RGB, thickness=0.1))
         add(scene.add_box("/road/start_line", color=LINE_RGB, dimensions=(0.15, width, 0.012),
                           position=(0.0, 0.0, 0.0), cast_shadow=False))
         add(scene.add_box("/road/stop_line", color=STOP_RGB, dimensions=(0.4, width + 1.0, 0.014),
                           position=(distance_m, 0.0, 0.0), cast_shadow=False))
-        # across the road from the distance marks, so that it never meets one of them
-        add(scene.add_label("/road/stop_label", f"stop line X = {distance_m:.2f} m",
-                            position=(distance_m, 0.5 * width + 1.2, 0.0),
-                            anchor="bottom-center", font_screen_scale=LABEL_SCALE))
+
+    def set_layout(self, layout: RoadLayout) -> None:
+        """Show the labels of ``layout``: the readouts (moved, not rebuilt), their
+        leader lines, the stop line's label and the distance marks.
+
+        Only on a new layout (new results or a refit camera): none of it is touched by
+        the frames of the playback, but the readouts' text.
+        """
+        with self._lock:
+            if _same_layout(self._layout, layout):
+                return
+            self._layout = layout
+            scene = self._scene
+            for node in self._layout_nodes:
+                node.remove()
+            self._layout_nodes = []
+            add = self._layout_nodes.append
+            for name, handle in self.readouts.items():
+                placed = layout.readouts.get(name)
+                if placed is None:
+                    if handle.visible:
+                        handle.visible = False
+                    continue
+                handle.position = placed.position
+                handle.font_scene_height = placed.font_height_m
+                handle.visible = True
+            colors = case_colors()
+            if layout.leaders:
+                segments, segment_colors = [], []
+                for name, line in layout.leaders.items():
+                    rgb = hex_to_rgb(colors[name])
+                    for a, b in itertools.pairwise(line):
+                        segments.append((a, b))
+                        segment_colors.append((rgb, rgb))
+                add(scene.add_line_segments(
+                    "/road/leaders", np.array(segments, dtype=np.float32),
+                    colors=np.array(segment_colors, dtype=np.uint8), thickness=LEADER_PX,
+                    thickness_units="screen"))
+            width = len(layout.lanes) * LANE_WIDTH_M
+            ticks = []
+            for x in mark_positions_m(layout.distance_m, layout.mark_spacing_m):
+                for side in (1.0, -1.0):
+                    ticks.append(((x, side * (0.5 * width + TICK_INNER_M), 0.006),
+                                  (x, side * (0.5 * width + TICK_OUTER_M), 0.006)))
+            if ticks:
+                add(scene.add_line_segments("/road/ticks", np.array(ticks, dtype=np.float32),
+                                            colors=LINE_RGB, thickness=0.1))
+            for i, mark in enumerate(layout.marks):
+                add(scene.add_label(f"/road/marks/{i}", mark.text, position=mark.position,
+                                    anchor=mark.anchor, font_size_mode="scene",
+                                    font_scene_height=mark.font_height_m))
+            stop = layout.stop
+            add(scene.add_label("/road/stop_label", stop.text, position=stop.position,
+                                anchor=stop.anchor, font_size_mode="scene",
+                                font_scene_height=stop.font_height_m))
+            self._readout_sent = {}  # the next frame writes every readout
 
     # -- dynamic parts -----------------------------------------------------------------
     def set_results(self, kinematics: Mapping[str, Kinematics]) -> None:
@@ -433,22 +497,25 @@ class RoadScene:
         arrow rebuilds its geometry in the browser (~20 ms each in software WebGL), which
         every slider step would pay six times over.
         """
-        self._kinematics = dict(kinematics)
-        for name, arrows in self.arrows.items():
-            if self._arrow_forces.get(name) is not None:
-                arrows.visible = False
-        self._arrow_forces = {}
+        with self._lock:
+            self._kinematics = dict(kinematics)
+            for name, arrows in self.arrows.items():
+                if self._arrow_forces.get(name) is not None:
+                    arrows.visible = False
+            self._arrow_forces = {}
+            self._readout_sent = {}
 
     def set_visible(self, names: Iterable[str]) -> None:
         """Show only the vehicles of ``names``."""
         names = tuple(names)
-        if names == self._visible:
-            return
-        for name in set(names) - set(self._visible):
-            self._sent.pop(name, None)  # it stood still while hidden: send its pose
-        self._visible = names
-        for name, frame in self.vehicles.items():
-            frame.visible = name in names
+        with self._lock:
+            if names == self._visible:
+                return
+            for name in set(names) - set(self._visible):
+                self._sent.pop(name, None)  # it stood still while hidden: send its pose
+            self._visible = names
+            for name, frame in self.vehicles.items():
+                frame.visible = name in names
 
     @property
     def duration_s(self) -> float:
@@ -468,35 +535,76 @@ class RoadScene:
                          kin.forces_at(time_s))
         return out
 
-    def draw(self, time_s: float, atomic, arrows: bool = False) -> None:
+    def readout_texts(self, time_s: float) -> dict[str, str]:
+        """Per lane, its readout at ``time_s``: speed and regenerated energy so far of a
+        shown case, "not computed" for an infeasible one, the case alone for a hidden
+        one."""
+        out = {}
+        for name in self._lanes:
+            kin = self._kinematics.get(name)
+            values = kin.readout_at(time_s) if kin is not None else None
+            if name in self._blocked or kin is None:
+                out[name] = readout_text(name, note=BLOCKED_NOTE)
+            elif name not in self._visible or values is None:
+                out[name] = readout_text(name)
+            else:
+                out[name] = readout_text(name, *values)
+        return out
+
+    def draw(self, time_s: float, atomic, arrows: bool = False,
+             readouts: bool = True) -> None:
         """Move the vehicles and turn the wheels to ``time_s``; with ``arrows``, size the
         force arrows too (the player does it at a few hertz while playing: see
-        :meth:`set_results` for why not on every frame or update).
+        :meth:`set_results` for why not on every frame or update); with ``readouts``,
+        write the readouts whose text changed (a few hertz while playing too: a new text
+        makes the browser lay its label out again).
 
         ``atomic`` is the client's ``atomic()`` context: the poses of one frame reach the
         browser together, so no vehicle is drawn a frame ahead of its wheels.
         """
-        poses = self.poses(time_s)
-        # Only what moved is sent: an unchanged pose would still make the browser
-        # render a frame, which is costly without a GPU (e.g. new results at t = 0).
-        changed = {name: pose for name, pose in poses.items()
-                   if not _same_pose(self._sent.get(name), pose)}
-        resize = {}
-        if arrows:
-            for name, (_x, _w, forces) in poses.items():
-                shown = self._arrow_forces.get(name)
-                if shown is None or np.max(np.abs(shown - forces)) > ARROW_STEP_N:
-                    resize[name] = forces
-        if not changed and not resize:
-            return
-        with atomic():
-            for name, (x, wheel_wxyzs, forces) in changed.items():
-                self.vehicles[name].position = (x, self.lane_y_m(name), 0.0)
-                self.wheels[name].batched_wxyzs = wheel_wxyzs
-                self._sent[name] = (x, wheel_wxyzs, forces)
-            for name, forces in resize.items():
-                handle = self.arrows[name]
-                handle.points = self._arrow_points(forces)
-                if self._arrow_forces.get(name) is None:
-                    handle.visible = True
-                self._arrow_forces[name] = forces
+        with self._lock:
+            poses = self.poses(time_s)
+            # Only what moved is sent: an unchanged pose would still make the browser
+            # render a frame, which is costly without a GPU (e.g. new results at t = 0).
+            changed = {name: pose for name, pose in poses.items()
+                       if not _same_pose(self._sent.get(name), pose)}
+            resize = {}
+            if arrows:
+                for name, (_x, _w, forces) in poses.items():
+                    shown = self._arrow_forces.get(name)
+                    if shown is None or np.max(np.abs(shown - forces)) > ARROW_STEP_N:
+                        resize[name] = forces
+            texts = {}
+            if readouts and self._layout is not None:
+                texts = {name: text for name, text in self.readout_texts(time_s).items()
+                         if self._readout_sent.get(name) != text and name in self.readouts}
+            if not changed and not resize and not texts:
+                return
+            with atomic():
+                for name, (x, wheel_wxyzs, forces) in changed.items():
+                    self.vehicles[name].position = (x, self.lane_y_m(name), 0.0)
+                    self.wheels[name].batched_wxyzs = wheel_wxyzs
+                    self._sent[name] = (x, wheel_wxyzs, forces)
+                for name, forces in resize.items():
+                    handle = self.arrows[name]
+                    handle.points = self._arrow_points(forces)
+                    if self._arrow_forces.get(name) is None:
+                        handle.visible = True
+                    self._arrow_forces[name] = forces
+                for name, text in texts.items():
+                    self.readouts[name].text = text
+                    self._readout_sent[name] = text
+
+
+def _same_layout(shown: RoadLayout | None, new: RoadLayout) -> bool:
+    """Whether ``new`` would put every label where ``shown`` has it already."""
+    if shown is None:
+        return False
+    if (shown.lanes, shown.distance_m, shown.mark_spacing_m) != (
+            new.lanes, new.distance_m, new.mark_spacing_m):
+        return False
+    old, now = shown.labels(), new.labels()
+    return len(old) == len(now) and all(
+        ka == kb and a.text == b.text and np.allclose(a.position, b.position, atol=1e-3)
+        and math.isclose(a.font_height_m, b.font_height_m, rel_tol=1e-3)
+        for (ka, a), (kb, b) in zip(old, now, strict=True))

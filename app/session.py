@@ -44,10 +44,12 @@ from .config import Config
 from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
+from .framing import FULL_CANVAS, View
 from .guards import guarded
-from .playback import SPEEDS, Player
+from .playback import SPEEDS, InputHold, Player
 from .restore import RESTORE_LABEL, parse_state, restore_script, save_script, state_json
-from .scene import CASE_NAMES, Kinematics, RoadScene, overview_camera
+from .road_layout import VIEW_FOV_RAD, frame_road, layout_road
+from .scene import CASE_NAMES, Kinematics, RoadScene
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import run_script
 from .wording import in_user_words
@@ -58,7 +60,9 @@ timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it o
 
 SPEED_LABELS = {f"×{speed:g}": speed for speed in SPEEDS}
 CURSOR_EVERY_FRAMES = 3  # plot cursor and time slider at ~8 Hz, the vehicles at 25 fps
-REFIT_RATIO = 1.5  # refit the camera when X changes by more than this factor
+READOUT_EVERY_FRAMES = 6  # the lanes' readouts at ~4 Hz while playing (on every seek)
+REFIT_RATIO = 1.5  # refit the camera when X shrinks by more than this factor (or the
+# road outgrows the view)
 STAGE_DELAY_S = 0.4  # a new session: between the controls + table and the rest
 
 
@@ -86,11 +90,18 @@ def kinematics_of(table: CaseTable) -> dict[str, Kinematics]:
 
 @dataclass(frozen=True)
 class CameraFit:
-    """The last automatic camera placement: for which X, view shape and position."""
+    """The last automatic camera placement: for which X and view (pose, fov, aspect)."""
 
     distance_m: float
-    aspect: float
-    position: tuple[float, float, float]
+    view: View
+
+    @property
+    def aspect(self) -> float:
+        return self.view.aspect
+
+    @property
+    def position(self) -> tuple[float, float, float]:
+        return self.view.pose.position
 
 
 def _camera_shape(camera) -> tuple[float, float]:
@@ -138,6 +149,7 @@ class Session:
         self._frame = 0
         self._cursor_s = 0.0  # playback time last shown by the plots' cursor
         self._camera_fit: CameraFit | None = None
+        self._slider_hold = InputHold()  # the user is typing a time: leave the box alone
         self._play_label = "Play"
         self._ready = False
         self._stale = False  # the table shows an earlier input's results
@@ -267,11 +279,11 @@ class Session:
 
     @_guarded
     def _scrubbed(self, event) -> None:
+        """A time typed or scrubbed: seek there; a playing playback plays on from it."""
         if event.client is None:  # our own update from the player thread
             return
-        self.player.pause()
+        self._slider_hold.touch()
         self.player.seek(self.time_slider.value)
-        self._set_play_label(False)
 
     @_guarded
     def _speed_changed(self, _event) -> None:
@@ -475,6 +487,7 @@ class Session:
                 self.scene.build_road(distance_m)
                 self.scene.set_blocked({c.name: c.reason for c in table.infeasible})
                 self.scene.set_results(kinematics)
+                self._place_road(distance_m)
                 self.controls.show_k_opt(table.k_opt)
                 self.controls.fit_distance_range(*distance_band_m(table.params))
                 self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
@@ -490,10 +503,20 @@ class Session:
         if new_table:
             self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
             self.explore.parameters_changed()  # restart a running sweep, if any
+
+    def _place_road(self, distance_m: float) -> None:
+        """Lay the road's labels out for the camera as it was fitted; refit the camera
+        instead when the road or its labels no longer fit that view, or X shrank by
+        more than :data:`REFIT_RATIO` (the road would look lost in it)."""
         fit = self._camera_fit
-        if fit is not None and abs(math.log(distance_m / fit.distance_m)) > math.log(
-                REFIT_RATIO):
-            self.fit_camera(distance_m)
+        if fit is None:  # the session's first results: fit_camera comes next
+            return
+        if math.log(fit.distance_m / distance_m) <= math.log(REFIT_RATIO):
+            layout = layout_road(fit.view, distance_m, self.scene.lanes)
+            if not layout.problems(FULL_CANVAS):
+                self.scene.set_layout(layout)
+                return
+        self.fit_camera(distance_m)
 
     def _mark_stale(self, shown: Shown, message: str) -> None:
         """The controls hold an input that cannot be computed: say so in the status and
@@ -524,13 +547,15 @@ class Session:
             return
         self._frame += 1
         self.scene.draw(time_s, self.client.atomic,
-                        arrows=playing and self._frame % CURSOR_EVERY_FRAMES == 0)
+                        arrows=playing and self._frame % CURSOR_EVERY_FRAMES == 0,
+                        readouts=not playing or self._frame % READOUT_EVERY_FRAMES == 0)
         # The cursor script makes the browser render a 3D frame too: skip it (and the
         # slider) when the time has not moved, e.g. when new results arrive paused.
         if (not playing or self._frame % CURSOR_EVERY_FRAMES == 0) and \
                 time_s != self._cursor_s:
             self._cursor_s = time_s
-            self.time_slider.value = round(min(time_s, self.time_slider.max), 2)
+            if not self._slider_hold.active:
+                self.time_slider.value = round(min(time_s, self.time_slider.max), 2)
             self.views.move_cursor(time_s)
         if not playing:
             self._set_play_label(False)
@@ -543,24 +568,25 @@ class Session:
 
     # -- lifecycle ---------------------------------------------------------------------------
     def fit_camera(self, distance_m: float) -> None:
-        """Point this client's camera at all lanes and the road up to the stop line."""
+        """Point this client's camera at all lanes, the road up to the stop line and the
+        road's labels, and lay the labels out for that view."""
         camera = self.client.camera
-        fov_rad, aspect = _camera_shape(camera)
-        table = self.table
-        lanes = len(table.cases) if table is not None else len(CASE_NAMES)
-        pose = overview_camera(distance_m, fov_rad, aspect, lanes=lanes)
+        _, aspect = _camera_shape(camera)
+        pose, layout = frame_road(distance_m, self.scene.lanes, VIEW_FOV_RAD, aspect)
         with self.client.atomic():
+            camera.fov = VIEW_FOV_RAD
             camera.up_direction = pose.up
             camera.position = pose.position
             camera.look_at = pose.look_at  # after the position, which moves look_at too
-        self._camera_fit = CameraFit(distance_m=distance_m, aspect=aspect,
-                                     position=pose.position)
+            self.scene.set_layout(layout)
+        self._camera_fit = CameraFit(distance_m=distance_m, view=layout.view)
 
     def _camera_changed(self, camera) -> None:
         """Refit when the view's shape changed under a camera nobody has moved.
 
         The browser reports its canvas before the side panels are docked, so the first
-        fit sees a wider view than the one that ends up on screen.
+        fit sees a wider view than the one that ends up on screen; a resized window
+        changes it too.
         """
         fit = self._camera_fit
         if fit is None or self._closed:

@@ -46,6 +46,40 @@ def decode_frame(frame: bytes) -> list[dict]:
     return msgspec.msgpack.decode(inner)["messages"]
 
 
+def decode_client_frame(frame: bytes) -> dict | None:
+    """The message of one client → server frame (plain msgpack), None if not one."""
+    try:
+        message = msgspec.msgpack.decode(frame)
+    except msgspec.DecodeError:
+        return None
+    return message if isinstance(message, dict) else None
+
+
+def scene_nodes(messages) -> dict[str, dict]:
+    """The scene nodes a sequence of server → client messages leaves, by name: each
+    with its ``type`` (the create message), ``props`` (updates applied), ``position``
+    and ``visible``. Removed nodes are gone; a same-name create replaces a node."""
+    nodes: dict[str, dict] = {}
+    for msg in messages:
+        kind, name = msg.get("type", ""), msg.get("name")
+        if name is None:
+            continue
+        if kind == "RemoveSceneNodeMessage":
+            nodes.pop(name, None)
+        elif kind == "SetPositionMessage":
+            nodes.setdefault(name, {"type": None, "props": {}})["position"] = \
+                tuple(msg["position"])
+        elif kind == "SetSceneNodeVisibilityMessage":
+            nodes.setdefault(name, {"type": None, "props": {}})["visible"] = msg["visible"]
+        elif kind == "SceneNodeUpdateMessage":
+            nodes.setdefault(name, {"type": None, "props": {}})["props"].update(
+                msg["updates"])
+        elif kind.endswith("Message") and isinstance(msg.get("props"), dict):
+            nodes[name] = {"type": kind, "props": dict(msg["props"]),
+                           "position": (0.0, 0.0, 0.0), "visible": True}
+    return nodes
+
+
 class ViserClient:
     """A headless session: ``async with ViserClient(url) as c: ...``."""
 
