@@ -558,7 +558,9 @@ class Session:
                 self.time_slider.value = round(min(time_s, self.time_slider.max), 2)
             self.views.move_cursor(time_s)
         if not playing:
-            self._set_play_label(False)
+            # (the player's state now, not the frame's: Play may have been pressed while
+            # this paused frame was drawn)
+            self._set_play_label(self.player.playing)
 
     def _set_play_label(self, playing: bool) -> None:
         label = "Pause" if playing else "Play"

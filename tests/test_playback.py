@@ -1,0 +1,140 @@
+"""Playback and the time slider: a time the user types or scrubs while the braking plays
+is a seek, the playback goes on from there, and the player leaves the box alone while
+the user is at it. Runs a real session on a real viser server, with a stand-in for the
+browser (as in test_dashboard_units.py)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import time
+from types import SimpleNamespace
+
+import pytest
+from conftest import free_port
+
+from app.config import Config
+from app.playback import INPUT_HOLD_S, InputHold
+
+
+def test_input_hold_lasts_its_time_after_the_last_touch():
+    now = [10.0]
+    hold = InputHold(1.5, clock=lambda: now[0])
+    assert not hold.active
+    hold.touch()
+    now[0] = 11.0
+    assert hold.active
+    hold.touch()  # a second keystroke holds from then
+    now[0] = 12.4
+    assert hold.active
+    now[0] = 12.6
+    assert not hold.active
+
+
+class _Camera:
+    fov = math.radians(75.0)
+    aspect = 0.57
+    image_height, image_width = 720, 412
+
+    def __init__(self):
+        self.position = (0.0, 0.0, 10.0)
+        self.look_at = (0.0, 0.0, 0.0)
+        self.up_direction = (0.0, 0.0, 1.0)
+
+    def on_update(self, callback):
+        pass
+
+
+class _Client:
+    """The parts of a ``viser.ClientHandle`` a session uses, on the server's own API."""
+
+    client_id = 98
+
+    def __init__(self, server):
+        self._server = server
+        self.gui, self.scene, self.camera = server.gui, server.scene, _Camera()
+
+    def atomic(self):
+        return self._server.atomic()
+
+    def flush(self):
+        self._server.flush()
+
+    def send_file_download(self, filename, content, save_immediately=False):
+        pass
+
+
+@pytest.fixture(scope="module")
+def session():
+    import viser
+
+    import app.session as app_session
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    session = app_session.Session(_Client(server), Config())
+    yield session
+    session.close()
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+
+
+def _type_time(session, time_s: float) -> None:
+    """What viser does with a value the browser sent: set it, call back with a client."""
+    session.time_slider.value = time_s  # (a server-side write calls back without one)
+    session._scrubbed(SimpleNamespace(client=object()))
+
+
+def _wait(predicate, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def test_a_time_typed_while_playing_is_a_seek_and_the_playback_goes_on(session):
+    player = session.player
+    assert player.duration_s > 7.0
+    player.seek(0.0)
+    session._play_clicked(SimpleNamespace(client=object()))  # the Play button
+    assert player.playing and session.play_button.label == "Pause"
+    assert _wait(lambda: player.time_s > 0.3)
+    _type_time(session, 5.0)
+    time.sleep(0.5)
+    assert player.playing, "typing a time paused the playback"
+    assert 5.2 <= player.time_s <= 6.2, player.time_s  # from 5 s on, not from ~0.8 s
+    assert session.play_button.label == "Pause"
+    # the box keeps what the user typed while they may still be typing ...
+    assert session.time_slider.value == 5.0
+    # ... and follows the playback again once they have stopped
+    assert _wait(lambda: session.time_slider.value > 5.0 + INPUT_HOLD_S - 0.5,
+                 timeout_s=INPUT_HOLD_S + 2.0)
+    assert session.time_slider.value == pytest.approx(player.time_s, abs=0.6)
+    player.pause()
+
+
+def test_a_time_typed_while_paused_is_a_seek_and_stays_paused(session):
+    player = session.player
+    player.pause()
+    _type_time(session, 2.5)
+    assert _wait(lambda: abs(player.time_s - 2.5) < 1e-9)
+    time.sleep(0.3)
+    assert not player.playing and player.time_s == pytest.approx(2.5)
+    # the frame of that time was drawn: the vehicles stand where the simulation has them
+    kin = session.scene._kinematics["A"]
+    assert _wait(lambda: session.scene.vehicles["A"].position[0]
+                 == pytest.approx(kin.at(2.5)[0], abs=1e-6))
+    assert session.scene.readouts["A"].text.startswith("A\n")
+
+
+def test_scrubbing_past_the_end_plays_on_to_the_end(session):
+    player = session.player
+    player.seek(0.0)
+    session._play_clicked(SimpleNamespace(client=object()))
+    _type_time(session, 99.0)  # beyond the end: the last frame, and the playback stops
+    assert _wait(lambda: not player.playing)
+    assert player.time_s == pytest.approx(player.duration_s)
+    assert _wait(lambda: session.play_button.label == "Play")
