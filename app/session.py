@@ -46,12 +46,12 @@ from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
 from .framing import FULL_CANVAS, View
 from .guards import guarded
-from .playback import SPEEDS, InputHold, Player
+from .playback import SPEEDS, InputHold, Player, focus_script
 from .restore import RESTORE_LABEL, parse_state, restore_script, save_script, state_json
 from .road_layout import VIEW_FOV_RAD, frame_road, layout_road
 from .scene import CASE_NAMES, Kinematics, RoadScene
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
-from .viser_compat import run_script
+from .viser_compat import resend_value, run_script
 from .wording import in_user_words
 from .worker import LatestWins
 
@@ -59,6 +59,8 @@ logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
 
 SPEED_LABELS = {f"×{speed:g}": speed for speed in SPEEDS}
+TIME_LABEL = "t [s]"
+TIME_FOCUS_LABEL = "Time box in use"
 CURSOR_EVERY_FRAMES = 3  # plot cursor and time slider at ~8 Hz, the vehicles at 25 fps
 READOUT_EVERY_FRAMES = 6  # the lanes' readouts at ~4 Hz while playing (on every seek)
 REFIT_RATIO = 1.5  # refit the camera when X shrinks by more than this factor (or the
@@ -150,6 +152,7 @@ class Session:
         self._cursor_s = 0.0  # playback time last shown by the plots' cursor
         self._camera_fit: CameraFit | None = None
         self._slider_hold = InputHold()  # the user is typing a time: leave the box alone
+        self._time_box_focused = False  # ... or is about to: the page says so at the focus
         self._play_label = "Play"
         self._ready = False
         self._stale = False  # the table shows an earlier input's results
@@ -198,6 +201,7 @@ class Session:
         client.camera.on_update(self._camera_changed)
         self._ready = True
         run_script(gui, restore_script())  # a reconnected tab hands back its settings
+        run_script(gui, focus_script(TIME_LABEL, TIME_FOCUS_LABEL))
         self._controls_changed()  # anything changed while the session was being built
         # Start paused at t = 0: a session costs nothing until someone presses Play.
         self.player.seek(0.0)
@@ -207,7 +211,7 @@ class Session:
         with gui.add_folder("Playback"):
             self.play_button = gui.add_button("Play", hint="Play or pause the braking")
             self.play_button.on_click(self._play_clicked)
-            self.time_slider = gui.add_slider("t [s]", min=0.0, max=10.0, step=0.01,
+            self.time_slider = gui.add_slider(TIME_LABEL, min=0.0, max=10.0, step=0.01,
                                               initial_value=0.0,
                                               hint="Playback time (scrub to seek)")
             self.time_slider.on_update(self._scrubbed)
@@ -242,6 +246,10 @@ class Session:
                 RESTORE_LABEL, "", hint="Filled by the page itself when the connection "
                 "was lost: the settings of this tab, restored")
             self.restore_box.on_update(self._restore)
+            self.time_focus_box = gui.add_text(
+                TIME_FOCUS_LABEL, "0", hint=f"Set by the page itself: 1 while the "
+                f"{TIME_LABEL} box has the focus, and the playback leaves it alone")
+            self.time_focus_box.on_update(self._time_box_focus)
 
     # -- callbacks (viser thread pool): store, signal, return ---------------------------------
     def _controls_changed(self) -> None:
@@ -284,6 +292,15 @@ class Session:
             return
         self._slider_hold.touch()
         self.player.seek(self.time_slider.value)
+        # The page may still get playback times the server sent before it saw this edit
+        # (up to a second late on a machine without a GPU): the typed time goes last.
+        resend_value(self.client.gui, self.time_slider)
+
+    @_guarded
+    def _time_box_focus(self, event) -> None:
+        """The page: the time box got (1) or lost (0) the focus."""
+        if event.client is not None:
+            self._time_box_focused = self.time_focus_box.value == "1"
 
     @_guarded
     def _speed_changed(self, _event) -> None:
@@ -554,7 +571,7 @@ class Session:
         if (not playing or self._frame % CURSOR_EVERY_FRAMES == 0) and \
                 time_s != self._cursor_s:
             self._cursor_s = time_s
-            if not self._slider_hold.active:
+            if not (self._time_box_focused or self._slider_hold.active):
                 self.time_slider.value = round(min(time_s, self.time_slider.max), 2)
             self.views.move_cursor(time_s)
         if not playing:

@@ -1,6 +1,6 @@
 """Every use of a viser private name, in one place.
 
-The dashboard otherwise uses only viser's public API. Three things need more, and each
+The dashboard otherwise uses only viser's public API. Four things need more, and each
 is fenced here, with :data:`PRIVATE_NAMES` listing what it touches so that
 :func:`missing_private_names` (run by the test suite) fails CI, not users, when a viser
 upgrade moves one:
@@ -8,7 +8,11 @@ upgrade moves one:
 1. **Running a script in the page** (:func:`run_script`): viser 1.1 has no public call;
    the plots' playback cursor is moved by a tiny script sent in the message viser
    itself uses to ship plotly.js (``RunJavascriptMessage``).
-2. **Widget updates viser cannot cast** and 3. **frames that are not msgpack**
+2. **Sending a widget's value again** (:func:`resend_value`): viser's setter skips a
+   value equal to the one it holds, but a time typed while the braking plays must be
+   the last value the page gets, after the playback's writes that were already on the
+   way (``GuiUpdateMessage`` through the GUI's websocket interface).
+3. **Widget updates viser cannot cast** and 4. **frames that are not msgpack**
    (:func:`install`). Two places in viser 1.1 raise on what a hostile or broken client
    sends, before any callback of ours runs:
 
@@ -40,6 +44,10 @@ _installed = False
 
 PRIVATE_NAMES = (
     ("viser._messages", "RunJavascriptMessage"),
+    ("viser._messages", "GuiUpdateMessage"),
+    ("viser._assignable_props_api", "AssignablePropsBase._impl"),
+    ("viser._gui_handles", "_GuiHandleState.uuid"),
+    ("viser._gui_handles", "_GuiHandleState.value"),
     ("viser._gui_api", "GuiApi._handle_gui_updates"),
     ("viser._gui_api", "GuiApi._gui_input_handle_from_uuid"),
     ("viser._gui_api", "GuiApi._websock_interface"),
@@ -51,9 +59,10 @@ PRIVATE_NAMES = (
 def missing_private_names() -> list[str]:
     """The entries of :data:`PRIVATE_NAMES` the installed viser lacks (empty: all there).
 
-    Instance attributes set in ``__init__`` are looked up in the class's source, as
-    they do not exist on the class itself.
+    Instance attributes set in ``__init__`` are looked up in the class's source, and
+    the fields of a dataclass in its fields, as neither exists on the class itself.
     """
+    import dataclasses
     import importlib
     import inspect
     import re
@@ -68,6 +77,9 @@ def missing_private_names() -> list[str]:
         for part in path.split("."):
             if hasattr(obj, part):
                 obj = getattr(obj, part)
+            elif inspect.isclass(obj) and dataclasses.is_dataclass(obj) and part in {
+                    f.name for f in dataclasses.fields(obj)}:
+                break  # a field of a dataclass
             elif inspect.isclass(obj) and re.search(rf"self\.{part}\s*[:=]",
                                                     inspect.getsource(obj)):
                 break  # an instance attribute that the class's __init__ sets
@@ -93,6 +105,25 @@ def run_script(gui, source: str) -> bool:
         # in its buffer; under load that races the event loop ("deque mutated during
         # iteration", seen in the 50-session soak). The message is queued all the same.
         logger.debug("run_script: viser's wake-up raced the event loop: %s", err)
+    return True
+
+
+def resend_value(gui, handle) -> bool:
+    """Send ``handle``'s value to ``gui``'s client again, unchanged; False if viser cannot.
+
+    The page applies its messages in order, so this value replaces any the server sent
+    before it, however late the page gets to them.
+    """
+    try:
+        from viser._messages import GuiUpdateMessage
+
+        state = handle._impl
+        gui._websock_interface.queue_message(GuiUpdateMessage(state.uuid,
+                                                              {"value": state.value}))
+    except (ImportError, AttributeError):  # pragma: no cover - other viser versions
+        return False
+    except RuntimeError as err:  # the same wake-up race as in run_script
+        logger.debug("resend_value: viser's wake-up raced the event loop: %s", err)
     return True
 
 

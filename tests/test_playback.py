@@ -15,7 +15,7 @@ import pytest
 from conftest import free_port
 
 from app.config import Config
-from app.playback import INPUT_HOLD_S, InputHold
+from app.playback import INPUT_HOLD_S, InputHold, focus_script
 
 
 def test_input_hold_lasts_its_time_after_the_last_touch():
@@ -138,3 +138,30 @@ def test_scrubbing_past_the_end_plays_on_to_the_end(session):
     assert _wait(lambda: not player.playing)
     assert player.time_s == pytest.approx(player.duration_s)
     assert _wait(lambda: session.play_button.label == "Play")
+
+
+def test_the_time_box_is_left_alone_while_it_has_the_focus(session):
+    player = session.player
+    player.pause()
+    player.seek(0.0)
+    session.time_slider.value = 0.0
+    time.sleep(INPUT_HOLD_S)  # (no hold left from an earlier test)
+    session._play_clicked(SimpleNamespace(client=object()))
+    assert _wait(lambda: 0.2 < session.time_slider.value < 3.0)
+    session.time_focus_box.value = "1"  # what the page's script types at the focus
+    session._time_box_focus(SimpleNamespace(client=object()))
+    frozen = session.time_slider.value
+    time.sleep(1.0)
+    assert player.playing and player.time_s > frozen + 0.7
+    assert session.time_slider.value == frozen  # not one write while focused
+    session.time_focus_box.value = "0"
+    session._time_box_focus(SimpleNamespace(client=object()))
+    assert _wait(lambda: session.time_slider.value > frozen + 0.7)
+    player.pause()
+
+
+def test_the_focus_script_names_its_two_widgets():
+    script = focus_script("t [s]", 'odd "label"')
+    assert '"t [s]"' in script and '"odd \\"label\\""' in script
+    assert "focusin" in script and "focusout" in script
+    assert script.startswith("(function(){") and script.endswith("})();")

@@ -45,7 +45,9 @@ def server():
     scripted = {}
 
     def on_connect(client):
-        client.gui.add_slider("V0 [km/h]", min=5.0, max=120.0, step=1.0, initial_value=30.0)
+        slider = client.gui.add_slider("V0 [km/h]", min=5.0, max=120.0, step=1.0,
+                                       initial_value=30.0)
+        scripted[f"resent {client.client_id}"] = viser_compat.resend_value(client.gui, slider)
         scripted[client.client_id] = viser_compat.run_script(
             client.gui, "window.__recs_probe = 42;")
         connected.set()
@@ -100,6 +102,10 @@ def test_an_update_viser_cannot_cast_reaches_the_callback(server):
     # the script reached the page in the message viser uses for plotly.js
     assert any(m.get("type") == "RunJavascriptMessage"
                and m.get("source") == "window.__recs_probe = 42;" for m in messages)
+    # and the slider's value went out again though it had not changed
+    uuid = next(m["uuid"] for m in messages if m.get("type") == "GuiSliderMessage")
+    assert any(m.get("type") == "GuiUpdateMessage" and m.get("uuid") == uuid
+               and m["updates"] == {"value": 30.0} for m in messages)
     assert all(scripted.values())
 
 
