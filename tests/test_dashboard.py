@@ -158,7 +158,7 @@ def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_s
         for case in CASES:
             assert f"/vehicles/{case}/body" in names
             assert f"/vehicles/{case}/wheels" in names
-            assert f"/vehicles/{case}/label" in names
+            assert f"/readouts/{case}" in names  # the lane's case, speed and energy
         assert "/road/stop_line" in names
 
         canvas = page.locator("canvas").first
