@@ -201,11 +201,23 @@ def road_half_width_m(lanes: int) -> float:
     return 0.5 * lanes * LANE_WIDTH_M + ROAD_EDGE_M
 
 
-def keepout_corners(distance_m: float, lanes: int) -> np.ndarray:
+def keepout_corners(distance_m: float, lanes: int, reach_m: float = 0.0) -> np.ndarray:
     """The (8, 3) corners of the road's box up to the top of a vehicle [m]: every
-    vehicle, at every time, is inside it."""
+    vehicle, at every time, is inside it.
+
+    Parameters
+    ----------
+    distance_m : float
+        Stop line X [m]; the road runs :data:`ROAD_AFTER_STOP_M` beyond it.
+    lanes : int
+        Number of lanes.
+    reach_m : float
+        The farthest a vehicle's front gets [m], should a case stop further than the
+        road runs (a case whose X is free).
+    """
     half = road_half_width_m(lanes)
-    return np.array([(x, y, z) for x in (-ROAD_BEFORE_START_M, distance_m + ROAD_AFTER_STOP_M)
+    x_end = max(distance_m + ROAD_AFTER_STOP_M, reach_m)
+    return np.array([(x, y, z) for x in (-ROAD_BEFORE_START_M, x_end)
                      for y in (-half, half) for z in (0.0, VEHICLE_TOP_M)])
 
 
@@ -304,6 +316,8 @@ class RoadLayout:
         The labelled distance marks (a mark in another label's way is dropped).
     mark_spacing_m : float
         Spacing of the marks' ticks [m].
+    reach_m : float
+        The farthest a vehicle's front gets [m] (see :func:`keepout_corners`).
     leaders : dict
         Per lane, the polyline (m, 3) from the start of its lane to its readout [m].
     keepout : ndarray
@@ -317,6 +331,7 @@ class RoadLayout:
     stop: PlacedLabel
     marks: tuple[PlacedLabel, ...]
     mark_spacing_m: float
+    reach_m: float = 0.0
     leaders: dict[str, np.ndarray] = field(default_factory=dict)
     keepout: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
@@ -332,7 +347,8 @@ class RoadLayout:
         label outside it, two labels overlapping, a label on the road (where the
         vehicles drive), a leader line across a label."""
         out = []
-        ndc, depth = self.view.project(keepout_corners(self.distance_m, len(self.lanes)))
+        ndc, depth = self.view.project(keepout_corners(self.distance_m, len(self.lanes),
+                                                       self.reach_m))
         if np.any(depth <= 0) or not Rect(*ndc.min(axis=0), *ndc.max(axis=0)).inside(window):
             out.append("the road is not inside the view")
         labels = self.labels()
@@ -357,7 +373,8 @@ class RoadLayout:
 
 
 def layout_road(view: View, distance_m: float, lanes: Sequence[str],
-                window: Rect = FULL_CANVAS, clip: bool = True) -> RoadLayout:
+                window: Rect = FULL_CANVAS, clip: bool = True,
+                reach_m: float = 0.0) -> RoadLayout:
     """Lay out the road's labels for ``view`` (see the module docstring).
 
     Parameters
@@ -373,13 +390,15 @@ def layout_road(view: View, distance_m: float, lanes: Sequence[str],
     clip : bool
         Drop the marks whose labels leave ``window`` (without: keep them, for
         :func:`frame_road` to make room for them).
+    reach_m : float
+        The farthest a vehicle's front gets [m] (see :func:`keepout_corners`).
     """
     lanes = tuple(lanes)
     n = len(lanes)
     em_y = 2.0 * EM_FRACTION
     em_x = em_y / view.aspect
     gap_x, gap_y = GAP_EM * em_x, GAP_EM * em_y
-    keepout_ndc, _ = view.project(keepout_corners(distance_m, n))
+    keepout_ndc, _ = view.project(keepout_corners(distance_m, n, reach_m))
     hull = convex_hull(keepout_ndc)
 
     readouts, leaders = _readouts(view, hull, distance_m, lanes, em_x, em_y, window)
@@ -404,8 +423,8 @@ def layout_road(view: View, distance_m: float, lanes: Sequence[str],
                   and not any(segment_hits_rect(a, b, m.rect.shrunk(1.0 + GAP_EM))
                               for path in paths for a, b in itertools.pairwise(path)))
     return RoadLayout(view=view, distance_m=distance_m, lanes=lanes, readouts=readouts,
-                      stop=stop, marks=marks, mark_spacing_m=spacing, leaders=leaders,
-                      keepout=hull)
+                      stop=stop, marks=marks, mark_spacing_m=spacing, reach_m=reach_m,
+                      leaders=leaders, keepout=hull)
 
 
 def _readouts(view, hull, distance_m, lanes, em_x, em_y, window):
@@ -477,13 +496,14 @@ def _marks(view, hull, distance_m, lanes, em_x, em_y, gap_x, gap_y):
 
 
 def _fit_bounds(layout: RoadLayout | None, distance_m: float, lanes: Sequence[str],
-                window: Rect, aspect: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                window: Rect, aspect: float,
+                reach_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points and their NDC bounds for :func:`fit_position`: the road's keep-out box in
     ``window``, and each label's owner where its rectangle stays inside ``window``.
 
     Without a layout yet, room is kept below for two rows of readouts, on the right for
     a mark's label and above for the stop label."""
-    corners = keepout_corners(distance_m, len(lanes))
+    corners = keepout_corners(distance_m, len(lanes), reach_m)
     points = [corners]
     lower = [np.tile((window.x0, window.y0), (len(corners), 1))]
     upper = [np.tile((window.x1, window.y1), (len(corners), 1))]
@@ -507,7 +527,7 @@ def _fit_bounds(layout: RoadLayout | None, distance_m: float, lanes: Sequence[st
 
 def frame_road(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: float,
                window: Rect | None = None, margin: float = 0.94, direction=VIEW_DIRECTION,
-               rounds: int = 4) -> tuple[CameraPose, RoadLayout]:
+               rounds: int = 4, reach_m: float = 0.0) -> tuple[CameraPose, RoadLayout]:
     """The closest view along ``direction`` that holds the road, from behind the start
     to past the stop line, with all its labels; and the labels' layout for it.
 
@@ -528,6 +548,8 @@ def frame_road(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: 
         From the scene towards the camera.
     rounds : int
         Rounds of layout and framing (each frames the previous round's layout exactly).
+    reach_m : float
+        The farthest a vehicle's front gets [m] (see :func:`keepout_corners`).
 
     Returns
     -------
@@ -538,11 +560,11 @@ def frame_road(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: 
     lanes = tuple(lanes)
     window = (window or FULL_CANVAS).shrunk(margin)
     forward = -np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-    corners = keepout_corners(distance_m, len(lanes))
+    corners = keepout_corners(distance_m, len(lanes), reach_m)
     layout = best = None
     for _ in range(max(1, rounds)):
-        position = fit_position(*_fit_bounds(layout, distance_m, lanes, window, aspect),
-                                direction, fov_rad, aspect)
+        position = fit_position(*_fit_bounds(layout, distance_m, lanes, window, aspect,
+                                             reach_m), direction, fov_rad, aspect)
         if position is None:  # the labels cannot fit: frame the road alone
             position = fit_position(corners, (window.x0, window.y0), (window.x1, window.y1),
                                     direction, fov_rad, aspect)
@@ -552,9 +574,9 @@ def frame_road(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: 
         pose = CameraPose(position=tuple(float(v) for v in position),
                           look_at=ground_look_at(position, direction, depth_m))
         view = View(pose, fov_rad, aspect)
-        final = layout_road(view, distance_m, lanes, window)
+        final = layout_road(view, distance_m, lanes, window, reach_m=reach_m)
         if not final.problems(window):
             best = final
-        layout = layout_road(view, distance_m, lanes, window, clip=False)
+        layout = layout_road(view, distance_m, lanes, window, clip=False, reach_m=reach_m)
     chosen = best or final
     return chosen.view.pose, chosen

@@ -34,6 +34,7 @@ from assets import asset_path, vehicle_geometry
 from recs_model import SimResult, catalogue
 from recs_model.figures import case_colors
 
+from . import road_layout
 from .framing import CameraPose, Rect
 from .road_layout import (  # noqa: F401 (re-exported: the scene's geometry, as before)
     BLOCKED_NOTE,
@@ -516,6 +517,13 @@ class RoadScene:
             self._visible = names
             for name, frame in self.vehicles.items():
                 frame.visible = name in names
+
+    @property
+    def reach_m(self) -> float:
+        """The farthest a vehicle's front gets in the simulated cases [m] (0 before any
+        result): the labels keep clear of it."""
+        return max((float(np.max(k.position_m)) + road_layout.VEHICLE_FRONT_M
+                    for k in self._kinematics.values()), default=0.0)
 
     @property
     def duration_s(self) -> float:

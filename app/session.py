@@ -529,7 +529,8 @@ class Session:
         if fit is None:  # the session's first results: fit_camera comes next
             return
         if math.log(fit.distance_m / distance_m) <= math.log(REFIT_RATIO):
-            layout = layout_road(fit.view, distance_m, self.scene.lanes)
+            layout = layout_road(fit.view, distance_m, self.scene.lanes,
+                                 reach_m=self.scene.reach_m)
             if not layout.problems(FULL_CANVAS):
                 self.scene.set_layout(layout)
                 return
@@ -591,7 +592,8 @@ class Session:
         road's labels, and lay the labels out for that view."""
         camera = self.client.camera
         _, aspect = _camera_shape(camera)
-        pose, layout = frame_road(distance_m, self.scene.lanes, VIEW_FOV_RAD, aspect)
+        pose, layout = frame_road(distance_m, self.scene.lanes, VIEW_FOV_RAD, aspect,
+                                  reach_m=self.scene.reach_m)
         with self.client.atomic():
             camera.fov = VIEW_FOV_RAD
             camera.up_direction = pose.up

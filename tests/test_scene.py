@@ -332,3 +332,26 @@ def test_the_scene_writes_a_readout_only_when_its_text_changes(table):
     assert labels["C"].text == "C" and labels["F"].text == "F\nnot\ncomputed"
     road.set_layout(layout)  # the same layout again: nothing moves
     assert all(len(labels[name].texts) >= 3 for name in SIX)
+
+
+def test_a_vehicle_stopping_past_the_end_of_the_road_keeps_the_labels_off_its_path():
+    # a case whose X is free (F* may stop metres past the stop line): 25 m past the road
+    distance, reach = 27.38, 27.38 + road_layout.ROAD_AFTER_STOP_M + 25.0
+    pose, layout = road_layout.frame_road(distance, SIX, FOV, 0.57, reach_m=reach)
+    assert layout.problems() == []
+    for i in range(6):
+        y = road_layout.lane_y_m(i)
+        path = [(x, y + s * road_layout.VEHICLE_HALF_WIDTH_M, z) for x in (0.0, reach)
+                for s in (-1, 1) for z in (0.0, road_layout.VEHICLE_TOP_M)]
+        ndc, _ = three_ndc(pose, FOV, 0.57, np.array(path))
+        assert np.abs(ndc).max() <= 0.95  # in view
+        hull = framing.convex_hull(ndc)
+        for key, label in layout.labels():
+            assert not framing.rect_hits_polygon(label_box(label, pose, FOV, 0.57), hull), key
+    # the scene takes the reach from the simulated positions
+    table = compare_cases(Parameters(), optimum=True)
+    road = scene.RoadScene(_Scene())
+    road.set_results({c.name: scene.Kinematics.from_sim(c.sim, 0.3) for c in table.cases})
+    assert road.reach_m == pytest.approx(
+        max(float(c.sim["position_m"].max()) for c in table.cases)
+        + road_layout.VEHICLE_FRONT_M)
