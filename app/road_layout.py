@@ -401,7 +401,7 @@ def layout_road(view: View, distance_m: float, lanes: Sequence[str],
     keepout_ndc, _ = view.project(keepout_corners(distance_m, n, reach_m))
     hull = convex_hull(keepout_ndc)
 
-    readouts, leaders = _readouts(view, hull, distance_m, lanes, em_x, em_y, window)
+    readouts, leaders = _readouts(view, hull, lanes, em_x, em_y, window)
 
     # The stop line's label, above the end of the road (the keep-out's top).
     text = stop_text(distance_m)
@@ -427,7 +427,7 @@ def layout_road(view: View, distance_m: float, lanes: Sequence[str],
                       leaders=leaders, keepout=hull)
 
 
-def _readouts(view, hull, distance_m, lanes, em_x, em_y, window):
+def _readouts(view, hull, lanes, em_x, em_y, window):
     """(readouts, leaders): one or two staggered rows of readouts below the road."""
     n = len(lanes)
     width_em, height_em = max(label_size_em(readout_template(name)) for name in lanes)
@@ -468,9 +468,8 @@ def _readouts(view, hull, distance_m, lanes, em_x, em_y, window):
                                 "top-center", em_y)
         # From the lane's start to the readout; a second-row leader first drops to just
         # above the first row, then straight down through the gap between two readouts.
-        path = [desired[i], (xs[i], top + 0.5 * LEADER_EM * em_y)]
-        path.append((xs[i], row_top))
-        leaders[name] = np.vstack([owners[i], _on_ground(view, path[1:], owners[i])])
+        bends = [(xs[i], top + 0.5 * LEADER_EM * em_y), (xs[i], row_top)]
+        leaders[name] = np.vstack([owners[i], _on_ground(view, bends, owners[i])])
     return readouts, leaders
 
 
@@ -511,7 +510,7 @@ def _fit_bounds(layout: RoadLayout | None, distance_m: float, lanes: Sequence[st
         em_y = 2.0 * EM_FRACTION
         em_x = em_y / aspect
         readout_h = max(label_size_em(readout_template(name))[1] for name in lanes)
-        mark_w = label_size_em(mark_text(10.0 ** math.floor(math.log10(distance_m))))[0]
+        mark_w = label_size_em(mark_text(float(int(distance_m))))[0]  # about the widest
         line = LINE_EM + PAD_EM + GAP_EM
         lower[0] = lower[0] + (0.0, (2 * readout_h + 2 * GAP_EM + LEADER_EM) * em_y)
         upper[0] = upper[0] - ((mark_w + GAP_EM) * em_x, line * em_y)
