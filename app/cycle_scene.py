@@ -51,6 +51,7 @@ from .scene import (
     LABEL_SCALE,
     LANE_WIDTH_M,
     LINE_RGB,
+    ROOTS,
     STOP_RGB,
     lane_y_m,
     tint_glb,
@@ -61,7 +62,7 @@ timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it o
 
 ROOT = "/cycle"
 """Every node of the mode hangs from this frame."""
-BRAKING_ROOTS = ("/road", "/vehicles", "/lanes")
+BRAKING_ROOTS = ROOTS
 """The root frames of every node :class:`app.scene.RoadScene` makes (its lights aside)."""
 SPEED_FACTORS = (1.0, 10.0, 30.0, 60.0)
 """Time compressions offered: cycle seconds per wall second."""
