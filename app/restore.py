@@ -61,21 +61,21 @@ def keep_html(state: str) -> str:
 
 def keeper_script() -> str:
     """JavaScript, run once per page, that copies the state of the :func:`keep_html`
-    element and the name of the open tab to ``sessionStorage`` whenever they change.
-
-    (The tab is kept only once the state is: the first session of a tab does not
-    overwrite what a restore is about to hand back.)
+    element to ``sessionStorage`` whenever it changes, and the name of a tab whenever
+    one is clicked (a tab opened by the page itself, as a new session opens its first,
+    must not overwrite the one a restore is about to open).
     """
     return (
         "(function(){if(window.__recsKeeper)return;var last=null;"
         "function keep(){var el=document.querySelector('." + KEEP_CLASS + "');"
         "var s=el&&el.getAttribute('data-state');if(s&&s!==last){last=s;"
-        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}"
-        "var tab=document.querySelector('[role=tab][aria-selected=true]');"
-        "if(last&&tab)sessionStorage.setItem(" + json.dumps(TAB_KEY) + ",tab.textContent);}"
+        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}}"
+        "document.addEventListener('click',function(e){var tab=e.target.closest&&"
+        "e.target.closest('[role=tab]');if(tab)sessionStorage.setItem("
+        + json.dumps(TAB_KEY) + ",tab.textContent);},true);"
         "window.__recsKeeper=new MutationObserver(keep);"
         "window.__recsKeeper.observe(document.body,{childList:true,subtree:true,"
-        "attributes:true,attributeFilter:['data-state','aria-selected']});keep();})();")
+        "attributes:true,attributeFilter:['data-state']});keep();})();")
 
 
 def restore_script() -> str:
@@ -83,11 +83,15 @@ def restore_script() -> str:
     and opens the tab that was open (once it exists)."""
     return (
         "(function(){var s=sessionStorage.getItem(" + json.dumps(STORAGE_KEY) + ");"
-        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),m=0;"
-        "if(t)(function open(){var tab=[...document.querySelectorAll('[role=tab]')].find("
-        "function(e){return e.textContent===t;});"
-        "if(!tab){if(m++<150)setTimeout(open,100);return;}"
-        "if(tab.getAttribute('aria-selected')!=='true')tab.click();})();"
+        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),m=0,"
+        "user=false;document.addEventListener('pointerdown',function(e){"
+        "if(e.target.closest&&e.target.closest('[role=tab]'))user=true;},true);"
+        # the panel's tabs arrive one by one and the first is selected as each arrives:
+        # open the kept one until it stays open for a while (or the user picks a tab)
+        "if(t)(function open(){if(user)return;var tab=[...document.querySelectorAll("
+        "'[role=tab]')].find(function(e){return e.textContent===t;});"
+        "if(tab&&tab.getAttribute('aria-selected')!=='true')tab.click();"
+        "if(m++<60)setTimeout(open,tab?250:100);})();"
         "var n=0;(function put(){"
         "var lab=[...document.querySelectorAll('label')].find(function(l){"
         "return l.textContent.trim()===" + json.dumps(RESTORE_LABEL) + ";});"

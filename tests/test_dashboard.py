@@ -82,6 +82,23 @@ def field_input(page, label: str):
     return target.locator("xpath=following-sibling::*").locator("input").first
 
 
+FIELD_JS = """([label, kind]) => {
+  const lab = [...document.querySelectorAll('label')].find(l => l.textContent.trim() === label);
+  const target = lab && document.getElementById(lab.getAttribute('for'));
+  if (!target) return null;
+  const input = target.tagName === 'INPUT' ? target
+      : target.nextElementSibling && target.nextElementSibling.querySelector('input');
+  return input ? (kind === 'checked' ? input.checked : input.value) : null; }"""
+
+
+def wait_field(page, label: str, expected, kind: str = "value") -> None:
+    """Wait until the widget labelled ``label`` shows ``expected`` (its value, or for
+    ``kind="checked"`` its check), looked up afresh each time: after a reconnect the
+    page rebuilds its widgets."""
+    page.wait_for_function(f"(a) => ({FIELD_JS})(a) === a[2]", arg=[label, kind, expected],
+                           timeout=UPDATE_TIMEOUT_MS)
+
+
 def set_value(page, label: str, value: float) -> None:
     """Type ``value`` into the widget labelled ``label`` and leave the field."""
     box = field_input(page, label)
@@ -90,14 +107,18 @@ def set_value(page, label: str, value: float) -> None:
 
 
 def table_rows(page) -> dict[str, dict[str, str]]:
-    """The results table: case letter -> {column header: cell text} as shown."""
-    headers = [h.strip() for h in page.locator(".recs-table thead th").all_inner_texts()]
-    rows = page.locator(".recs-table tbody tr")
-    out = {}
-    for i in range(rows.count()):
-        cells = [c.strip() for c in rows.nth(i).locator("td").all_inner_texts()]
-        out[cells[0]] = dict(zip(headers, cells, strict=True))
-    return out
+    """The results table: case letter -> {column header: cell text} as shown.
+
+    Read in one script, so that an update arriving meanwhile cannot mix two tables.
+    """
+    headers, rows = page.evaluate("""() => {
+      const table = document.querySelector('.recs-table');
+      if (!table) return [[], []];
+      const text = (e) => e.innerText.trim();
+      return [[...table.querySelectorAll('thead th')].map(text),
+              [...table.querySelectorAll('tbody tr')].map(
+                  r => [...r.querySelectorAll('td')].map(text))]; }""")
+    return {cells[0]: dict(zip(headers, cells, strict=True)) for cells in rows}
 
 
 def status_text(page) -> str:
@@ -438,8 +459,8 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
         # ("Restored the settings of this tab" shows while it computes, then the results)
         page.locator(".recs-status-ok", has_text="X = 40 m").wait_for(
             timeout=LOAD_TIMEOUT_MS)
-        assert field_input(page, "V0 [km/h]").input_value() == "45"
-        assert not field_input(page, "C").is_checked()
+        wait_field(page, "V0 [km/h]", "45")
+        wait_field(page, "C", False, kind="checked")
         assert "V0 = 45 km/h" in status_text(page)
         # the pinned reference (V0 45, X 27.38) and the open tab came back too
         page.get_by_role("button", name="Unpin (V0 45, X 27.38)").wait_for(
@@ -447,6 +468,11 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
         expect(page.get_by_role("tab", name="Explore")).to_have_attribute(
             "aria-selected", "true", timeout=UPDATE_TIMEOUT_MS)
         page.get_by_role("tab", name="Results").click()
+        page.locator(".recs-table tbody tr").first.wait_for(timeout=UPDATE_TIMEOUT_MS)
+        for _ in range(UPDATE_TIMEOUT_MS // 250):  # the restored results, once computed
+            if table_rows(page) == rows:
+                break
+            page.wait_for_timeout(250)
         assert table_rows(page) == rows
     finally:
         context.close()
