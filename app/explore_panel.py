@@ -146,7 +146,12 @@ def best_row(result: SweepResult | StudyResult, case: str) -> tuple[dict | None,
 
 
 def current_point(result: SweepResult | StudyResult) -> dict[str, float]:
-    """The values of the swept paths in the parameters the result started from."""
+    """The values of the swept paths in the parameters the result started from.
+
+    A path left unset there (None: a value the model derives, such as trajectory 2's t1
+    from 2X/V0) has no current value and is left out; the t1 study marks the derived
+    t1 itself.
+    """
     sweep = sweep_of(result)
     if sweep is None:
         return {}
@@ -156,7 +161,8 @@ def current_point(result: SweepResult | StudyResult) -> dict[str, float]:
         value = data
         for part in axis.path.split("."):
             value = value[part]
-        out[axis.path] = float(value)
+        if value is not None:
+            out[axis.path] = float(value)
     return out
 
 

@@ -2,13 +2,22 @@
 
 The page is driven by the widgets' names, as in test_dashboard_cycles.py; the checks
 are on the progress bar, the plot (``layout.meta`` of the Explore figure) and the
-widgets as the browser shows them.
+widgets as the browser shows them, on the files the browser downloads (against what
+``recs sweep --out`` / ``recs study --out`` write) and on the PNG that each plot's own
+mode-bar button saves with the network cut off.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+from urllib.parse import urlparse
+
 import pytest
-from test_dashboard import field_input, set_value
+from conftest import LOCAL_HOSTS, REPO
+from PIL import Image
+from test_dashboard import N_PLOTS, field_input, set_value, wait_loaded
 
 pytestmark = pytest.mark.browser
 
@@ -38,11 +47,17 @@ def open_explore_tab(page) -> None:
     page.get_by_role("tab", name="Explore").click()
 
 
-def set_axis(page, start: float, stop: float, n: int) -> None:
-    set_value(page, "From 1", start)
-    set_value(page, "To 1", stop)
-    set_value(page, "Points 1", n)
-    page.keyboard.press("Escape")  # the Tab focused the Case dropdown, which opened
+def set_axis(page, start: float, stop: float, n: int, axis: int = 1) -> None:
+    set_value(page, f"From {axis}", start)
+    set_value(page, f"To {axis}", stop)
+    set_value(page, f"Points {axis}", n)
+    page.keyboard.press("Escape")  # the Tab focused the next dropdown, which opened
+
+
+def pick(page, label: str, option: str) -> None:
+    """Choose ``option`` in the dropdown labelled ``label``."""
+    page.get_by_label(label, exact=True).click()
+    page.get_by_role("option", name=option, exact=True).click()
 
 
 def run(page) -> None:
@@ -114,3 +129,140 @@ def test_use_best_sets_v0_and_a_too_large_grid_is_refused(dashboard):
     error.wait_for(timeout=5000)
     assert "RECS_MAX_SWEEP_POINTS = 2000" in error.inner_text()
     assert page.evaluate(PLOT_META_JS)["rev"] == 1  # the last result stays
+
+
+def recs_out(tmp_path: Path, *args: str) -> Path:
+    """Run ``recs ARGS --out DIR`` as a user would (defaults: the dashboard's start)."""
+    out = tmp_path / "cli"
+    subprocess.run([sys.executable, "-m", "app.cli", *args, "--out", str(out)], cwd=REPO,
+                   check=True, capture_output=True, timeout=120)
+    return out
+
+
+def download(page, button: str):
+    """Click ``button`` and return the browser's download of it."""
+    with page.expect_download() as info:
+        page.get_by_role("button", name=button).click()
+    return info.value
+
+
+def test_sweep_exports_are_byte_for_byte_what_recs_sweep_out_writes(dashboard, tmp_path):
+    # two axes, so that the heat maps and the column order of both paths are covered;
+    # at V0 = 20 km/h trajectory 3 cannot reach X = 40 m: infeasible rows (a reason, empty
+    # cells) are covered too
+    page, _ = dashboard
+    open_explore_tab(page)
+    pick(page, "Explore", "Sweep two parameters")
+    set_axis(page, 20, 60, 3, axis=1)
+    set_axis(page, 20, 40, 2, axis=2)
+    run(page)
+    wait_plot(page, 1)
+    csv = download(page, "Export sweep CSV")
+    page_html = download(page, "Export sweep plots (HTML)")
+    out = recs_out(tmp_path, "sweep", "scenario.v0_kmh=20:60:3", "scenario.distance_m=20:40:2")
+    # the panel names its files as the CLI does
+    assert (csv.suggested_filename, page_html.suggested_filename) == ("sweep.csv", "sweep.html")
+    csv_bytes = Path(csv.path()).read_bytes()
+    assert csv_bytes == (out / "sweep.csv").read_bytes()
+    assert len(csv_bytes.decode().splitlines()) == 1 + 3 * 2 * 6  # header, points × cases
+    assert b",false," in csv_bytes
+    assert Path(page_html.path()).read_bytes() == (out / "sweep.html").read_bytes()
+
+
+def test_study_exports_are_byte_for_byte_what_recs_study_out_writes(dashboard, tmp_path):
+    page, _ = dashboard
+    open_explore_tab(page)
+    pick(page, "Explore", "k")
+    run(page)
+    wait_plot(page, 1)
+    csv = download(page, "Export sweep CSV")
+    page_html = download(page, "Export sweep plots (HTML)")
+    out = recs_out(tmp_path, "study", "k")
+    assert (csv.suggested_filename, page_html.suggested_filename) == ("study_k.csv",
+                                                                      "study_k.html")
+    assert Path(csv.path()).read_bytes() == (out / "study_k.csv").read_bytes()
+    assert Path(page_html.path()).read_bytes() == (out / "study_k.html").read_bytes()
+
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+# The plots drawn and shown (a plot of a hidden tab has no offsetParent).
+PLOTS_JS = """() => [...document.querySelectorAll('.js-plotly-plot')]
+    .filter(e => e._fullLayout && e._fullLayout.meta && e._fullLayout.meta.recs
+                 && e.offsetParent !== null)
+    .map(e => ({name: e._fullLayout.meta.recs, width: e._fullLayout.width,
+                height: e._fullLayout.height}))"""
+
+# Tag the shown plot named ``meta.recs === name`` so that a locator can find it.
+TAG_PLOT_JS = """(name) => {
+  for (const e of document.querySelectorAll('.js-plotly-plot')) {
+    const m = e._fullLayout && e._fullLayout.meta;
+    e.removeAttribute('data-test-plot');
+    if (m && m.recs === name && e.offsetParent !== null) e.setAttribute('data-test-plot', '1');
+  }
+}"""
+
+
+def cut_off_the_network(context) -> list[str]:
+    """Abort every request that would leave this machine; the list of those attempted."""
+    attempted: list[str] = []
+
+    def handle(route):
+        url = route.request.url
+        if urlparse(url).hostname in LOCAL_HOSTS:
+            route.continue_()
+        else:
+            attempted.append(url)
+            route.abort()
+
+    context.route("**/*", handle)
+    return attempted
+
+
+def save_png(page, name: str):
+    """Press the "Download plot as a PNG" button of the shown plot whose ``meta.recs`` is
+    ``name`` (plotly shows its mode bar on hover): the PNG as a decoded PIL image, the
+    plot's drawn size and the download's file name."""
+    size = next(p for p in page.evaluate(PLOTS_JS) if p["name"] == name)
+    page.evaluate(TAG_PLOT_JS, name)
+    element = page.locator(".js-plotly-plot[data-test-plot]")
+    element.hover()
+    with page.expect_download(timeout=15_000) as info:
+        element.locator('[data-title="Download plot as a PNG"]').click()
+    path = info.value.path()
+    data = Path(path).read_bytes()
+    assert data[:8] == PNG_SIGNATURE, (name, data[:16])
+    image = Image.open(path)
+    image.load()  # decodes every row: a truncated or corrupt file raises here
+    return image, size, info.value.suggested_filename
+
+
+def assert_a_drawn_plot(image, size: dict, name: str) -> None:
+    # plotly renders the image at the plot's own layout size (scale 1), rounded down
+    assert image.format == "PNG", name
+    assert abs(image.width - size["width"]) <= 1 and abs(image.height - size["height"]) <= 1, (
+        name, image.size, size)
+    assert image.width >= 200 and image.height >= 100, (name, image.size)
+    # axes, lines and anti-aliased text: far more than the one colour of a blank canvas
+    colours = image.convert("RGB").getcolors(maxcolors=1 << 16)
+    assert colours is None or len(colours) > 20, (name, len(colours))
+
+
+def test_every_plots_own_png_button_saves_a_png_offline(dashboard):
+    page, record = dashboard
+    attempted = cut_off_the_network(page.context)
+    wait_loaded(page)
+    names = [p["name"] for p in page.evaluate(PLOTS_JS)]
+    assert len(names) == N_PLOTS, names
+    for name in names:
+        image, size, filename = save_png(page, name)
+        assert_a_drawn_plot(image, size, name)
+        assert filename.endswith(".png"), filename
+    open_explore_tab(page)
+    pick(page, "Explore", "t1")
+    run(page)
+    wait_plot(page, 1)
+    image, size, _ = save_png(page, "explore")
+    assert_a_drawn_plot(image, size, "explore")
+    assert attempted == [] and record.foreign_urls() == []
+    assert record.page_errors == []

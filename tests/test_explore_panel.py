@@ -12,6 +12,7 @@ import pytest
 from app import explore_panel as ep
 from app.config import ConfigError, SweepSlots, load_config, sweep_slots
 from recs_model import Parameters
+from recs_model.studies import T1_FIELD
 from recs_model.sweep import run_sweep
 
 # -- configuration ---------------------------------------------------------------------
@@ -80,6 +81,17 @@ def test_result_line_best_point_and_the_marked_current_point():
                                       "current": {"scenario.v0_kmh": 30.0}}
     assert spec["layout"]["shapes"][-1]["x0"] == 30.0
     assert ep.best_row(result, "F")[0]["scenario.v0_kmh"] == 40.0
+
+
+def test_a_swept_path_the_model_derives_has_no_current_point():
+    # the t1 study sweeps trajectory 2's t1, which the defaults leave to 2X/V0 (None)
+    result = ep.run_study("t1", Parameters(), points=5)
+    assert ep.current_point(result) == {}
+    spec = ep.explore_figure(result, 1).spec
+    assert spec["layout"]["meta"]["current"] == {}
+    assert "current:" not in ep.result_line(result, "E")
+    changed = ep.run_study("t1", Parameters().updated({T1_FIELD: 2.0}), points=5)
+    assert ep.current_point(changed) == {T1_FIELD: 2.0}
 
 
 def test_path_labels_are_the_dashboards_and_unique():
