@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from recs_model import Parameters, catalogue
 from recs_model import figures as rf
 from recs_model.export import study_export_files, sweep_export_files
+from recs_model.simulation import background
 from recs_model.studies import STUDY_HELP, StudyResult, run_study, study_names
 from recs_model.study_figures import study_spec, sweep_spec
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
@@ -49,6 +50,7 @@ from .wording import label_of
 from .worker import LatestWins
 
 logger = logging.getLogger(__name__)
+timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
 
 TAB_LABEL = "Explore"
 STATUS_CLASS = "recs-explore-status"
@@ -486,9 +488,16 @@ class ExplorePanel:
                               f"{self._slots.limit} sweeps run at once on this server.",
                               "busy")
 
+        asked = time.perf_counter()
         if not self._slots.acquire(cancel, queued):
             return
         started = time.perf_counter()
+        # benchmarks/soak.py reads this line and the one at the end: the wait for a slot,
+        # and the runs holding one just after this one took its own (at most the limit)
+        timing_logger.debug("explore %s: slot after %.1f ms queued, %d of %d running",
+                            getattr(self.client, "client_id", "?"), 1e3 * (started - asked),
+                            self._slots.running, self._slots.limit)
+        outcome = "failed"
         try:
             note = f" (restarted: {why})" if why else ""
             self._show_status(f"Running the {spec.title}{note} …", "busy")
@@ -501,14 +510,16 @@ class ExplorePanel:
                     self._set_progress(max(2.0, 100.0 * done / max(total, 1)))
 
             try:
-                if spec.study is None:
-                    axes, options = spec.sweep_arguments(self._max_points)
-                    result = run_sweep(axes, params, progress=progress, cancel=cancel,
-                                       **options)
-                else:
-                    result = run_study(spec.study, params, progress=progress, cancel=cancel,
-                                       max_points=self._max_points)
+                with background():  # the live sliders of every session come first
+                    if spec.study is None:
+                        axes, options = spec.sweep_arguments(self._max_points)
+                        result = run_sweep(axes, params, progress=progress, cancel=cancel,
+                                           **options)
+                    else:
+                        result = run_study(spec.study, params, progress=progress,
+                                           cancel=cancel, max_points=self._max_points)
             except SweepCancelled as err:
+                outcome = "cancelled"
                 if not self._closed:
                     self._show_status(f"{spec.title}: cancelled after {err.done} of "
                                       f"{err.total} points; the result shown is the last "
@@ -519,8 +530,12 @@ class ExplorePanel:
                 self._show_status(f"{_budget_message(err, self._max_points)} — the result "
                                   "shown is the last valid one.", "error")
                 return
+            outcome = "done"
         finally:
             self._slots.release()
+            timing_logger.debug("explore %s: %s %s in %.1f ms",
+                                getattr(self.client, "client_id", "?"), spec.title, outcome,
+                                1e3 * (time.perf_counter() - started))
         elapsed = time.perf_counter() - started
         if cancel.is_set() or self._closed:
             return

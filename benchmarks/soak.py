@@ -10,6 +10,14 @@ sessions (:mod:`viser_ws`, no browser):
    Reported: the server's own recompute-to-send time of every update (it logs them with
    ``RECS_LOG_TIMING=1``), the latency the clients see from the last change sent to the
    matching table received (queueing included), and errors in the server log.
+
+   With ``--sweepers M`` (``--sweep-points P``), M of the sessions run Explore sweeps
+   instead (V0 over P points, Run pressed again as soon as the last one is drawn) and
+   the phase runs twice, each for ``--minutes``: first with the M sessions connected but
+   idle, then sweeping, so that the live sessions' latency is compared at the same
+   load. Reported besides: the sweeps drawn, their wait for a slot and run times, the
+   most sweeps the server ran at once (it must never exceed ``RECS_MAX_PARALLEL_SWEEPS``,
+   taken from the environment) and the longest queue a sweeper was shown.
 2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard, four at a
    time): server RSS at the start (after 100 warm-up cycles) and at the end.
 3. Bad input over the wire: out-of-range, NaN, ±inf, huge and wrongly typed values,
@@ -40,6 +48,7 @@ import time
 import uuid
 from pathlib import Path
 
+from app.config import load_config
 from app.viser_client import ViserClient
 from recs_model import Parameters, compare_cases
 from recs_model.units import j_to_kws
@@ -47,6 +56,11 @@ from recs_model.units import j_to_kws
 ROW = re.compile(r"<tr data-case='([A-F])'[^>]*>(.*?)</tr>", re.S)  # infeasible rows too
 CELL = re.compile(r"<td[^>]*>(.*?)</td>", re.S)
 TAG = re.compile(r"<[^>]+>")
+RESULT_REV = re.compile(r"recs-explore-result' data-rev='(\d+)'")
+QUEUED = re.compile(r"queued \((\d+) ahead\)")
+SLOT_LINE = re.compile(r"explore \S+: slot after ([0-9.]+) ms queued, (\d+) of (\d+) running")
+SWEEP_LINE = re.compile(r"explore \S+: sweep of .* (done|cancelled|failed) in ([0-9.]+) ms")
+LIVE_TARGET_SERVER_P95_MS = 250.0  # the soak's target of the server's recompute-to-send
 
 
 def free_port() -> int:
@@ -118,10 +132,15 @@ class Server:
             time.sleep(0.2)
         self.url = f"ws://127.0.0.1:{self.port}"
 
-    def recompute_to_send_ms(self) -> list[float]:
-        """The server's own per-update times (``RECS_LOG_TIMING``), in log order."""
+    def log_text(self, since: int = 0) -> str:
+        """The server log from character ``since`` on."""
+        return self.log_path.read_text()[since:]
+
+    def recompute_to_send_ms(self, since: int = 0) -> list[float]:
+        """The server's own per-update times (``RECS_LOG_TIMING``), in log order, from
+        character ``since`` of the log on."""
         return [float(m) for m in re.findall(r"recompute-to-send ([0-9.]+) ms",
-                                             self.log_path.read_text())]
+                                             self.log_text(since))]
 
     def errors(self) -> list[str]:
         return [line for line in self.log_path.read_text().splitlines()
@@ -183,16 +202,162 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
         await client.__aexit__(None, None, None)
 
 
-async def phase_concurrent(url: str, sessions: int, seconds: float) -> dict:
+EXPLORE_RUN_HINT = "Run it for the parameters"  # the Drive cycle tab has a "Run" too
+
+
+def find_exact(client: ViserClient, label: str, hint: str = ""):
+    """The component labelled exactly ``label`` whose hint starts with ``hint``."""
+    for comp in client.components.values():
+        if comp.label == label and str(comp.props.get("hint") or "").startswith(hint):
+            return comp
+    raise KeyError(f"no component labelled {label!r} with the hint {hint!r}")
+
+
+def has_explore_tab(client: ViserClient) -> bool:
+    try:
+        find_exact(client, "Points 1")
+        find_exact(client, "Run", EXPLORE_RUN_HINT)
+    except KeyError:
+        return False
+    return True
+
+
+def explore_state(client: ViserClient) -> tuple[int, str]:
+    """(revision of the Explore result drawn, 0 before the first; status text)."""
+    rev, status = 0, ""
+    for _, content in client.texts():
+        if (m := RESULT_REV.search(content)) is not None:
+            rev = int(m.group(1))
+        elif "recs-explore-status" in content:
+            status = html.unescape(TAG.sub("", content))
+    return rev, status
+
+
+async def idle_session(url: str, seconds: float) -> None:
+    """A session that is connected and does nothing (the sweepers' stand-in)."""
+    client = await open_session(url)
+    try:
+        await asyncio.sleep(seconds)
+    finally:
+        await client.__aexit__(None, None, None)
+
+
+async def sweep_session(url: str, seconds: float, index: int, points: int, sweeps: list,
+                        failures: list) -> None:
+    """Run the Explore tab's default sweep (V0) over ``points`` points again and again
+    for ``seconds``, as a person pressing Run as soon as the last result is drawn.
+
+    Appends one dict per sweep drawn to ``sweeps``: ``wait_s`` (Run pressed to "Running"
+    shown: the queue), ``run_s`` ("Running" to the result drawn) and ``ahead`` (the
+    longest queue shown, 0 if none).
+    """
+    client = await open_session(url)
+    try:
+        # the Explore tab comes with the second stage of a new session
+        if not await client.wait_for(lambda: has_explore_tab(client), 30):
+            raise RuntimeError("the Explore tab never arrived")
+        await client.set_value(find_exact(client, "Points 1"), points)
+        run = find_exact(client, "Run", EXPLORE_RUN_HINT)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rev0, _ = explore_state(client)
+            seen = {"ahead": 0, "running": None, "error": None}
+
+            def drawn(rev0=rev0, seen=seen) -> bool:  # called after every frame
+                rev, status = explore_state(client)
+                if (m := QUEUED.search(status)) is not None:
+                    seen["ahead"] = max(seen["ahead"], int(m.group(1)))
+                if seen["running"] is None and status.startswith("Running the"):
+                    seen["running"] = time.monotonic()
+                if "exceed" in status or "no valid parameters" in status:
+                    seen["error"] = status
+                return rev > rev0 or seen["error"] is not None
+
+            pressed = time.monotonic()
+            await client.click(run)
+            if not await client.wait_for(drawn, 120) or seen["error"] is not None:
+                failures.append(f"sweeper {index}: no result drawn: {seen['error'] or ''}"
+                                f"{explore_state(client)[1][:140]}")
+                return
+            done = time.monotonic()
+            running = seen["running"] if seen["running"] is not None else pressed
+            sweeps.append({"wait_s": running - pressed, "run_s": done - running,
+                           "ahead": seen["ahead"], "index": index})
+    finally:
+        await client.__aexit__(None, None, None)
+
+
+def _quantiles_ms(values: list[float]) -> tuple[float, float]:
+    """(median, p95) of ``values`` [s] in ms; NaN when empty."""
+    if not values:
+        return math.nan, math.nan
+    ordered = sorted(values)
+    return 1e3 * statistics.median(ordered), 1e3 * ordered[int(0.95 * (len(ordered) - 1))]
+
+
+async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: int = 0,
+                           sweep_points: int = 0, sweeping: bool = False) -> dict:
+    """``sessions - sweepers`` live sessions for ``seconds``, beside ``sweepers`` sessions
+    that sweep (``sweeping``) or sit idle."""
     latencies: list[float] = []
     failures: list[str] = []
-    await asyncio.gather(*(drive_session(url, seconds, i, latencies, failures)
-                           for i in range(sessions)))
-    latencies.sort()
-    return {"updates": len(latencies), "failures": failures,
-            "median_ms": 1e3 * statistics.median(latencies) if latencies else math.nan,
-            "p95_ms": 1e3 * latencies[int(0.95 * (len(latencies) - 1))] if latencies
-            else math.nan}
+    sweeps: list[dict] = []
+    live = sessions - sweepers
+    tasks = [drive_session(url, seconds, i, latencies, failures) for i in range(live)]
+    for j in range(sweepers):
+        tasks.append(sweep_session(url, seconds, live + j, sweep_points, sweeps, failures)
+                     if sweeping else idle_session(url, seconds))
+    await asyncio.gather(*tasks)
+    median_ms, p95_ms = _quantiles_ms(latencies)
+    return {"updates": len(latencies), "failures": failures, "median_ms": median_ms,
+            "p95_ms": p95_ms, "sweeps": sweeps}
+
+
+def report_load(server: Server, res: dict, since: int, what: str) -> bool:
+    """Print the live sessions' figures of one load phase (server log from ``since``);
+    True when every update matched the model and the server's p95 met the target."""
+    server_ms = sorted(server.recompute_to_send_ms(since))
+    server_p95 = server_ms[int(0.95 * (len(server_ms) - 1))] if server_ms else math.nan
+    print(f"[load] {what}: {res['updates']} verified updates; server recompute-to-send over "
+          f"{len(server_ms)} recomputes: median "
+          f"{statistics.median(server_ms) if server_ms else math.nan:.0f} ms, p95 "
+          f"{server_p95:.0f} ms (target <= {LIVE_TARGET_SERVER_P95_MS:.0f}); seen by the "
+          f"clients (change sent -> matching table received, queueing included): median "
+          f"{res['median_ms']:.0f} ms, p95 {res['p95_ms']:.0f} ms; "
+          f"{len(res['failures'])} mismatches")
+    for line in res["failures"][:10]:
+        print("   ", line)
+    return not res["failures"] and server_p95 <= LIVE_TARGET_SERVER_P95_MS
+
+
+def report_sweeps(server: Server, res: dict, since: int, sweepers: int, points: int,
+                  seconds: float) -> bool:
+    """Print the sweeps of the phase and the queue as the server logged it; True when
+    some sweeps were drawn and the server never ran more than its cap at once."""
+    sweeps = res["sweeps"]
+    log = server.log_text(since)
+    slots = [(float(wait), int(running), int(limit))
+             for wait, running, limit in SLOT_LINE.findall(log)]
+    ends = SWEEP_LINE.findall(log)
+    limit = slots[0][2] if slots else load_config().max_parallel_sweeps
+    most = max((r for _, r, _ in slots), default=0)
+    wait_med, wait_p95 = _quantiles_ms([s["wait_s"] for s in sweeps])
+    run_med, run_p95 = _quantiles_ms([s["run_s"] for s in sweeps])
+    per_sweeper = [sum(s["index"] == i for s in sweeps) for i in sorted({s["index"]
+                                                                         for s in sweeps})]
+    print(f"[sweeps] {sweepers} sweepers x {points} points: {len(sweeps)} sweeps drawn "
+          f"({len(sweeps) * points / seconds:.0f} points/s; per sweeper {per_sweeper}); "
+          f"Run -> running (queue): median {wait_med:.0f} ms, p95 {wait_p95:.0f} ms; "
+          f"running -> drawn: median {run_med:.0f} ms, p95 {run_p95:.0f} ms; longest queue "
+          f"shown: {max((s['ahead'] for s in sweeps), default=0)} ahead")
+    server_waits = sorted(w for w, _, _ in slots)
+    print(f"[sweeps] server: {len(slots)} slots taken, at most {most} of "
+          f"RECS_MAX_PARALLEL_SWEEPS = {limit} running at once; wait for a slot median "
+          f"{statistics.median(server_waits) if server_waits else math.nan:.0f} ms, max "
+          f"{max(server_waits, default=math.nan):.0f} ms; "
+          f"{sum(e[0] == 'done' for e in ends)} done, "
+          f"{sum(e[0] != 'done' for e in ends)} cancelled or failed")
+    return bool(sweeps) and most <= limit
 
 
 async def phase_cycles(server: Server, cycles: int, parallel: int = 4) -> dict:
@@ -308,26 +473,39 @@ def main(argv=None) -> int:
     parser.add_argument("--sessions", type=int, default=20)
     parser.add_argument("--minutes", type=float, default=3.0)
     parser.add_argument("--cycles", type=int, default=500)
+    parser.add_argument("--sweepers", type=int, default=0, metavar="M",
+                        help="of the --sessions, M run Explore sweeps one after another; "
+                        "the load phase then runs twice (M idle, then M sweeping)")
+    parser.add_argument("--sweep-points", type=int, default=441, metavar="P",
+                        help="points of each sweep (V0 from 20 to 60 km/h; default 441, "
+                        "the size of a 21 x 21 map)")
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
     args = parser.parse_args(argv)
+    if not 0 <= args.sweepers < args.sessions:
+        parser.error("--sweepers: from 0 to one less than --sessions")
 
     server = Server({"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),
                      "RECS_LOG_TIMING": "1"})
     ok = True
+    seconds = 60 * args.minutes
     try:
-        if "load" not in args.skip:
-            res = asyncio.run(phase_concurrent(server.url, args.sessions, 60 * args.minutes))
-            server_ms = sorted(server.recompute_to_send_ms())
-            server_p95 = server_ms[int(0.95 * (len(server_ms) - 1))] if server_ms else math.nan
-            print(f"[load] {args.sessions} sessions x {args.minutes:g} min: {res['updates']} "
-                  f"verified updates; server recompute-to-send over {len(server_ms)} "
-                  f"recomputes: median {statistics.median(server_ms):.0f} ms, p95 "
-                  f"{server_p95:.0f} ms; seen by the clients (change sent -> matching table "
-                  f"received, queueing included): median {res['median_ms']:.0f} ms, p95 "
-                  f"{res['p95_ms']:.0f} ms; {len(res['failures'])} mismatches")
-            for line in res["failures"][:10]:
-                print("   ", line)
-            ok &= not res["failures"] and server_p95 <= 250
+        if "load" not in args.skip and args.sweepers == 0:
+            res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds))
+            ok &= report_load(server, res, 0, f"{args.sessions} sessions x "
+                              f"{args.minutes:g} min")
+        elif "load" not in args.skip:
+            live = args.sessions - args.sweepers
+            since = len(server.log_text())
+            res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds,
+                                               args.sweepers, args.sweep_points, False))
+            ok &= report_load(server, res, since, f"{live} live sessions + {args.sweepers} "
+                              f"idle x {args.minutes:g} min (no sweeps)")
+            since = len(server.log_text())
+            res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds,
+                                               args.sweepers, args.sweep_points, True))
+            ok &= report_load(server, res, since, f"{live} live sessions + {args.sweepers} "
+                              f"sweeping x {args.minutes:g} min")
+            ok &= report_sweeps(server, res, since, args.sweepers, args.sweep_points, seconds)
         if "cycles" not in args.skip:
             res = asyncio.run(phase_cycles(server, args.cycles))
             print(f"[cycles] {res['cycles']} connect/disconnect cycles in {res['seconds']:.0f} s: "

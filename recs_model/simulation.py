@@ -14,9 +14,12 @@ tight tolerance, the accuracy oracle.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import os
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -297,8 +300,70 @@ def _pack(runs):
                    np.empty(0, dtype=np.int64), zeros, zeros.copy(), np.ones(n_runs, np.int64))
 
 
-_POOL = ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, 8)),
-                           thread_name_prefix="recs-sim")
+_N_THREADS = max(1, min(os.cpu_count() or 1, 8))
+_POOL = ThreadPoolExecutor(max_workers=_N_THREADS, thread_name_prefix="recs-sim")
+
+BACKGROUND_NICENESS = 19
+"""Nice value of the threads of background batch runs (the lowest priority): under
+contention the OS gives a normal thread about 70 times their share of a core."""
+
+
+def lower_thread_priority(niceness: int = BACKGROUND_NICENESS) -> bool:
+    """Give the calling thread the nice value ``niceness`` (never a higher priority than
+    it has), so that it only takes the CPU the normal threads leave.
+
+    Linux keeps a nice value per thread; elsewhere (or where refused) nothing changes.
+    There is no way back without privileges: call it only on a thread of its own.
+
+    Returns
+    -------
+    bool
+        True when the thread now runs at ``niceness`` or lower priority.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        tid = threading.get_native_id()
+        current = os.getpriority(os.PRIO_PROCESS, tid)
+        if current < niceness:
+            os.setpriority(os.PRIO_PROCESS, tid, niceness)
+    except OSError:
+        return False
+    return True
+
+
+# Threads for batch runs that must not hold up the interactive ones (a dashboard's
+# sweeps): their own queue, so a live recompute never waits behind a sweep's chunk, and
+# the lowest priority, so it does not share the cores with one either.
+_BACKGROUND_POOL = ThreadPoolExecutor(max_workers=_N_THREADS,
+                                      thread_name_prefix="recs-sim-background",
+                                      initializer=lower_thread_priority)
+_local = threading.local()
+
+
+@contextlib.contextmanager
+def background():
+    """Inside, the batch runs of the calling thread go to low-priority threads.
+
+    For work that many people wait on less than on their sliders: the dashboard runs its
+    sweeps and studies in here, the live recomputes outside. Results are the same.
+
+    Examples
+    --------
+    >>> from recs_model.sweep import run_sweep
+    >>> with background():
+    ...     result = run_sweep(["scenario.v0_kmh=20:40:3"])
+    """
+    before = getattr(_local, "background", False)
+    _local.background = True
+    try:
+        yield
+    finally:
+        _local.background = before
+
+
+def _pool() -> ThreadPoolExecutor:
+    return _BACKGROUND_POOL if getattr(_local, "background", False) else _POOL
 
 
 def _buffers(total: int, workspace: dict | None):
@@ -327,7 +392,8 @@ def _run(packed: _Packed, record: bool, workspace: dict | None = None):
     t, y, alg = _buffers(total, workspace)
     final = np.empty((n_runs, kern.N_STATES))
     # balance the chunks by step count, not by run count
-    n_chunks = min(n_runs, _POOL._max_workers)
+    pool = _pool()
+    n_chunks = min(n_runs, pool._max_workers)
     bounds = np.searchsorted(np.cumsum(rows), np.linspace(0, rows.sum(), n_chunks + 1)[1:-1])
     edges = [0, *sorted({int(b) + 1 for b in bounds if 0 <= b < n_runs - 1}), n_runs]
 
@@ -340,7 +406,7 @@ def _run(packed: _Packed, record: bool, workspace: dict | None = None):
     if len(edges) == 2:
         chunk(0, n_runs)
     else:
-        for future in [_POOL.submit(chunk, a, b) for a, b in itertools.pairwise(edges)]:
+        for future in [pool.submit(chunk, a, b) for a, b in itertools.pairwise(edges)]:
             future.result()
     return offsets, t, y.reshape(total, kern.N_STATES), alg.reshape(total, kern.N_ALG), final
 

@@ -109,3 +109,68 @@ def test_fast_path_matches_tight_reference(params):
         assert abs(fast.energy_j - ref.energy_j) <= 5e-4 * scale, pc.name
         assert fast.distance_m == pytest.approx(ref.distance_m, rel=5e-4), pc.name
         assert fast.copper_loss_j == pytest.approx(ref.copper_loss_j, rel=5e-3), pc.name
+
+
+# -- background batch runs (the dashboard's sweeps) ------------------------------------
+
+
+def test_background_runs_go_to_low_priority_threads_with_equal_results(monkeypatch):
+    import os
+    import sys
+    import threading
+
+    from recs_model import simulation
+    from recs_model.sweep import run_sweep
+
+    threads: dict[str, set[str]] = {"live": set(), "background": set()}
+    phase = ["live"]
+    kernel = simulation.kern.integrate_batch
+
+    def spy(*args):  # the kernel, noting the thread it runs on
+        threads[phase[0]].add(threading.current_thread().name)
+        return kernel(*args)
+
+    monkeypatch.setattr(simulation.kern, "integrate_batch", spy)
+    live = run_sweep(["scenario.v0_kmh=20:40:5"], PARAMS)
+    phase[0] = "background"
+    with simulation.background():
+        back = run_sweep(["scenario.v0_kmh=20:40:5"], PARAMS)
+    assert back.rows == live.rows  # the same numbers, bit for bit
+    if simulation._N_THREADS == 1:  # one chunk per batch: run inline by the caller
+        pytest.skip("one CPU: batch runs never use a pool")
+    assert threads["live"] and all(n.startswith("recs-sim_") for n in threads["live"]), threads
+    assert threads["background"] and all(n.startswith("recs-sim-background_")
+                                         for n in threads["background"]), threads
+    if sys.platform.startswith("linux"):  # nice values are per thread there
+        def nice():
+            return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+        assert simulation._BACKGROUND_POOL.submit(nice).result() == \
+            simulation.BACKGROUND_NICENESS
+        assert simulation._POOL.submit(nice).result() == os.getpriority(os.PRIO_PROCESS, 0)
+
+
+def test_lower_thread_priority_changes_only_the_calling_thread():
+    import os
+    import sys
+    import threading
+
+    from recs_model import simulation
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("a nice value per thread is Linux's")
+    seen = {}
+
+    def lowered():
+        seen["ok"] = simulation.lower_thread_priority(15)
+        seen["nice"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        seen["again"] = simulation.lower_thread_priority(10)  # never raises the priority
+        seen["after"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+    base = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    thread = threading.Thread(target=lowered)
+    thread.start()
+    thread.join()
+    assert seen == {"ok": True, "nice": max(15, base), "again": True,
+                    "after": max(15, base)}
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == base
