@@ -12,12 +12,14 @@ sessions (:mod:`viser_ws`, no browser):
    matching table received (queueing included), and errors in the server log.
 
    With ``--sweepers M`` (``--sweep-points P``), M of the sessions run Explore sweeps
-   instead (V0 over P points, Run pressed again as soon as the last one is drawn) and
-   the phase runs twice, each for ``--minutes``: first with the M sessions connected but
-   idle, then sweeping, so that the live sessions' latency is compared at the same
-   load. Reported besides: the sweeps drawn, their wait for a slot and run times, the
-   most sweeps the server ran at once (it must never exceed ``RECS_MAX_PARALLEL_SWEEPS``,
-   taken from the environment) and the longest queue a sweeper was shown.
+   instead (V0 over P points, Run pressed again as soon as the last one is drawn) in
+   every second window of ``--sweep-window`` seconds and sit idle, connected, in the
+   others. The live figures are split by whether a sweep was outstanding (Run pressed,
+   result not yet drawn) during the update: measured interleaved, the two halves see
+   the same load from the rest of the machine. Reported besides: the sweeps drawn,
+   their wait for a slot and run times, the most sweeps the server ran at once (never
+   more than ``RECS_MAX_PARALLEL_SWEEPS``, taken from the environment) and the longest
+   queue a sweeper was shown.
 2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard, four at a
    time): server RSS at the start (after 100 warm-up cycles) and at the end.
 3. Bad input over the wire: out-of-range, NaN, ±inf, huge and wrongly typed values,
@@ -132,15 +134,13 @@ class Server:
             time.sleep(0.2)
         self.url = f"ws://127.0.0.1:{self.port}"
 
-    def log_text(self, since: int = 0) -> str:
-        """The server log from character ``since`` on."""
-        return self.log_path.read_text()[since:]
+    def log_text(self) -> str:
+        return self.log_path.read_text()
 
-    def recompute_to_send_ms(self, since: int = 0) -> list[float]:
-        """The server's own per-update times (``RECS_LOG_TIMING``), in log order, from
-        character ``since`` of the log on."""
+    def recompute_to_send_ms(self) -> list[float]:
+        """The server's own per-update times (``RECS_LOG_TIMING``), in log order."""
         return [float(m) for m in re.findall(r"recompute-to-send ([0-9.]+) ms",
-                                             self.log_text(since))]
+                                             self.log_text())]
 
     def errors(self) -> list[str]:
         return [line for line in self.log_path.read_text().splitlines()
@@ -162,11 +162,17 @@ async def open_session(url: str) -> ViserClient:
     return client
 
 
-async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list):
+async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list,
+                        ready: asyncio.Barrier | None = None):
+    """Change V0, X and k at random for ``seconds``, checking each table against the
+    model; appends ``(time sent [s since the epoch], latency [s])`` per verified update.
+    With ``ready``, the session waits there once connected (for the others)."""
     rng = random.Random(seed)
     client = await open_session(url)
     v0s, xs, ks = client.find("V0 ["), client.find("X ["), client.find("k (rear share)")
     state = {"v0": 30.0, "x": 27.38, "k": 0.5}
+    if ready is not None:
+        await ready.wait()
     end = time.monotonic() + seconds
     try:
         while time.monotonic() < end:
@@ -175,14 +181,14 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
             state["x"] = round(max(1.0, (state["v0"] / 3.6) ** 2 / (2 * decel)), 1)
             state["k"] = round(rng.uniform(0, 1), 2)
             want = expected(state["v0"], state["x"], state["k"])
-            sent = time.monotonic()
+            sent, sent_wall = time.monotonic(), time.time()
             await client.set_value(v0s, state["v0"])
             await client.set_value(xs, state["x"])
             await client.set_value(ks, state["k"])
             if isinstance(want, dict):
                 ok = await client.wait_for(lambda w=want: table_energies(client) == w, 10)
                 if ok:
-                    latencies.append(time.monotonic() - sent)
+                    latencies.append((sent_wall, time.monotonic() - sent))
                 else:
                     failures.append(f"session {seed}: table {table_energies(client)} != "
                                     f"model {want} for {state}")
@@ -233,33 +239,51 @@ def explore_state(client: ViserClient) -> tuple[int, str]:
     return rev, status
 
 
-async def idle_session(url: str, seconds: float) -> None:
-    """A session that is connected and does nothing (the sweepers' stand-in)."""
-    client = await open_session(url)
-    try:
-        await asyncio.sleep(seconds)
-    finally:
-        await client.__aexit__(None, None, None)
+class SweepActivity:
+    """When sweeps were outstanding (Run pressed, result not yet drawn), in wall-clock
+    time, so that live updates and the server's recomputes can be told apart by it."""
+
+    def __init__(self) -> None:
+        self.intervals: list[list[float]] = []  # [start, end]; end inf while outstanding
+
+    def begin(self) -> list[float]:
+        interval = [time.time(), math.inf]
+        self.intervals.append(interval)
+        return interval
+
+    def overlaps(self, start: float, end: float) -> bool:
+        """Was a sweep outstanding at some moment of ``[start, end]``?"""
+        return any(a <= end and start <= b for a, b in self.intervals)
 
 
-async def sweep_session(url: str, seconds: float, index: int, points: int, sweeps: list,
+async def sweep_session(url: str, seconds: float, index: int, points: int, window_s: float,
+                        ready: asyncio.Barrier, activity: SweepActivity, sweeps: list,
                         failures: list) -> None:
-    """Run the Explore tab's default sweep (V0) over ``points`` points again and again
-    for ``seconds``, as a person pressing Run as soon as the last result is drawn.
+    """Run the Explore tab's default sweep (V0 from 20 to 60 km/h) over ``points``
+    points, pressing Run again as soon as the last result is drawn, in every second
+    window of ``window_s`` (idle, connected, in the others) from when every session
+    has passed ``ready``.
 
     Appends one dict per sweep drawn to ``sweeps``: ``wait_s`` (Run pressed to "Running"
     shown: the queue), ``run_s`` ("Running" to the result drawn) and ``ahead`` (the
     longest queue shown, 0 if none).
     """
     client = await open_session(url)
+    interval = None
     try:
         # the Explore tab comes with the second stage of a new session
         if not await client.wait_for(lambda: has_explore_tab(client), 30):
             raise RuntimeError("the Explore tab never arrived")
         await client.set_value(find_exact(client, "Points 1"), points)
         run = find_exact(client, "Run", EXPLORE_RUN_HINT)
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        await ready.wait()
+        t0 = time.time()
+        end = t0 + seconds
+        while time.time() < end:
+            window = int((time.time() - t0) // window_s)
+            if window % 2 == 0:  # a quiet window: wait for the next sweeping one
+                await asyncio.sleep(min(t0 + (window + 1) * window_s, end) - time.time())
+                continue
             rev0, _ = explore_state(client)
             seen = {"ahead": 0, "running": None, "error": None}
 
@@ -274,8 +298,11 @@ async def sweep_session(url: str, seconds: float, index: int, points: int, sweep
                 return rev > rev0 or seen["error"] is not None
 
             pressed = time.monotonic()
+            interval = activity.begin()
             await client.click(run)
-            if not await client.wait_for(drawn, 120) or seen["error"] is not None:
+            ok = await client.wait_for(drawn, 120)
+            interval[1], interval = time.time(), None
+            if not ok or seen["error"] is not None:
                 failures.append(f"sweeper {index}: no result drawn: {seen['error'] or ''}"
                                 f"{explore_state(client)[1][:140]}")
                 return
@@ -284,6 +311,8 @@ async def sweep_session(url: str, seconds: float, index: int, points: int, sweep
             sweeps.append({"wait_s": running - pressed, "run_s": done - running,
                            "ahead": seen["ahead"], "index": index})
     finally:
+        if interval is not None:  # cancelled by the disconnect
+            interval[1] = time.time()
         await client.__aexit__(None, None, None)
 
 
@@ -296,46 +325,77 @@ def _quantiles_ms(values: list[float]) -> tuple[float, float]:
 
 
 async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: int = 0,
-                           sweep_points: int = 0, sweeping: bool = False) -> dict:
-    """``sessions - sweepers`` live sessions for ``seconds``, beside ``sweepers`` sessions
-    that sweep (``sweeping``) or sit idle."""
-    latencies: list[float] = []
+                           sweep_points: int = 0, window_s: float = 15.0) -> dict:
+    """``sessions - sweepers`` live sessions for ``seconds``, beside ``sweepers``
+    sessions that sweep in every second window of ``window_s`` (from the first on:
+    quiet, sweeping, quiet, ...)."""
+    latencies: list[tuple[float, float]] = []
     failures: list[str] = []
     sweeps: list[dict] = []
+    activity = SweepActivity()
     live = sessions - sweepers
-    tasks = [drive_session(url, seconds, i, latencies, failures) for i in range(live)]
-    for j in range(sweepers):
-        tasks.append(sweep_session(url, seconds, live + j, sweep_points, sweeps, failures)
-                     if sweeping else idle_session(url, seconds))
+    # with sweepers, the windows start once every session is connected
+    ready = asyncio.Barrier(sessions) if sweepers else None
+    load_before = os.getloadavg()[0]
+    tasks = [drive_session(url, seconds, i, latencies, failures, ready) for i in range(live)]
+    tasks += [sweep_session(url, seconds, live + j, sweep_points, window_s, ready, activity,
+                            sweeps, failures) for j in range(sweepers)]
     await asyncio.gather(*tasks)
-    median_ms, p95_ms = _quantiles_ms(latencies)
-    return {"updates": len(latencies), "failures": failures, "median_ms": median_ms,
-            "p95_ms": p95_ms, "sweeps": sweeps}
+    return {"latencies": latencies, "failures": failures, "sweeps": sweeps,
+            "sweepers": sweepers, "activity": activity, "seconds": seconds,
+            "load": (load_before, os.getloadavg()[0])}
 
 
-def report_load(server: Server, res: dict, since: int, what: str) -> bool:
-    """Print the live sessions' figures of one load phase (server log from ``since``);
-    True when every update matched the model and the server's p95 met the target."""
-    server_ms = sorted(server.recompute_to_send_ms(since))
-    server_p95 = server_ms[int(0.95 * (len(server_ms) - 1))] if server_ms else math.nan
-    print(f"[load] {what}: {res['updates']} verified updates; server recompute-to-send over "
-          f"{len(server_ms)} recomputes: median "
-          f"{statistics.median(server_ms) if server_ms else math.nan:.0f} ms, p95 "
-          f"{server_p95:.0f} ms (target <= {LIVE_TARGET_SERVER_P95_MS:.0f}); seen by the "
-          f"clients (change sent -> matching table received, queueing included): median "
-          f"{res['median_ms']:.0f} ms, p95 {res['p95_ms']:.0f} ms; "
-          f"{len(res['failures'])} mismatches")
+LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),(\d{3}) .*recompute-to-send "
+                      r"([0-9.]+) ms", re.M)
+
+
+def server_recomputes(server: Server) -> list[tuple[float, float]]:
+    """``(end [s since the epoch], duration [s])`` of every recompute the server logged
+    (``RECS_LOG_TIMING``; its log times are local wall-clock time to the ms)."""
+    import datetime
+
+    out = []
+    for stamp, ms, duration in LOG_TIME.findall(server.log_text()):
+        end = datetime.datetime.strptime(stamp, "%Y-%m-%d %H:%M:%S").timestamp()
+        out.append((end + int(ms) / 1e3, float(duration) / 1e3))
+    return out
+
+
+def report_load(server: Server, res: dict, what: str) -> bool:
+    """Print the live sessions' figures of a load phase: all of them, or with sweepers
+    split into those while no sweep was outstanding and those while one was. True when
+    every update matched the model and the server's p95 met the target in each part."""
+    activity: SweepActivity = res["activity"]
+    ok = not res["failures"]
+    print(f"[load] {what}: {len(res['latencies'])} verified updates, "
+          f"{len(res['failures'])} mismatches; machine load average (1 min) "
+          f"{res['load'][0]:.1f} -> {res['load'][1]:.1f} on {os.cpu_count()} CPUs")
+    recomputes = server_recomputes(server)
+    parts = {"all": lambda a, b: True} if not res["sweepers"] else {
+        "no sweep running": lambda a, b: not activity.overlaps(a, b),
+        "sweeps running": activity.overlaps}
+    for label, keep in parts.items():
+        server_ms = [1e3 * d for end, d in recomputes if keep(end - d, end)]
+        clients = [lat for sent, lat in res["latencies"] if keep(sent, sent + lat)]
+        s_med, s_p95 = _quantiles_ms([ms / 1e3 for ms in server_ms])
+        c_med, c_p95 = _quantiles_ms(clients)
+        print(f"    {label}: server recompute-to-send over {len(server_ms)} recomputes: "
+              f"median {s_med:.0f} ms, p95 {s_p95:.0f} ms (target <= "
+              f"{LIVE_TARGET_SERVER_P95_MS:.0f}); seen by the clients over {len(clients)} "
+              f"updates (change sent -> matching table received, queueing included): "
+              f"median {c_med:.0f} ms, p95 {c_p95:.0f} ms")
+        ok &= s_p95 <= LIVE_TARGET_SERVER_P95_MS
     for line in res["failures"][:10]:
         print("   ", line)
-    return not res["failures"] and server_p95 <= LIVE_TARGET_SERVER_P95_MS
+    return ok
 
 
-def report_sweeps(server: Server, res: dict, since: int, sweepers: int, points: int,
-                  seconds: float) -> bool:
+def report_sweeps(server: Server, res: dict, sweepers: int, points: int) -> bool:
     """Print the sweeps of the phase and the queue as the server logged it; True when
     some sweeps were drawn and the server never ran more than its cap at once."""
     sweeps = res["sweeps"]
-    log = server.log_text(since)
+    log = server.log_text()
     slots = [(float(wait), int(running), int(limit))
              for wait, running, limit in SLOT_LINE.findall(log)]
     ends = SWEEP_LINE.findall(log)
@@ -343,21 +403,33 @@ def report_sweeps(server: Server, res: dict, since: int, sweepers: int, points: 
     most = max((r for _, r, _ in slots), default=0)
     wait_med, wait_p95 = _quantiles_ms([s["wait_s"] for s in sweeps])
     run_med, run_p95 = _quantiles_ms([s["run_s"] for s in sweeps])
-    per_sweeper = [sum(s["index"] == i for s in sweeps) for i in sorted({s["index"]
-                                                                         for s in sweeps})]
+    per_sweeper = [sum(s["index"] == i for s in sweeps)
+                   for i in sorted({s["index"] for s in sweeps})]
+    busy_s = _union_length(res["activity"].intervals)
     print(f"[sweeps] {sweepers} sweepers x {points} points: {len(sweeps)} sweeps drawn "
-          f"({len(sweeps) * points / seconds:.0f} points/s; per sweeper {per_sweeper}); "
-          f"Run -> running (queue): median {wait_med:.0f} ms, p95 {wait_p95:.0f} ms; "
-          f"running -> drawn: median {run_med:.0f} ms, p95 {run_p95:.0f} ms; longest queue "
-          f"shown: {max((s['ahead'] for s in sweeps), default=0)} ahead")
+          f"(per sweeper {per_sweeper}; some sweep outstanding {busy_s:.0f} s of "
+          f"{res['seconds']:.0f} s); Run -> running (the queue): median {wait_med:.0f} ms, "
+          f"p95 {wait_p95:.0f} ms; running -> drawn: median {run_med:.0f} ms, p95 "
+          f"{run_p95:.0f} ms; longest queue shown: "
+          f"{max((s['ahead'] for s in sweeps), default=0)} ahead")
     server_waits = sorted(w for w, _, _ in slots)
     print(f"[sweeps] server: {len(slots)} slots taken, at most {most} of "
           f"RECS_MAX_PARALLEL_SWEEPS = {limit} running at once; wait for a slot median "
           f"{statistics.median(server_waits) if server_waits else math.nan:.0f} ms, max "
           f"{max(server_waits, default=math.nan):.0f} ms; "
           f"{sum(e[0] == 'done' for e in ends)} done, "
-          f"{sum(e[0] != 'done' for e in ends)} cancelled or failed")
+          f"{sum(e[0] != 'done' for e in ends)} cancelled (their session closed) or failed")
     return bool(sweeps) and most <= limit
+
+
+def _union_length(intervals) -> float:
+    """Length of the union of ``[a, b]`` intervals."""
+    total, reach = 0.0, -math.inf
+    for a, b in sorted(intervals):
+        if b > reach:
+            total += b - max(a, reach)
+            reach = b
+    return total
 
 
 async def phase_cycles(server: Server, cycles: int, parallel: int = 4) -> dict:
@@ -474,11 +546,15 @@ def main(argv=None) -> int:
     parser.add_argument("--minutes", type=float, default=3.0)
     parser.add_argument("--cycles", type=int, default=500)
     parser.add_argument("--sweepers", type=int, default=0, metavar="M",
-                        help="of the --sessions, M run Explore sweeps one after another; "
-                        "the load phase then runs twice (M idle, then M sweeping)")
+                        help="of the --sessions, M run Explore sweeps (one after another, "
+                        "in every second --sweep-window) instead of changing the sliders")
     parser.add_argument("--sweep-points", type=int, default=441, metavar="P",
                         help="points of each sweep (V0 from 20 to 60 km/h; default 441, "
                         "the size of a 21 x 21 map)")
+    parser.add_argument("--sweep-window", type=float, default=15.0, metavar="S",
+                        help="the sweepers sweep in every second window of S seconds (the "
+                        "first is quiet), so that the live latency with and without sweeps "
+                        "is measured interleaved, under the same load from elsewhere")
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
     args = parser.parse_args(argv)
     if not 0 <= args.sweepers < args.sessions:
@@ -489,23 +565,18 @@ def main(argv=None) -> int:
     ok = True
     seconds = 60 * args.minutes
     try:
-        if "load" not in args.skip and args.sweepers == 0:
-            res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds))
-            ok &= report_load(server, res, 0, f"{args.sessions} sessions x "
-                              f"{args.minutes:g} min")
-        elif "load" not in args.skip:
-            live = args.sessions - args.sweepers
-            since = len(server.log_text())
+        if "load" not in args.skip:
             res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds,
-                                               args.sweepers, args.sweep_points, False))
-            ok &= report_load(server, res, since, f"{live} live sessions + {args.sweepers} "
-                              f"idle x {args.minutes:g} min (no sweeps)")
-            since = len(server.log_text())
-            res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds,
-                                               args.sweepers, args.sweep_points, True))
-            ok &= report_load(server, res, since, f"{live} live sessions + {args.sweepers} "
-                              f"sweeping x {args.minutes:g} min")
-            ok &= report_sweeps(server, res, since, args.sweepers, args.sweep_points, seconds)
+                                               args.sweepers, args.sweep_points,
+                                               args.sweep_window))
+            what = f"{args.sessions} sessions x {args.minutes:g} min"
+            if args.sweepers:
+                what = (f"{args.sessions - args.sweepers} live sessions + {args.sweepers} "
+                        f"sweepers (sweeping every second {args.sweep_window:g} s window) "
+                        f"x {args.minutes:g} min")
+            ok &= report_load(server, res, what)
+            if args.sweepers:
+                ok &= report_sweeps(server, res, args.sweepers, args.sweep_points)
         if "cycles" not in args.skip:
             res = asyncio.run(phase_cycles(server, args.cycles))
             print(f"[cycles] {res['cycles']} connect/disconnect cycles in {res['seconds']:.0f} s: "
