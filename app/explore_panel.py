@@ -19,9 +19,6 @@ worker thread (one per panel, started by the first Run)
     ``RECS_MAX_PARALLEL_SWEEPS`` runs at once; "queued (n ahead)" meanwhile), then runs
     :func:`~recs_model.sweep.run_sweep` / :func:`~recs_model.studies.run_study` with
     ``progress`` and ``cancel``. Grids over ``RECS_MAX_SWEEP_POINTS`` are refused.
-    The thread runs at the lowest priority and its batches on the low-priority threads
-    of :func:`recs_model.simulation.background`: a sweep takes only the CPU that the
-    live sliders of every session leave (``benchmarks/soak.py --sweepers`` measures it).
 
 When the session's parameters change (:meth:`ExplorePanel.parameters_changed`), a
 running sweep is cancelled and started again for the new parameters.
@@ -41,7 +38,7 @@ from dataclasses import dataclass
 from recs_model import Parameters, catalogue
 from recs_model import figures as rf
 from recs_model.export import study_export_files, sweep_export_files
-from recs_model.simulation import background, lower_thread_priority
+from recs_model.simulation import background
 from recs_model.studies import STUDY_HELP, StudyResult, run_study, study_names
 from recs_model.study_figures import study_spec, sweep_spec
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
@@ -466,7 +463,6 @@ class ExplorePanel:
 
     # -- worker thread -----------------------------------------------------------------
     def _process(self, job) -> None:
-        lower_thread_priority()  # this worker thread is the panel's own: for good
         spec, cancel, why = job
         if self._closed or cancel.is_set():
             return
