@@ -304,37 +304,49 @@ _N_THREADS = max(1, min(os.cpu_count() or 1, 8))
 _POOL = ThreadPoolExecutor(max_workers=_N_THREADS, thread_name_prefix="recs-sim")
 
 BACKGROUND_NICENESS = 19
-"""Nice value of the threads of background batch runs (the lowest priority): under
-contention the OS gives a normal thread about 70 times their share of a core."""
+"""Nice value of the threads of background batch runs (what is left of their priority
+where the idle policy is refused)."""
 
 
 def lower_thread_priority(niceness: int = BACKGROUND_NICENESS) -> bool:
-    """Give the calling thread the nice value ``niceness`` (never a higher priority than
-    it has), so that it only takes the CPU the normal threads leave.
+    """Let the calling thread run only on CPU time that normal threads leave.
 
-    Linux keeps a nice value per thread; elsewhere (or where refused) nothing changes.
-    There is no way back without privileges: call it only on a thread of its own.
+    On Linux, where policy and nice value are per thread, the thread gets the nice value
+    ``niceness`` (never a higher priority than it has) and the ``SCHED_IDLE`` policy:
+    a normal thread that wakes up preempts it at once. (With a nice value alone a woken
+    thread may wait for the end of the running one's slice; on two cores, twelve live
+    recomputes beside two sweeps then still had up to three times the p95 of those
+    beside none.) Elsewhere nothing changes. There is no way back without privileges:
+    call it on a thread of its own, and only on one that spends its time outside the GIL
+    (a thread starved while holding it would stall every other).
 
     Returns
     -------
     bool
-        True when the thread now runs at ``niceness`` or lower priority.
+        True when the thread now runs at the idle policy or at ``niceness``.
     """
     if not sys.platform.startswith("linux"):
         return False
+    tid = threading.get_native_id()
+    lowered = False
     try:
-        tid = threading.get_native_id()
-        current = os.getpriority(os.PRIO_PROCESS, tid)
-        if current < niceness:
+        if os.getpriority(os.PRIO_PROCESS, tid) < niceness:
             os.setpriority(os.PRIO_PROCESS, tid, niceness)
+        lowered = True
     except OSError:
-        return False
-    return True
+        pass
+    try:
+        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+        lowered = True
+    except (OSError, AttributeError):
+        pass
+    return lowered
 
 
 # Threads for batch runs that must not hold up the interactive ones (a dashboard's
 # sweeps): their own queue, so a live recompute never waits behind a sweep's chunk, and
-# the lowest priority, so it does not share the cores with one either.
+# the idle policy, so that it does not share the cores with one either. They run the
+# kernel, which drops the GIL, and little else.
 _BACKGROUND_POOL = ThreadPoolExecutor(max_workers=_N_THREADS,
                                       thread_name_prefix="recs-sim-background",
                                       initializer=lower_thread_priority)

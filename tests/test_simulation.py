@@ -141,13 +141,12 @@ def test_background_runs_go_to_low_priority_threads_with_equal_results(monkeypat
     assert threads["live"] and all(n.startswith("recs-sim_") for n in threads["live"]), threads
     assert threads["background"] and all(n.startswith("recs-sim-background_")
                                          for n in threads["background"]), threads
-    if sys.platform.startswith("linux"):  # nice values are per thread there
-        def nice():
-            return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    if sys.platform.startswith("linux"):  # policy and nice value are per thread there
+        def policy():
+            return os.sched_getscheduler(threading.get_native_id())
 
-        assert simulation._BACKGROUND_POOL.submit(nice).result() == \
-            simulation.BACKGROUND_NICENESS
-        assert simulation._POOL.submit(nice).result() == os.getpriority(os.PRIO_PROCESS, 0)
+        assert simulation._BACKGROUND_POOL.submit(policy).result() == os.SCHED_IDLE
+        assert simulation._POOL.submit(policy).result() == os.sched_getscheduler(0)
 
 
 def test_lower_thread_priority_changes_only_the_calling_thread():
@@ -158,19 +157,23 @@ def test_lower_thread_priority_changes_only_the_calling_thread():
     from recs_model import simulation
 
     if not sys.platform.startswith("linux"):
-        pytest.skip("a nice value per thread is Linux's")
+        pytest.skip("a scheduling policy and nice value per thread are Linux's")
     seen = {}
+
+    def state():
+        tid = threading.get_native_id()
+        return os.sched_getscheduler(tid), os.getpriority(os.PRIO_PROCESS, tid)
 
     def lowered():
         seen["ok"] = simulation.lower_thread_priority(15)
-        seen["nice"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        seen["after"] = state()
         seen["again"] = simulation.lower_thread_priority(10)  # never raises the priority
-        seen["after"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        seen["after again"] = state()
 
-    base = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    base = state()
     thread = threading.Thread(target=lowered)
     thread.start()
     thread.join()
-    assert seen == {"ok": True, "nice": max(15, base), "again": True,
-                    "after": max(15, base)}
-    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == base
+    want = (os.SCHED_IDLE, max(15, base[1]))
+    assert seen == {"ok": True, "after": want, "again": True, "after again": want}
+    assert state() == base
