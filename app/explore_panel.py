@@ -19,6 +19,10 @@ worker thread (one per panel, started by the first Run)
     ``RECS_MAX_PARALLEL_SWEEPS`` runs at once; "queued (n ahead)" meanwhile), then runs
     :func:`~recs_model.sweep.run_sweep` / :func:`~recs_model.studies.run_study` with
     ``progress`` and ``cancel``. Grids over ``RECS_MAX_SWEEP_POINTS`` are refused.
+    The batches run inside :func:`recs_model.simulation.background`, on idle-policy
+    threads of their own: a sweep takes only the CPU that the live recomputes of every
+    session leave (``benchmarks/soak.py --sweepers`` measures it). The worker itself
+    (planning and rows, in Python, holding the GIL) keeps its normal priority.
 
 When the session's parameters change (:meth:`ExplorePanel.parameters_changed`), a
 running sweep is cancelled and started again for the new parameters.
