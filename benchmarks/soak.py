@@ -173,6 +173,7 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
     state = {"v0": 30.0, "x": 27.38, "k": 0.5}
     if ready is not None:
         await ready.wait()
+        await asyncio.sleep(rng.uniform(0.0, 0.8))  # not all at once after the barrier
     end = time.monotonic() + seconds
     try:
         while time.monotonic() < end:
