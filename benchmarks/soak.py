@@ -326,7 +326,7 @@ def _quantiles_ms(values: list[float]) -> tuple[float, float]:
 
 
 async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: int = 0,
-                           sweep_points: int = 0, window_s: float = 15.0) -> dict:
+                           sweep_points: int = 0, window_s: float = 30.0) -> dict:
     """``sessions - sweepers`` live sessions for ``seconds``, beside ``sweepers``
     sessions that sweep in every second window of ``window_s`` (from the first on:
     quiet, sweeping, quiet, ...)."""
@@ -549,10 +549,10 @@ def main(argv=None) -> int:
     parser.add_argument("--sweepers", type=int, default=0, metavar="M",
                         help="of the --sessions, M run Explore sweeps (one after another, "
                         "in every second --sweep-window) instead of changing the sliders")
-    parser.add_argument("--sweep-points", type=int, default=441, metavar="P",
-                        help="points of each sweep (V0 from 20 to 60 km/h; default 441, "
-                        "the size of a 21 x 21 map)")
-    parser.add_argument("--sweep-window", type=float, default=15.0, metavar="S",
+    parser.add_argument("--sweep-points", type=int, default=200, metavar="P",
+                        help="points of each sweep (V0 from 20 to 60 km/h; default 200, "
+                        "a few seconds of both cores)")
+    parser.add_argument("--sweep-window", type=float, default=30.0, metavar="S",
                         help="the sweepers sweep in every second window of S seconds (the "
                         "first is quiet), so that the live latency with and without sweeps "
                         "is measured interleaved, under the same load from elsewhere")
