@@ -137,11 +137,6 @@ class Server:
     def log_text(self) -> str:
         return self.log_path.read_text()
 
-    def recompute_to_send_ms(self) -> list[float]:
-        """The server's own per-update times (``RECS_LOG_TIMING``), in log order."""
-        return [float(m) for m in re.findall(r"recompute-to-send ([0-9.]+) ms",
-                                             self.log_text())]
-
     def errors(self) -> list[str]:
         return [line for line in self.log_path.read_text().splitlines()
                 if "Traceback" in line or " ERROR " in line or "Exception" in line]
@@ -335,16 +330,23 @@ async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: in
     sweeps: list[dict] = []
     activity = SweepActivity()
     live = sessions - sweepers
-    # with sweepers, the windows start once every session is connected
-    ready = asyncio.Barrier(sessions) if sweepers else None
+    # with sweepers, the measurement (and the windows) start once every session is
+    # connected: the recomputes of the connections are left out
+    ready = asyncio.Barrier(sessions + 1) if sweepers else None
+    start = {"t0": time.time()}
+
+    async def started() -> None:
+        await ready.wait()
+        start["t0"] = time.time()
+
     load_before = os.getloadavg()[0]
     tasks = [drive_session(url, seconds, i, latencies, failures, ready) for i in range(live)]
     tasks += [sweep_session(url, seconds, live + j, sweep_points, window_s, ready, activity,
                             sweeps, failures) for j in range(sweepers)]
-    await asyncio.gather(*tasks)
+    await asyncio.gather(*tasks, *([started()] if sweepers else []))
     return {"latencies": latencies, "failures": failures, "sweeps": sweeps,
             "sweepers": sweepers, "activity": activity, "seconds": seconds,
-            "load": (load_before, os.getloadavg()[0])}
+            "t0": start["t0"], "load": (load_before, os.getloadavg()[0])}
 
 
 LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),(\d{3}) .*recompute-to-send "
@@ -372,7 +374,7 @@ def report_load(server: Server, res: dict, what: str) -> bool:
     print(f"[load] {what}: {len(res['latencies'])} verified updates, "
           f"{len(res['failures'])} mismatches; machine load average (1 min) "
           f"{res['load'][0]:.1f} -> {res['load'][1]:.1f} on {os.cpu_count()} CPUs")
-    recomputes = server_recomputes(server)
+    recomputes = [(end, d) for end, d in server_recomputes(server) if end >= res["t0"]]
     parts = {"all": lambda a, b: True} if not res["sweepers"] else {
         "no sweep running": lambda a, b: not activity.overlaps(a, b),
         "sweeps running": activity.overlaps}
