@@ -19,6 +19,10 @@ worker thread (one per panel, started by the first Run)
     ``RECS_MAX_PARALLEL_SWEEPS`` runs at once; "queued (n ahead)" meanwhile), then runs
     :func:`~recs_model.sweep.run_sweep` / :func:`~recs_model.studies.run_study` with
     ``progress`` and ``cancel``. Grids over ``RECS_MAX_SWEEP_POINTS`` are refused.
+    The batches run inside :func:`recs_model.simulation.background`, on idle-policy
+    threads of their own: a sweep takes only the CPU that the live recomputes of every
+    session leave (``benchmarks/soak.py --sweepers`` measures it). The worker itself
+    (planning and rows, in Python, holding the GIL) keeps its normal priority.
 
 When the session's parameters change (:meth:`ExplorePanel.parameters_changed`), a
 running sweep is cancelled and started again for the new parameters.
@@ -38,6 +42,7 @@ from dataclasses import dataclass
 from recs_model import Parameters, catalogue
 from recs_model import figures as rf
 from recs_model.export import study_export_files, sweep_export_files
+from recs_model.simulation import background
 from recs_model.studies import STUDY_HELP, StudyResult, run_study, study_names
 from recs_model.study_figures import study_spec, sweep_spec
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
@@ -49,6 +54,7 @@ from .wording import label_of
 from .worker import LatestWins
 
 logger = logging.getLogger(__name__)
+timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
 
 TAB_LABEL = "Explore"
 STATUS_CLASS = "recs-explore-status"
@@ -146,7 +152,12 @@ def best_row(result: SweepResult | StudyResult, case: str) -> tuple[dict | None,
 
 
 def current_point(result: SweepResult | StudyResult) -> dict[str, float]:
-    """The values of the swept paths in the parameters the result started from."""
+    """The values of the swept paths in the parameters the result started from.
+
+    A path left unset there (None: a value the model derives, such as trajectory 2's t1
+    from 2X/V0) has no current value and is left out; the t1 study marks the derived
+    t1 itself.
+    """
     sweep = sweep_of(result)
     if sweep is None:
         return {}
@@ -156,7 +167,8 @@ def current_point(result: SweepResult | StudyResult) -> dict[str, float]:
         value = data
         for part in axis.path.split("."):
             value = value[part]
-        out[axis.path] = float(value)
+        if value is not None:
+            out[axis.path] = float(value)
     return out
 
 
@@ -480,9 +492,16 @@ class ExplorePanel:
                               f"{self._slots.limit} sweeps run at once on this server.",
                               "busy")
 
+        asked = time.perf_counter()
         if not self._slots.acquire(cancel, queued):
             return
         started = time.perf_counter()
+        # benchmarks/soak.py reads this line and the one at the end: the wait for a slot,
+        # and the runs holding one just after this one took its own (at most the limit)
+        timing_logger.debug("explore %s: slot after %.1f ms queued, %d of %d running",
+                            getattr(self.client, "client_id", "?"), 1e3 * (started - asked),
+                            self._slots.running, self._slots.limit)
+        outcome = "failed"
         try:
             note = f" (restarted: {why})" if why else ""
             self._show_status(f"Running the {spec.title}{note} …", "busy")
@@ -495,14 +514,16 @@ class ExplorePanel:
                     self._set_progress(max(2.0, 100.0 * done / max(total, 1)))
 
             try:
-                if spec.study is None:
-                    axes, options = spec.sweep_arguments(self._max_points)
-                    result = run_sweep(axes, params, progress=progress, cancel=cancel,
-                                       **options)
-                else:
-                    result = run_study(spec.study, params, progress=progress, cancel=cancel,
-                                       max_points=self._max_points)
+                with background():  # the live sliders of every session come first
+                    if spec.study is None:
+                        axes, options = spec.sweep_arguments(self._max_points)
+                        result = run_sweep(axes, params, progress=progress, cancel=cancel,
+                                           **options)
+                    else:
+                        result = run_study(spec.study, params, progress=progress,
+                                           cancel=cancel, max_points=self._max_points)
             except SweepCancelled as err:
+                outcome = "cancelled"
                 if not self._closed:
                     self._show_status(f"{spec.title}: cancelled after {err.done} of "
                                       f"{err.total} points; the result shown is the last "
@@ -513,8 +534,12 @@ class ExplorePanel:
                 self._show_status(f"{_budget_message(err, self._max_points)} — the result "
                                   "shown is the last valid one.", "error")
                 return
+            outcome = "done"
         finally:
             self._slots.release()
+            timing_logger.debug("explore %s: %s %s in %.1f ms",
+                                getattr(self.client, "client_id", "?"), spec.title, outcome,
+                                1e3 * (time.perf_counter() - started))
         elapsed = time.perf_counter() - started
         if cancel.is_set() or self._closed:
             return

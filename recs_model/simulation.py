@@ -14,9 +14,12 @@ tight tolerance, the accuracy oracle.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import os
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -297,8 +300,82 @@ def _pack(runs):
                    np.empty(0, dtype=np.int64), zeros, zeros.copy(), np.ones(n_runs, np.int64))
 
 
-_POOL = ThreadPoolExecutor(max_workers=max(1, min(os.cpu_count() or 1, 8)),
-                           thread_name_prefix="recs-sim")
+_N_THREADS = max(1, min(os.cpu_count() or 1, 8))
+_POOL = ThreadPoolExecutor(max_workers=_N_THREADS, thread_name_prefix="recs-sim")
+
+BACKGROUND_NICENESS = 19
+"""Nice value of the threads of background batch runs (what is left of their priority
+where the idle policy is refused)."""
+
+
+def lower_thread_priority(niceness: int = BACKGROUND_NICENESS) -> bool:
+    """Let the calling thread run only on CPU time that normal threads leave.
+
+    On Linux, where policy and nice value are per thread, the thread gets the nice value
+    ``niceness`` (never a higher priority than it has) and the ``SCHED_IDLE`` policy:
+    a normal thread that wakes up preempts it at once. (With a nice value alone a woken
+    thread may wait for the end of the running one's slice; on two cores, twelve live
+    recomputes beside two sweeps then still had up to three times the p95 of those
+    beside none.) Elsewhere nothing changes. There is no way back without privileges:
+    call it on a thread of its own, and only on one that spends its time outside the GIL
+    (a thread starved while holding it would stall every other).
+
+    Returns
+    -------
+    bool
+        True when the thread now runs at the idle policy or at ``niceness``.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    tid = threading.get_native_id()
+    lowered = False
+    try:
+        if os.getpriority(os.PRIO_PROCESS, tid) < niceness:
+            os.setpriority(os.PRIO_PROCESS, tid, niceness)
+        lowered = True
+    except OSError:
+        pass
+    try:
+        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+        lowered = True
+    except (OSError, AttributeError):
+        pass
+    return lowered
+
+
+# Threads for batch runs that must not hold up the interactive ones (a dashboard's
+# sweeps): their own queue, so a live recompute never waits behind a sweep's chunk, and
+# the idle policy, so that it does not share the cores with one either. They run the
+# kernel, which drops the GIL, and little else.
+_BACKGROUND_POOL = ThreadPoolExecutor(max_workers=_N_THREADS,
+                                      thread_name_prefix="recs-sim-background",
+                                      initializer=lower_thread_priority)
+_local = threading.local()
+
+
+@contextlib.contextmanager
+def background():
+    """Inside, the batch runs of the calling thread go to low-priority threads.
+
+    For work that many people wait on less than on their sliders: the dashboard runs its
+    sweeps and studies in here, the live recomputes outside. Results are the same.
+
+    Examples
+    --------
+    >>> from recs_model.sweep import run_sweep
+    >>> with background():
+    ...     result = run_sweep(["scenario.v0_kmh=20:40:3"])
+    """
+    before = getattr(_local, "background", False)
+    _local.background = True
+    try:
+        yield
+    finally:
+        _local.background = before
+
+
+def _pool() -> ThreadPoolExecutor:
+    return _BACKGROUND_POOL if getattr(_local, "background", False) else _POOL
 
 
 def _buffers(total: int, workspace: dict | None):
@@ -327,7 +404,8 @@ def _run(packed: _Packed, record: bool, workspace: dict | None = None):
     t, y, alg = _buffers(total, workspace)
     final = np.empty((n_runs, kern.N_STATES))
     # balance the chunks by step count, not by run count
-    n_chunks = min(n_runs, _POOL._max_workers)
+    pool = _pool()
+    n_chunks = min(n_runs, pool._max_workers)
     bounds = np.searchsorted(np.cumsum(rows), np.linspace(0, rows.sum(), n_chunks + 1)[1:-1])
     edges = [0, *sorted({int(b) + 1 for b in bounds if 0 <= b < n_runs - 1}), n_runs]
 
@@ -340,7 +418,7 @@ def _run(packed: _Packed, record: bool, workspace: dict | None = None):
     if len(edges) == 2:
         chunk(0, n_runs)
     else:
-        for future in [_POOL.submit(chunk, a, b) for a, b in itertools.pairwise(edges)]:
+        for future in [pool.submit(chunk, a, b) for a, b in itertools.pairwise(edges)]:
             future.result()
     return offsets, t, y.reshape(total, kern.N_STATES), alg.reshape(total, kern.N_ALG), final
 

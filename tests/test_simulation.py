@@ -109,3 +109,71 @@ def test_fast_path_matches_tight_reference(params):
         assert abs(fast.energy_j - ref.energy_j) <= 5e-4 * scale, pc.name
         assert fast.distance_m == pytest.approx(ref.distance_m, rel=5e-4), pc.name
         assert fast.copper_loss_j == pytest.approx(ref.copper_loss_j, rel=5e-3), pc.name
+
+
+# -- background batch runs (the dashboard's sweeps) ------------------------------------
+
+
+def test_background_runs_go_to_low_priority_threads_with_equal_results(monkeypatch):
+    import os
+    import sys
+    import threading
+
+    from recs_model import simulation
+    from recs_model.sweep import run_sweep
+
+    threads: dict[str, set[str]] = {"live": set(), "background": set()}
+    phase = ["live"]
+    kernel = simulation.kern.integrate_batch
+
+    def spy(*args):  # the kernel, noting the thread it runs on
+        threads[phase[0]].add(threading.current_thread().name)
+        return kernel(*args)
+
+    monkeypatch.setattr(simulation.kern, "integrate_batch", spy)
+    live = run_sweep(["scenario.v0_kmh=20:40:5"], PARAMS)
+    phase[0] = "background"
+    with simulation.background():
+        back = run_sweep(["scenario.v0_kmh=20:40:5"], PARAMS)
+    assert back.rows == live.rows  # the same numbers, bit for bit
+    if simulation._N_THREADS == 1:  # one chunk per batch: run inline by the caller
+        pytest.skip("one CPU: batch runs never use a pool")
+    assert threads["live"] and all(n.startswith("recs-sim_") for n in threads["live"]), threads
+    assert threads["background"] and all(n.startswith("recs-sim-background_")
+                                         for n in threads["background"]), threads
+    if sys.platform.startswith("linux"):  # policy and nice value are per thread there
+        def policy():
+            return os.sched_getscheduler(threading.get_native_id())
+
+        assert simulation._BACKGROUND_POOL.submit(policy).result() == os.SCHED_IDLE
+        assert simulation._POOL.submit(policy).result() == os.sched_getscheduler(0)
+
+
+def test_lower_thread_priority_changes_only_the_calling_thread():
+    import os
+    import sys
+    import threading
+
+    from recs_model import simulation
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("a scheduling policy and nice value per thread are Linux's")
+    seen = {}
+
+    def state():
+        tid = threading.get_native_id()
+        return os.sched_getscheduler(tid), os.getpriority(os.PRIO_PROCESS, tid)
+
+    def lowered():
+        seen["ok"] = simulation.lower_thread_priority(15)
+        seen["after"] = state()
+        seen["again"] = simulation.lower_thread_priority(10)  # never raises the priority
+        seen["after again"] = state()
+
+    base = state()
+    thread = threading.Thread(target=lowered)
+    thread.start()
+    thread.join()
+    want = (os.SCHED_IDLE, max(15, base[1]))
+    assert seen == {"ok": True, "after": want, "again": True, "after again": want}
+    assert state() == base
