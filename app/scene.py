@@ -252,6 +252,57 @@ def overview_camera(distance_m: float, fov_rad: float, aspect: float,
     return pose
 
 
+class NodePool:
+    """Scene nodes kept by name across rebuilds, and updated in place.
+
+    Creating a viser node costs the server ~0.5 ms of Python (and the browser a new
+    object); changing a property of one is a small update message. The road is
+    "rebuilt" for every new X: :meth:`put` gives each node of a round the properties it
+    should have (creating it only the first time), :meth:`end` hides the nodes of earlier
+    rounds that this one did not put (kept for a later round that needs them again).
+    """
+
+    def __init__(self, scene) -> None:
+        self._scene = scene
+        self._nodes: dict[str, tuple[str, object]] = {}
+        self._round: set[str] = set()
+
+    def begin(self) -> None:
+        """Start a round of :meth:`put`."""
+        self._round = set()
+
+    def put(self, kind: str, name: str, position=(0.0, 0.0, 0.0), **props) -> object:
+        """The node ``name`` of ``kind`` (``"box"``, ``"label"``, ``"line_segments"``)
+        at ``position`` with ``props`` (keyword arguments of ``scene.add_<kind>``),
+        created once and updated in place (only what changed) afterwards."""
+        self._round.add(name)
+        kept = self._nodes.get(name)
+        if kept is None or kept[0] != kind:
+            if kept is not None:
+                kept[1].remove()
+            handle = getattr(self._scene, f"add_{kind}")(name, position=position, **props)
+            self._nodes[name] = (kind, handle)
+            return handle
+        handle = kept[1]
+        for key, value in props.items():
+            current = getattr(handle, key)
+            same = (np.array_equal(current, value) if isinstance(value, np.ndarray)
+                    or isinstance(current, np.ndarray) else current == value)
+            if not same:
+                setattr(handle, key, value)
+        if tuple(handle.position) != tuple(float(v) for v in position):
+            handle.position = position
+        if not handle.visible:
+            handle.visible = True
+        return handle
+
+    def end(self) -> None:
+        """Hide the nodes that this round did not put."""
+        for name, (_, handle) in self._nodes.items():
+            if name not in self._round and handle.visible:
+                handle.visible = False
+
+
 class RoadScene:
     """The road, the stop line, the vehicles and their readouts in one client's scene.
 
@@ -279,8 +330,8 @@ class RoadScene:
         scene.add_light_hemisphere("/lights/sky", sky_color=(235, 240, 255),
                                    ground_color=(120, 112, 100), intensity=1.2)
         self._geometry = vehicle_geometry()
-        self._road_nodes: list = []
-        self._layout_nodes: list = []
+        self._road_nodes = NodePool(scene)
+        self._layout_nodes = NodePool(scene)
         self._blocked_nodes: dict[str, list] = {}
         self._blocked: dict[str, str] = {}
         self._distance_m: float | None = None
@@ -402,25 +453,20 @@ class RoadScene:
         if (self._distance_m is not None and math.isclose(distance_m, self._distance_m)
                 and lanes == self._road_lanes):
             return
-        for node in self._road_nodes:
-            node.remove()
-        self._road_nodes = []
         self._distance_m = distance_m
         self._road_lanes = lanes
-        add = self._road_nodes.append
+        nodes = self._road_nodes
+        nodes.begin()
         width = lanes * LANE_WIDTH_M
         x0, x1 = -ROAD_BEFORE_START_M, distance_m + ROAD_AFTER_STOP_M
         length = x1 - x0
         middle = 0.5 * (x0 + x1)
-        scene = self._scene
-        add(scene.add_box("/road/ground", color=GROUND_RGB,
-                          dimensions=(length + 400.0, width + 400.0, 0.02),
-                          position=(middle, 0.0, -0.03), cast_shadow=False,
-                          material=FLAT_MATERIAL))
-        add(scene.add_box("/road/asphalt", color=ASPHALT_RGB,
-                          dimensions=(length, width + 1.0, 0.02),
-                          position=(middle, 0.0, -0.01), cast_shadow=False,
-                          material=FLAT_MATERIAL))
+        nodes.put("box", "/road/ground", color=GROUND_RGB,
+                  dimensions=(length + 400.0, width + 400.0, 0.02),
+                  position=(middle, 0.0, -0.03), cast_shadow=False, material=FLAT_MATERIAL)
+        nodes.put("box", "/road/asphalt", color=ASPHALT_RGB,
+                  dimensions=(length, width + 1.0, 0.02),
+                  position=(middle, 0.0, -0.01), cast_shadow=False, material=FLAT_MATERIAL)
 
         segments = []
         # Solid edge lines and dashed lane dividers (3 m dash, 3 m gap).
@@ -430,12 +476,13 @@ class RoadScene:
             y = 0.5 * width - k * LANE_WIDTH_M
             for xs in np.arange(x0, x1 - 3.0, 6.0):
                 segments.append(((xs, y, 0.005), (xs + 3.0, y, 0.005)))
-        add(scene.add_line_segments("/road/lines", np.array(segments, dtype=np.float32),
-                                    colors=LINE_RGB, thickness=0.12))
-        add(scene.add_box("/road/start_line", color=LINE_RGB, dimensions=(0.15, width, 0.012),
-                          position=(0.0, 0.0, 0.0), cast_shadow=False))
-        add(scene.add_box("/road/stop_line", color=STOP_RGB, dimensions=(0.4, width + 1.0, 0.014),
-                          position=(distance_m, 0.0, 0.0), cast_shadow=False))
+        nodes.put("line_segments", "/road/lines", points=np.array(segments, dtype=np.float32),
+                  colors=LINE_RGB, thickness=0.12)
+        nodes.put("box", "/road/start_line", color=LINE_RGB, dimensions=(0.15, width, 0.012),
+                  position=(0.0, 0.0, 0.0), cast_shadow=False)
+        nodes.put("box", "/road/stop_line", color=STOP_RGB, dimensions=(0.4, width + 1.0, 0.014),
+                  position=(distance_m, 0.0, 0.0), cast_shadow=False)
+        nodes.end()
 
     def set_layout(self, layout: RoadLayout) -> None:
         """Show the labels of ``layout``: the readouts (moved, not rebuilt), their
@@ -448,11 +495,8 @@ class RoadScene:
             if _same_layout(self._layout, layout):
                 return
             self._layout = layout
-            scene = self._scene
-            for node in self._layout_nodes:
-                node.remove()
-            self._layout_nodes = []
-            add = self._layout_nodes.append
+            nodes = self._layout_nodes
+            nodes.begin()
             for name, handle in self.readouts.items():
                 placed = layout.readouts.get(name)
                 if placed is None:
@@ -470,10 +514,10 @@ class RoadScene:
                     for a, b in itertools.pairwise(line):
                         segments.append((a, b))
                         segment_colors.append((rgb, rgb))
-                add(scene.add_line_segments(
-                    "/road/leaders", np.array(segments, dtype=np.float32),
-                    colors=np.array(segment_colors, dtype=np.uint8), thickness=LEADER_PX,
-                    thickness_units="screen"))
+                nodes.put("line_segments", "/road/leaders",
+                          points=np.array(segments, dtype=np.float32),
+                          colors=np.array(segment_colors, dtype=np.uint8), thickness=LEADER_PX,
+                          thickness_units="screen")
             width = len(layout.lanes) * LANE_WIDTH_M
             ticks = []
             for x in mark_positions_m(layout.distance_m, layout.mark_spacing_m):
@@ -481,16 +525,18 @@ class RoadScene:
                     ticks.append(((x, side * (0.5 * width + TICK_INNER_M), 0.006),
                                   (x, side * (0.5 * width + TICK_OUTER_M), 0.006)))
             if ticks:
-                add(scene.add_line_segments("/road/ticks", np.array(ticks, dtype=np.float32),
-                                            colors=LINE_RGB, thickness=0.1))
+                nodes.put("line_segments", "/road/ticks",
+                          points=np.array(ticks, dtype=np.float32), colors=LINE_RGB,
+                          thickness=0.1)
             for i, mark in enumerate(layout.marks):
-                add(scene.add_label(f"/road/marks/{i}", mark.text, position=mark.position,
-                                    anchor=mark.anchor, font_size_mode="scene",
-                                    font_scene_height=mark.font_height_m))
+                nodes.put("label", f"/road/marks/{i}", text=mark.text, position=mark.position,
+                          anchor=mark.anchor, font_size_mode="scene",
+                          font_scene_height=mark.font_height_m)
             stop = layout.stop
-            add(scene.add_label("/road/stop_label", stop.text, position=stop.position,
-                                anchor=stop.anchor, font_size_mode="scene",
-                                font_scene_height=stop.font_height_m))
+            nodes.put("label", "/road/stop_label", text=stop.text, position=stop.position,
+                      anchor=stop.anchor, font_size_mode="scene",
+                      font_scene_height=stop.font_height_m)
+            nodes.end()
             self._readout_sent = {}  # the next frame writes every readout
 
     # -- dynamic parts -----------------------------------------------------------------

@@ -74,6 +74,7 @@ READOUT_EVERY_FRAMES = 6  # the lanes' readouts at ~4 Hz while playing (on every
 REFIT_RATIO = 1.5  # refit the camera when X shrinks by more than this factor (or the
 # road outgrows the view)
 STAGE_DELAY_S = 0.4  # a new session: between the controls + table and the rest
+SCENE_DELAY_S = 0.06  # an update: between its table + plots and its 3D view
 
 
 _guarded = guarded("dashboard")
@@ -157,6 +158,7 @@ class Session:
         self._kinematics: dict[str, Kinematics] = {}
         self._rev = 0
         self._compute_s = 0.0  # compare_cases time of the update being processed [s]
+        self._paused_s = 0.0  # its pause before the 3D view (SCENE_DELAY_S) [s]
         self._frame = 0
         self._cursor_s = 0.0  # playback time last shown by the plots' cursor
         self._camera_fit: CameraFit | None = None
@@ -498,6 +500,7 @@ class Session:
             return
         started = time.perf_counter()
         self._compute_s = 0.0
+        self._paused_s = 0.0
         table, message, kind = self._compute(state)
         invalid = table is None
         if invalid:
@@ -511,9 +514,11 @@ class Session:
             self._show_status(message, kind)
         else:
             self._publish(table, state.visible, status=(message, kind))
-        # everything of this update is queued for the websocket now
+        # everything of this update is queued for the websocket now (the pause between
+        # its numbers and its 3D view, SCENE_DELAY_S, is not work: it is not counted)
         timing_logger.debug("session %s: recompute-to-send %.1f ms (compute %.1f ms)",
-                            self.client.client_id, 1e3 * (time.perf_counter() - started),
+                            self.client.client_id,
+                            1e3 * (time.perf_counter() - started - self._paused_s),
                             1e3 * self._compute_s)
 
     def _publish(self, table: CaseTable, visible: tuple[str, ...], *,
@@ -552,6 +557,13 @@ class Session:
                 self.controls.show_k_opt(table.k_opt)
                 self.controls.fit_distance_range(*distance_band_m(table.params))
                 self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
+        if new_table and self._ready:
+            # The browser draws the numbers first: a 3D frame in software WebGL blocks its
+            # page for 60–100 ms, and the scene's batch would start one at once. A newer
+            # input cuts the pause short (its numbers matter more than this 3D view).
+            paused = time.perf_counter()
+            self.worker.wait_pending(SCENE_DELAY_S)
+            self._paused_s = time.perf_counter() - paused
         with self.client.atomic():
             if new_table:
                 self.scene.set_lanes(case.name for case in table.cases)

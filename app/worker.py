@@ -68,6 +68,18 @@ class LatestWins:
             self._pending = value
             self._cond.notify_all()
 
+    def wait_pending(self, timeout: float) -> bool:
+        """Block until a new value is pending (True) or ``timeout`` [s] passed (False);
+        for the processing callback to pause without holding up a newer value."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._pending is _EMPTY and not self._stopping:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._cond.wait(remaining)
+        return True
+
     def wait_idle(self, timeout: float) -> bool:
         """Block until nothing is pending or running; False if ``timeout`` [s] passed."""
         deadline = time.monotonic() + timeout

@@ -205,7 +205,7 @@ def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 
         thumb = page.locator(f'[id="{uid}"] [role="slider"]')
         thumb.focus()
 
-        latencies, sizes, turnarounds = [], [], []
+        latencies, sizes = [], []
         for i in range(changes):
             key = "ArrowRight" if (i // 15) % 2 == 0 else "ArrowLeft"
             rev = page.evaluate("window.__recs.rev")
@@ -218,9 +218,6 @@ def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 
             latencies.append(marks["drawn"][str(rev + 1)] - marks["keydown"])
             received = [(t, n) for t, n in frames if sent <= t <= done]
             sizes.append(sum(n for _, n in received))
-            if received:  # the update itself is by far the biggest frame
-                arrival = max(received, key=lambda item: item[1])[0]
-                turnarounds.append(1e3 * (arrival - sent))
             page.wait_for_timeout(150)  # a person between two key presses
         dragged = []
         for _ in range(drags):
@@ -233,7 +230,7 @@ def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 
         browser.close()
     return {"interactive_s": first["interactive"] / 1e3, "complete_s": first["complete"] / 1e3,
             "load_bytes": load_bytes, "latencies_ms": latencies, "sizes": sizes,
-            "turnaround_ms": turnarounds, "drags": dragged, "slider": slider,
+            "drags": dragged, "slider": slider,
             "console_errors": console_errors}
 
 
@@ -256,8 +253,6 @@ def report(result: dict, playing: bool) -> bool:
         ("update latency, 95th percentile", f"{p95:.0f} ms", p95 <= TARGETS["p95_ms"],
          f"≤ {TARGETS['p95_ms']:g} ms"),
         ("update latency, min / max", f"{min(lat):.0f} / {max(lat):.0f} ms", None, ""),
-        ("  key press to update frame seen by Playwright (median)",
-         f"{statistics.median(result['turnaround_ms']):.0f} ms", None, ""),
         ("data per update, median / max", f"{statistics.median(kb):.0f} / {max(kb):.0f} kB",
          max(kb) <= TARGETS["update_kb"], f"≤ {TARGETS['update_kb']:g} kB"),
     ]

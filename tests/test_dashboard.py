@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import re
 import subprocess
 import sys
@@ -240,26 +239,27 @@ def test_changing_v0_updates_table_and_plots(dashboard):
 
 
 def test_a_slider_arrow_key_steps_the_slider_and_leaves_the_camera(dashboard):
-    # viser turns the camera on arrow keys; one sent to a slider must only step the slider
-    # (and must not render the 3D view: that doubled the latency of every step)
+    # viser turns the camera on arrow keys from a listener on ``document``; one sent to a
+    # slider must only step the slider (it also rendered the 3D view for a dozen frames,
+    # which doubled the latency of every step), while one sent to the page still counts
     page, record = dashboard
     state = wait_loaded(page)
+    page.evaluate("window.__arrows = 0; document.addEventListener('keydown', e => {"
+                  " if (e.code === 'ArrowRight') window.__arrows++; })")
     camera = "(() => { const c = window.__viserMutable.cameraControl; " \
              "return c ? [c.azimuthAngle, c.polarAngle, c.distance] : null; })()"
     page.wait_for_timeout(1500)  # the opening camera fit has settled
     before = page.evaluate(camera)
-    frames = "[window.__viserTestpoints.rendererInfo.render.frame, performance.now()]"
-    frames_before, started_ms = page.evaluate(frames)
     uid = page.locator("label").filter(has_text="V0 [km/h]").first.get_attribute("for")
     page.locator(f'[id="{uid}"] [role="slider"]').press("ArrowRight")
     wait_update(page, state["rev"])
     assert field_input(page, "V0 [km/h]").input_value() == "31"
+    assert page.evaluate("window.__arrows") == 0  # viser's camera keys never saw it
     page.wait_for_timeout(600)  # viser's camera moves smoothly: give it time to show
     assert page.evaluate(camera) == before
-    # only viser's once-a-second heartbeat frames (one per second begun), none for the
-    # key or the update (without the guard: a dozen)
-    frames_after, ended_ms = page.evaluate(frames)
-    assert frames_after - frames_before <= math.ceil((ended_ms - started_ms) / 1000.0) + 1
+    page.evaluate("document.activeElement.blur()")
+    page.keyboard.press("ArrowRight")  # nothing focused: a key for the page (and camera)
+    assert page.evaluate("window.__arrows") == 1
     assert record.console_errors == []
 
 
