@@ -475,3 +475,29 @@ def test_the_allocator_is_tuned_on_glibc_and_the_environment_wins(monkeypatch):
         assert memory.tune_malloc() is True
     monkeypatch.setenv("MALLOC_MMAP_THRESHOLD_", "65536")
     assert memory.tune_malloc() is False
+
+
+def test_a_pause_inside_the_worker_ends_when_a_newer_value_arrives():
+    waited: list[tuple[bool, float]] = []
+
+    def process(value):
+        if value == "first":
+            started = time.monotonic()
+            waited.append((worker.wait_pending(5.0), time.monotonic() - started))
+        elif value == "alone":
+            started = time.monotonic()
+            waited.append((worker.wait_pending(0.2), time.monotonic() - started))
+
+    worker = LatestWins(process, name="recs-test-pause")
+    try:
+        worker.submit("first")
+        time.sleep(0.3)
+        worker.submit("second")  # cuts the first one's 5 s pause short
+        assert worker.wait_idle(5.0)
+        worker.submit("alone")  # nothing newer comes: the pause lasts its 0.2 s
+        assert worker.wait_idle(5.0)
+    finally:
+        worker.stop()
+    (cut, cut_s), (alone, alone_s) = waited
+    assert cut is True and 0.25 <= cut_s < 2.0
+    assert alone is False and alone_s >= 0.19
