@@ -49,7 +49,9 @@ from recs_model.units import KMH_PER_MPS
 
 from .cycle_scene import CycleScene
 from .guards import guarded
+from .page_fixes import hide_upload_toast_script
 from .views import PLOT_CONFIG, FigureJson, status_html
+from .viser_compat import run_script
 from .worker import LatestWins
 
 logger = logging.getLogger(__name__)
@@ -377,20 +379,20 @@ class CyclePanel:
         name = upload.name or "upload.csv"
         size = len(upload.content)
         if size > self._max_upload_bytes:
-            self._show_status(f"Upload of {name}: the file has {size} bytes, more than the "
-                              f"limit of {self._max_upload_bytes}; the result shown stays.",
-                              "error")
+            self._refuse(upload.name, f"Upload of {name}: the file has {size} bytes, more "
+                         f"than the limit of {self._max_upload_bytes}; the result shown "
+                         "stays.")
             return
         try:
             text = upload.content.decode("utf-8")
         except UnicodeDecodeError as err:
-            self._show_status(f"Upload failed: {name}: not UTF-8 text (byte {err.start}); "
-                              "the result shown stays.", "error")
+            self._refuse(upload.name, f"Upload failed: {name}: not UTF-8 text (byte "
+                         f"{err.start}); the result shown stays.")
             return
         try:
             cycle = parse_trace(text, source=name)
         except ValueError as err:
-            self._show_status(f"Upload failed: {err} — the result shown stays.", "error")
+            self._refuse(upload.name, f"Upload failed: {err} — the result shown stays.")
             return
         label = f"{TRACE_PREFIX}{cycle.name}"
         options = {**shipped_cycles(), label: cycle}
@@ -399,6 +401,12 @@ class CyclePanel:
         self.cycle.value = label  # fires _picked with client None: ignored there
         self.request(cycle, f"Uploaded {name} ({len(cycle.time_s)} samples, "
                      f"{cycle.duration_s:g} s); computing …")
+
+    def _refuse(self, filename: str | None, message: str) -> None:
+        """Say why an uploaded trace was refused, without viser's success toast beside it."""
+        with self.client.atomic():
+            self._show_status(message, "error")
+            run_script(self._gui, hide_upload_toast_script(filename or ""))
 
     def _send(self, filename: str, content: bytes) -> None:
         self.client.send_file_download(filename, content, save_immediately=True)

@@ -127,6 +127,12 @@ def test_uploaded_trace_and_a_bad_one_that_keeps_the_table(dashboard, tmp_path):
     text = error.inner_text()
     assert "bad.csv: row 3" in text and "not after the previous row" in text
     assert "Uploaded" not in text
+    # viser's "File uploaded successfully." toast of the refused trace goes at once
+    from playwright.sync_api import expect
+
+    toast = page.locator(".mantine-Notification-root", has_text="bad.csv")
+    toast.first.wait_for(state="attached", timeout=UPDATE_TIMEOUT_MS)
+    expect(toast.first).to_be_hidden(timeout=1500)
     page.wait_for_timeout(300)
     assert cycle_rows(page) == rows
     assert page.evaluate(CYCLE_STATE_JS)["rev"] == 1
