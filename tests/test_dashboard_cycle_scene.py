@@ -63,9 +63,8 @@ def _view(page) -> np.ndarray:
 def _changed_blocks(before: np.ndarray, after: np.ndarray, size: int = 8,
                     threshold: float = 16.0) -> float:
     """Fraction of ``size``² pixel blocks whose mean colour moved by more than
-    ``threshold`` (of 255). Block means, as viser renders at an adaptive pixel ratio:
-    edges differ from one frame to the next, a car or a road that is not there does not
-    hide in a block."""
+    ``threshold`` (of 255). Block means: antialiased edges differ from one frame to the
+    next, a car or a road that is not there does not hide in a block."""
     h, w = (before.shape[0] // size) * size, (before.shape[1] // size) * size
 
     def means(image):
@@ -74,13 +73,27 @@ def _changed_blocks(before: np.ndarray, after: np.ndarray, size: int = 8,
     return float(np.mean(np.abs(means(before) - means(after)).max(axis=-1) > threshold))
 
 
+def _settled_view(page, tries: int = 30) -> np.ndarray:
+    """The 3D view once two screenshots half a second apart agree (the scene's meshes,
+    labels and camera all arrived: on a loaded machine that takes a few seconds)."""
+    view = _view(page)
+    for _ in range(tries):
+        page.wait_for_timeout(500)
+        again = _view(page)
+        if _changed_blocks(view, again) < 0.0005:
+            return again
+        view = again
+    return view
+
+
 def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server, tmp_path):
-    context, page, record = open_page(browser, dashboard_server.url)
+    # at a fixed pixel ratio: viser otherwise lowers it while frames are slow (the cycle
+    # playing on a loaded machine), and thin lines then fall on other pixels afterwards
+    context, page, record = open_page(browser, f"{dashboard_server.url}/?fixedDpr=1")
     messages = record_messages(page)
     try:
         wait_loaded(page)
-        page.wait_for_timeout(1500)  # the scene's meshes drawn
-        braking_view = _view(page)
+        braking_view = _settled_view(page)
         open_cycle_tab(page)
         trace = tmp_path / "launch.csv"
         trace.write_text(TRACE, encoding="utf-8")
@@ -142,8 +155,7 @@ def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server
         _wait(page, lambda: all(_visibility(messages[start:], root) == [True]
                                 for root in cs.BRAKING_ROOTS), "the braking scene")
         assert _visibility(messages[start:], cs.ROOT) == [False]
-        page.wait_for_timeout(1500)
-        restored = _view(page)
+        restored = _settled_view(page)
         changed = _changed_blocks(braking_view, restored)
         assert changed < 0.002, f"{changed:.1%} of the view differs from before"
 
