@@ -33,6 +33,7 @@ rectangle" (:func:`app.framing.fit_position`, exact for a given layout).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -579,3 +580,37 @@ def frame_road(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: 
         layout = layout_road(view, distance_m, lanes, window, clip=False, reach_m=reach_m)
     chosen = best or final
     return chosen.view.pose, chosen
+
+
+FRAME_STEP = 1.04
+"""Ratio between neighbouring stop-line distances of :func:`shared_framing`."""
+
+
+@functools.lru_cache(maxsize=2048)
+def _framing_of(step: int, lanes: tuple[str, ...], fov_rad: float, aspect_cent: int,
+                reach_step: int) -> View:
+    _, layout = frame_road(FRAME_STEP ** step, lanes, fov_rad, aspect_cent / 100.0,
+                           reach_m=FRAME_STEP ** reach_step if reach_step else 0.0)
+    return layout.view
+
+
+def shared_framing(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: float,
+                   reach_m: float = 0.0) -> tuple[CameraPose, RoadLayout]:
+    """:func:`frame_road`, from a cache that every session shares.
+
+    Framing costs ~60 ms of CPU (four linear programmes), paid on every refit; fifty
+    sessions changing X would spend most of the server on it. The view is framed for
+    the stop line and reach rounded *up* to a :data:`FRAME_STEP` grid (so it holds more
+    road than asked, by under 4 %) and the aspect to 0.01, and the labels are then laid
+    out for the exact X; where that layout has problems the exact framing is used.
+    """
+    lanes = tuple(lanes)
+    step = max(0, math.ceil(math.log(max(distance_m, 1e-3)) / math.log(FRAME_STEP) - 1e-9))
+    reach_step = (max(1, math.ceil(math.log(reach_m) / math.log(FRAME_STEP) - 1e-9))
+                  if reach_m > 1.0 else 0)
+    view = _framing_of(step, lanes, round(fov_rad, 6), round(100 * aspect), reach_step)
+    view = View(view.pose, fov_rad, aspect)
+    layout = layout_road(view, distance_m, lanes, reach_m=reach_m)
+    if layout.problems(FULL_CANVAS):
+        return frame_road(distance_m, lanes, fov_rad, aspect, reach_m=reach_m)
+    return view.pose, layout

@@ -56,7 +56,7 @@ from .restore import (
     restore_script,
     state_json,
 )
-from .road_layout import VIEW_FOV_RAD, frame_road, layout_road
+from .road_layout import VIEW_FOV_RAD, layout_road, shared_framing
 from .scene import CASE_NAMES, Kinematics, RoadScene
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import resend_value, run_script
@@ -655,8 +655,8 @@ class Session:
         road's labels, and lay the labels out for that view."""
         camera = self.client.camera
         _, aspect = _camera_shape(camera)
-        pose, layout = frame_road(distance_m, self.scene.lanes, VIEW_FOV_RAD, aspect,
-                                  reach_m=self.scene.reach_m)
+        pose, layout = shared_framing(distance_m, self.scene.lanes, VIEW_FOV_RAD, aspect,
+                                      reach_m=self.scene.reach_m)
         with self.client.atomic():
             camera.fov = VIEW_FOV_RAD
             camera.up_direction = pose.up

@@ -399,3 +399,18 @@ def test_a_new_x_updates_the_road_in_place_on_a_real_viser_scene():
     finally:
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
+
+
+@pytest.mark.parametrize(("aspect", "distance_m"), list(itertools.product(ASPECTS, DISTANCES_M)))
+def test_the_shared_framing_holds_the_road_with_its_labels_apart(aspect, distance_m):
+    # framed for an X rounded up by under 4 %, the labels laid out for the exact X
+    road_layout._framing_of.cache_clear()
+    pose, layout = road_layout.shared_framing(distance_m, SIX, FOV, aspect)
+    ndc, depth = three_ndc(pose, FOV, aspect, road_points(distance_m, len(SIX)))
+    assert np.all(depth > 0) and np.all(np.abs(ndc) <= 0.95), np.abs(ndc).max()
+    assert layout.distance_m == distance_m and not layout.problems(road_layout.FULL_CANVAS)
+    boxes = [label.rect for _, label in layout.labels()]
+    assert not any(a.overlaps(b) for a, b in itertools.combinations(boxes, 2))
+    # the same X of another session takes the framing from the cache
+    road_layout.shared_framing(distance_m, SIX, FOV, aspect)
+    assert road_layout._framing_of.cache_info().hits == 1
