@@ -98,6 +98,18 @@ def wait_field(page, label: str, expected, kind: str = "value") -> None:
                            timeout=UPDATE_TIMEOUT_MS)
 
 
+def wait_node_visible(page, messages: list, name: str, visible: bool) -> None:
+    """Wait until the last visibility message of scene node ``name`` says ``visible``
+    (an update's 3D changes follow its table and plots, app.session.SCENE_DELAY_S)."""
+    for _ in range(UPDATE_TIMEOUT_MS // 100):
+        sent = [m for m in messages if m.get("type") == "SetSceneNodeVisibilityMessage"
+                and m.get("name") == name]
+        if sent and sent[-1]["visible"] is visible:
+            return
+        page.wait_for_timeout(100)
+    raise AssertionError(f"{name}: visible={visible} never arrived")
+
+
 def set_value(page, label: str, value: float) -> None:
     """Type ``value`` into the widget labelled ``label`` and leave the field."""
     box = field_input(page, label)
@@ -405,9 +417,7 @@ def test_the_numerical_optimum_adds_its_lanes(browser, dashboard_server):
         assert list(rows) == [*CASES, "E*", "F*"]
         # E* regenerates at least as much as E (k(t) and the friction brakes free)
         assert float(rows["E*"]["W sim [kWs]"]) >= float(rows["E"]["W sim [kWs]"])
-        shown = [m for m in messages if m.get("type") == "SetSceneNodeVisibilityMessage"
-                 and m.get("name") == "/vehicles/E_opt"]
-        assert shown and shown[-1]["visible"] is True
+        wait_node_visible(page, messages, "/vehicles/E_opt", True)
         assert "E*" in _trace_names(page, "velocity")
     finally:
         context.close()
@@ -608,8 +618,6 @@ def test_hiding_a_case_hides_its_vehicle_traces_and_dims_its_row(browser, dashbo
             ._fullData.map(t => t.legendgroup)""")
         assert set(groups) == set(CASES) - {"C"}
         assert "opacity" in page.locator(".recs-table tr[data-case='C']").get_attribute("style")
-        hidden = [m for m in messages if m.get("type") == "SetSceneNodeVisibilityMessage"
-                  and m.get("name") == "/vehicles/C"]
-        assert hidden and hidden[-1]["visible"] is False
+        wait_node_visible(page, messages, "/vehicles/C", False)
     finally:
         context.close()
