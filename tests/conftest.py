@@ -7,6 +7,7 @@ chromium at ``/usr/bin/chromium`` is used instead.
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import signal
@@ -166,3 +167,58 @@ def dashboard(browser, dashboard_server):
     context, page, record = open_page(browser, dashboard_server.url)
     yield page, record
     context.close()
+
+
+# -- a viser server in the test process, and a stand-in for a browser's client ------------
+
+
+class StandInCamera:
+    """The parts of a ``viser.CameraHandle`` the dashboard uses, before any report."""
+
+    fov = math.radians(75.0)
+
+    def __init__(self, aspect: float = 1.3, position=(0.0, 0.0, 10.0),
+                 look_at=(0.0, 0.0, 0.0)) -> None:
+        self.aspect = aspect
+        self.position = position
+        self.look_at = look_at
+        self.up_direction = (0.0, 0.0, 1.0)
+
+    def on_update(self, callback) -> None:
+        pass
+
+
+class StandInClient:
+    """The parts of a ``viser.ClientHandle`` a session, panel or 3D mode uses, on the
+    server's own API; file downloads are kept in :attr:`downloads`."""
+
+    def __init__(self, server, client_id: int = 99, camera: StandInCamera | None = None):
+        self._server = server
+        self.client_id = client_id
+        self.gui, self.scene = server.gui, server.scene
+        self.camera = camera if camera is not None else StandInCamera()
+        self.downloads: dict[str, bytes] = {}
+
+    def atomic(self):
+        return self._server.atomic()
+
+    def flush(self) -> None:
+        self._server.flush()
+
+    def send_file_download(self, filename, content, save_immediately=False) -> None:
+        self.downloads[filename] = content
+
+
+@pytest.fixture(scope="module")
+def viser_server():
+    """A viser server on a free loopback port, for one test module."""
+    import contextlib
+    import io
+
+    import viser
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    yield server
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()

@@ -3,15 +3,13 @@ on a real viser server (widgets on the server's own GUI, downloads recorded)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import re
 import threading
 import time
 from dataclasses import dataclass
 
 import pytest
-from conftest import free_port
+from conftest import StandInClient
 
 from app import cycle_panel as cp
 from recs_model import Parameters, catalogue
@@ -114,23 +112,6 @@ def test_ok_message_of_a_cycle_inside_the_envelope(udds):
 # -- the panel on a viser server -----------------------------------------------------------
 
 
-class _Client:
-    """The parts of a ``viser.ClientHandle`` the panel uses, on the server's own API."""
-
-    client_id = 98
-
-    def __init__(self, server):
-        self._server = server
-        self.gui = server.gui
-        self.downloads: dict[str, bytes] = {}
-
-    def atomic(self):
-        return self._server.atomic()
-
-    def send_file_download(self, filename, content, save_immediately=False):
-        self.downloads[filename] = content
-
-
 @dataclass
 class _Upload:
     name: str
@@ -148,17 +129,6 @@ class _Event:
     client: object = "browser"
 
 
-@pytest.fixture(scope="module")
-def viser_server():
-    import viser
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    yield server
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
-
-
 class _Params:
     """A thread-safe, settable ``params_provider``."""
 
@@ -173,7 +143,7 @@ class _Params:
 
 @pytest.fixture
 def panel(viser_server):
-    client = _Client(viser_server)
+    client = StandInClient(viser_server, client_id=98)
     provider = _Params(PARAMS)
     handle = viser_server.gui.add_panel()
     panel = cp.CyclePanel(client, handle, params_provider=provider, max_upload_bytes=4096)
@@ -292,7 +262,7 @@ def test_closed_panel_ignores_requests(panel):
 
 
 def test_with_a_3d_hook_the_result_goes_to_the_3d_mode(viser_server):
-    client = _Client(viser_server)
+    client = StandInClient(viser_server, client_id=98)
     handle = viser_server.gui.add_panel()
     entered = []
     panel = cp.CyclePanel(client, handle, params_provider=_Params(PARAMS),

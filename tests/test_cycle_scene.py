@@ -4,14 +4,12 @@ hand-over of the view on a real viser server."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import time
 from unittest import mock
 
 import numpy as np
 import pytest
-from conftest import free_port
+from conftest import StandInCamera, StandInClient
 from scipy.integrate import cumulative_trapezoid, quad
 
 from app import cycle_scene as cs
@@ -199,44 +197,12 @@ def test_every_braking_scene_node_hangs_from_a_braking_root():
     assert not any(n == cs.ROOT or n.startswith(cs.ROOT + "/") for n in names)
 
 
-class _Camera:
-    def __init__(self) -> None:
-        self.up_direction = (0.0, 0.0, 1.0)
-        self.position = (-10.0, -20.0, 30.0)
-        self.look_at = (12.0, 0.0, 0.0)
-
-
-class _Client:
-    """The parts of a ``viser.ClientHandle`` the mode uses, on the server's own API."""
-
-    client_id = 97
-
-    def __init__(self, server) -> None:
-        self._server = server
-        self.scene = server.scene
-        self.gui = server.gui
-        self.camera = _Camera()
-
-    def atomic(self):
-        return self._server.atomic()
-
-
-@pytest.fixture(scope="module")
-def viser_server():
-    import viser
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    yield server
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
-
-
 @pytest.fixture
 def mode(viser_server):
     road = RoadScene(viser_server.scene)
     road.build_road(27.4)
-    client = _Client(viser_server)
+    client = StandInClient(viser_server, client_id=97, camera=StandInCamera(
+        position=(-10.0, -20.0, 30.0), look_at=(12.0, 0.0, 0.0)))
     entered = []
     scene = cs.CycleScene(client, on_enter=lambda: entered.append(time.monotonic()))
     scene.road, scene.entered = road, entered

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import REPO, free_port, start_server
+from conftest import REPO, StandInClient, free_port, start_server
 
 from app import controls, scene, views
 from app.config import Config, ConfigError, load_config
@@ -292,53 +292,6 @@ def test_table_html_shows_every_case_and_escapes_warnings():
 # -- a session on a real viser server, with a stand-in for the browser --------------------
 
 
-class _Camera:
-    fov = math.radians(75.0)
-    aspect = 1.3
-
-    def __init__(self):
-        self.position = (0.0, 0.0, 10.0)
-        self.look_at = (0.0, 0.0, 0.0)
-        self.up_direction = (0.0, 0.0, 1.0)
-
-    def on_update(self, callback):
-        pass
-
-
-class _Client:
-    """The parts of a ``viser.ClientHandle`` a session uses, on the server's own API."""
-
-    client_id = 99
-
-    def __init__(self, server):
-        self._server = server
-        self.gui, self.scene, self.camera = server.gui, server.scene, _Camera()
-        self.downloads: dict[str, bytes] = {}
-
-    def atomic(self):
-        return self._server.atomic()
-
-    def flush(self):
-        self._server.flush()
-
-    def send_file_download(self, filename, content, save_immediately=False):
-        self.downloads[filename] = content
-
-
-@pytest.fixture(scope="module")
-def viser_server():
-    import contextlib
-    import io
-
-    import viser
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    yield server
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
-
-
 def _state(session, **scenario):
     overrides = session.controls.overrides()
     overrides["scenario"].update(scenario)
@@ -356,7 +309,7 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         return compare_cases(params, **options)
 
     monkeypatch.setattr(app_session, "compare_cases", slow_compare)
-    session = app_session.Session(_Client(viser_server), Config())
+    session = app_session.Session(StandInClient(viser_server), Config())
     try:
         for v0 in range(31, 61):  # a slider dragged from 31 to 60 km/h
             session.worker.submit(_state(session, v0_kmh=float(v0)))
@@ -386,7 +339,7 @@ def test_session_rate_limit(viser_server, monkeypatch):
         return real(params, **options)
 
     monkeypatch.setattr(app_session, "compare_cases", timed)
-    session = app_session.Session(_Client(viser_server), Config(min_recompute_interval_s=0.3))
+    session = app_session.Session(StandInClient(viser_server), Config(min_recompute_interval_s=0.3))
     try:
         for v0 in (40.0, 41.0, 42.0, 43.0):
             session.worker.submit(_state(session, v0_kmh=v0))

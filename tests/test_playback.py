@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import contextlib
 import io
-import math
 import time
 from types import SimpleNamespace
 
 import pytest
-from conftest import free_port
+from conftest import StandInCamera, StandInClient, free_port
 
 from app.config import Config
 from app.playback import INPUT_HOLD_S, InputHold, focus_script
@@ -32,39 +31,6 @@ def test_input_hold_lasts_its_time_after_the_last_touch():
     assert not hold.active
 
 
-class _Camera:
-    fov = math.radians(75.0)
-    aspect = 0.57
-    image_height, image_width = 720, 412
-
-    def __init__(self):
-        self.position = (0.0, 0.0, 10.0)
-        self.look_at = (0.0, 0.0, 0.0)
-        self.up_direction = (0.0, 0.0, 1.0)
-
-    def on_update(self, callback):
-        pass
-
-
-class _Client:
-    """The parts of a ``viser.ClientHandle`` a session uses, on the server's own API."""
-
-    client_id = 98
-
-    def __init__(self, server):
-        self._server = server
-        self.gui, self.scene, self.camera = server.gui, server.scene, _Camera()
-
-    def atomic(self):
-        return self._server.atomic()
-
-    def flush(self):
-        self._server.flush()
-
-    def send_file_download(self, filename, content, save_immediately=False):
-        pass
-
-
 @pytest.fixture(scope="module")
 def session():
     import viser
@@ -73,7 +39,8 @@ def session():
 
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    session = app_session.Session(_Client(server), Config())
+    client = StandInClient(server, client_id=98, camera=StandInCamera(aspect=0.57))
+    session = app_session.Session(client, Config())
     yield session
     session.close()
     with contextlib.redirect_stdout(io.StringIO()):

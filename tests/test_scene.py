@@ -357,48 +357,36 @@ def test_a_vehicle_stopping_past_the_end_of_the_road_keeps_the_labels_off_its_pa
         + road_layout.VEHICLE_FRONT_M)
 
 
-def test_a_new_x_updates_the_road_in_place_on_a_real_viser_scene():
+def test_a_new_x_updates_the_road_in_place_on_a_real_viser_scene(viser_server):
     # each node of the road is created once and then only updated (a node costs the
     # server ~0.5 ms to create); marks a new layout does not need are hidden, not left
-    import contextlib
-    import io
+    road = scene.RoadScene(viser_server.scene)
+    road.set_lanes(SIX)
 
-    import viser
-    from conftest import free_port
+    def show(distance_m):
+        road.build_road(distance_m)
+        _, layout = road_layout.frame_road(distance_m, SIX, FOV, 0.57)
+        road.set_layout(layout)
+        return layout
 
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    try:
-        road = scene.RoadScene(server.scene)
-        road.set_lanes(SIX)
-
-        def show(distance_m):
-            road.build_road(distance_m)
-            _, layout = road_layout.frame_road(distance_m, SIX, FOV, 0.57)
-            road.set_layout(layout)
-            return layout
-
-        first = show(27.38)
-        nodes = {**road._road_nodes._nodes, **road._layout_nodes._nodes}
-        handles = {name: handle for name, (_, handle) in nodes.items()}
-        later = show(120.0)
-        nodes = {**road._road_nodes._nodes, **road._layout_nodes._nodes}
-        assert all(nodes[name][1] is handle for name, handle in handles.items())
-        assert tuple(nodes["/road/stop_line"][1].position) == (120.0, 0.0, 0.0)
-        assert nodes["/road/stop_label"][1].text == later.stop.text != first.stop.text
-        shown = {name for name, (kind, h) in nodes.items()
-                 if kind == "label" and name.startswith("/road/marks/") and h.visible}
-        assert shown == {f"/road/marks/{i}" for i in range(len(later.marks))}
-        assert [nodes[f"/road/marks/{i}"][1].text for i in range(len(later.marks))] == [
-            mark.text for mark in later.marks]
-        show(27.38)  # and back: the same nodes again, the same marks as at first
-        nodes = {**road._road_nodes._nodes, **road._layout_nodes._nodes}
-        assert all(nodes[name][1] is handle for name, handle in handles.items())
-        assert [nodes[f"/road/marks/{i}"][1].text for i in range(len(first.marks))] == [
-            mark.text for mark in first.marks]
-    finally:
-        with contextlib.redirect_stdout(io.StringIO()):
-            server.stop()
+    first = show(27.38)
+    nodes = {**road._road_nodes._nodes, **road._layout_nodes._nodes}
+    handles = {name: handle for name, (_, handle) in nodes.items()}
+    later = show(120.0)
+    nodes = {**road._road_nodes._nodes, **road._layout_nodes._nodes}
+    assert all(nodes[name][1] is handle for name, handle in handles.items())
+    assert tuple(nodes["/road/stop_line"][1].position) == (120.0, 0.0, 0.0)
+    assert nodes["/road/stop_label"][1].text == later.stop.text != first.stop.text
+    shown = {name for name, (kind, h) in nodes.items()
+             if kind == "label" and name.startswith("/road/marks/") and h.visible}
+    assert shown == {f"/road/marks/{i}" for i in range(len(later.marks))}
+    assert [nodes[f"/road/marks/{i}"][1].text for i in range(len(later.marks))] == [
+        mark.text for mark in later.marks]
+    show(27.38)  # and back: the same nodes again, the same marks as at first
+    nodes = {**road._road_nodes._nodes, **road._layout_nodes._nodes}
+    assert all(nodes[name][1] is handle for name, handle in handles.items())
+    assert [nodes[f"/road/marks/{i}"][1].text for i in range(len(first.marks))] == [
+        mark.text for mark in first.marks]
 
 
 @pytest.mark.parametrize(("aspect", "distance_m"), list(itertools.product(ASPECTS, DISTANCES_M)))
