@@ -439,6 +439,28 @@ def _run_cancellable(what: str, run):
             progress.close()
 
 
+def _write_grid_out(args, files: dict, figure_name: str, result) -> None:
+    """``--out`` of a sweep or study: its files, and with ``--images`` its figure, each
+    path said on stderr (stdout stays the chosen format)."""
+    paths = _write_named(files, args.out)
+    if args.images is not None:
+        paths.extend(_write_images({figure_name: result.plot()}, args.out, args.images))
+    for path in paths:
+        print(f"wrote {path}", file=sys.stderr)
+
+
+def _print_grid_data(args, result) -> bool:
+    """Print a sweep's or study's rows as ``--format json|csv``; False for the table
+    format (the caller prints its own)."""
+    if args.format == "json":
+        print(json.dumps(result.to_dict(), indent=2))
+    elif args.format == "csv":
+        sys.stdout.write(result.to_csv_text())
+    else:
+        return False
+    return True
+
+
 def cmd_sweep(args) -> int:
     from .sweep import parse_axis, run_sweep
 
@@ -458,16 +480,8 @@ def cmd_sweep(args) -> int:
     if args.out is not None:
         from .export import sweep_export_files
 
-        paths = _write_named(sweep_export_files(result), args.out)
-        if args.images is not None:
-            paths.extend(_write_images({"sweep": result.plot()}, args.out, args.images))
-        for path in paths:  # stdout stays the chosen format
-            print(f"wrote {path}", file=sys.stderr)
-    if args.format == "json":
-        print(json.dumps(result.to_dict(), indent=2))
-    elif args.format == "csv":
-        sys.stdout.write(result.to_csv_text())
-    else:
+        _write_grid_out(args, sweep_export_files(result), "sweep", result)
+    if not _print_grid_data(args, result):
         shape = " × ".join(f"{len(a.values)} {a.path}" for a in result.axes)
         print(f"sweep of {shape}: {len(result.rows)} rows "
               f"({result.timings['total_s']:.2f} s)")
@@ -496,17 +510,8 @@ def cmd_study(args) -> int:
     if args.out is not None:
         from .export import study_export_files
 
-        paths = _write_named(study_export_files(result), args.out)
-        if args.images is not None:
-            paths.extend(_write_images({f"study_{result.name}": result.plot()}, args.out,
-                                       args.images))
-        for path in paths:
-            print(f"wrote {path}", file=sys.stderr)
-    if args.format == "json":
-        print(json.dumps(result.to_dict(), indent=2))
-    elif args.format == "csv":
-        sys.stdout.write(result.to_csv_text())
-    else:
+        _write_grid_out(args, study_export_files(result), f"study_{result.name}", result)
+    if not _print_grid_data(args, result):
         print(f"{result.title}")
         print("\n".join(result.summary))
         paths = [] if result.sweep is None else [a.path for a in result.sweep.axes]
