@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 from urllib.parse import urlparse
 
@@ -219,11 +220,25 @@ def cut_off_the_network(context) -> list[str]:
     return attempted
 
 
+def settled_size(page, name: str, calm_ms: int = 300, timeout_s: float = 10.0) -> dict:
+    """The layout size of the shown plot ``name`` once it has stayed the same for
+    ``calm_ms``: a plot is first laid out at plotly's default 450 px height and then resized
+    to its container by viser, and the PNG is made at the size of the moment it is asked."""
+    deadline = time.monotonic() + timeout_s
+    last = None
+    while True:
+        size = next(p for p in page.evaluate(PLOTS_JS) if p["name"] == name)
+        if size == last or time.monotonic() > deadline:
+            return size
+        last = size
+        page.wait_for_timeout(calm_ms)
+
+
 def save_png(page, name: str):
     """Press the "Download plot as a PNG" button of the shown plot whose ``meta.recs`` is
     ``name`` (plotly shows its mode bar on hover): the PNG as a decoded PIL image, the
     plot's drawn size and the download's file name."""
-    size = next(p for p in page.evaluate(PLOTS_JS) if p["name"] == name)
+    size = settled_size(page, name)
     page.evaluate(TAG_PLOT_JS, name)
     element = page.locator(".js-plotly-plot[data-test-plot]")
     element.hover()
