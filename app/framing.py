@@ -21,7 +21,6 @@ shifts it sideways — the look-at point is off the scene's centre then.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -117,13 +116,18 @@ class View:
     fov_rad: float
     aspect: float
 
+    def __post_init__(self) -> None:
+        # Derived once per view (a layout projects a few hundred points through it). Not a
+        # functools.cached_property: in Python 3.11 that takes one lock shared by every
+        # instance, and fifty sessions laying out their roads would queue on it.
+        axes = view_axes(np.subtract(self.pose.position, self.pose.look_at))
+        object.__setattr__(self, "_axes", axes)
+        object.__setattr__(self, "_basis", np.column_stack(axes))  # (3, 3): f, r, u
+        object.__setattr__(self, "_origin", np.asarray(self.pose.position, dtype=float))
+
     @property
     def tan_half_fov(self) -> float:
         return math.tan(0.5 * self.fov_rad)
-
-    @functools.cached_property
-    def _axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return view_axes(np.subtract(self.pose.position, self.pose.look_at))
 
     def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(forward, right, up) of the camera."""
@@ -131,25 +135,27 @@ class View:
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray]:
         """NDC (n, 2) and depth (n,) [m] of world points (n, 3)."""
-        points = np.atleast_2d(np.asarray(points, dtype=float))
-        forward, right, up = self.axes()
-        rel = points - np.asarray(self.pose.position)
-        depth = rel @ forward
+        points = np.asarray(points, dtype=float)
+        if points.ndim == 1:
+            points = points[None, :]
+        cam = (points - self._origin) @ self._basis  # (depth, right, up) per point
+        depth = cam[:, 0]
         ty = self.tan_half_fov
         with np.errstate(divide="ignore", invalid="ignore"):
-            ndc = np.column_stack([(rel @ right) / (depth * ty * self.aspect),
-                                   (rel @ up) / (depth * ty)])
+            ndc = cam[:, 1:] / (depth * ty)[:, None]
+        ndc[:, 0] /= self.aspect
         return ndc, depth
 
     def unproject(self, ndc, depth) -> np.ndarray:
         """World points (n, 3) at NDC ``ndc`` (n, 2) and ``depth`` (n,) [m]."""
         ndc = np.atleast_2d(np.asarray(ndc, dtype=float))
         depth = np.broadcast_to(np.asarray(depth, dtype=float), (ndc.shape[0],))
-        forward, right, up = self.axes()
         ty = self.tan_half_fov
-        return (np.asarray(self.pose.position) + np.outer(depth, forward)
-                + np.outer(ndc[:, 0] * depth * ty * self.aspect, right)
-                + np.outer(ndc[:, 1] * depth * ty, up))
+        cam = np.empty((ndc.shape[0], 3))
+        cam[:, 0] = depth
+        cam[:, 1] = ndc[:, 0] * depth * ty * self.aspect
+        cam[:, 2] = ndc[:, 1] * depth * ty
+        return self._origin + cam @ self._basis.T
 
     def world_per_ndc_y(self, depth_m: float) -> float:
         """World length [m] that one NDC unit of height spans at ``depth_m``."""
@@ -301,6 +307,25 @@ def segment_hits_rect(a, b, rect: Rect) -> bool:
         if t0 >= t1:
             return False
     return t1 - t0 > 1e-9
+
+
+def segments_hit_rects(starts, ends, rects) -> np.ndarray:
+    """:func:`segment_hits_rect` of every segment ``starts[i]`` → ``ends[i]`` (n, 2)
+    against every rectangle of ``rects`` (m, 4: x0, y0, x1, y1): a boolean (n, m)."""
+    a = np.asarray(starts, dtype=float).reshape(-1, 1, 2)
+    d = np.asarray(ends, dtype=float).reshape(-1, 1, 2) - a
+    r = np.asarray(rects, dtype=float).reshape(1, -1, 4)
+    ps = np.stack([-d[..., 0], d[..., 0], -d[..., 1], d[..., 1]], axis=-1)
+    qs = np.stack([a[..., 0] - r[..., 0], r[..., 2] - a[..., 0],
+                   a[..., 1] - r[..., 1], r[..., 3] - a[..., 1]], axis=-1)
+    ps = np.broadcast_to(ps, qs.shape)
+    parallel = np.abs(ps) < 1e-15
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(parallel, 0.0, qs / np.where(parallel, 1.0, ps))
+    t0 = np.max(np.where(~parallel & (ps < 0), t, 0.0), axis=-1)
+    t1 = np.min(np.where(~parallel & (ps > 0), t, 1.0), axis=-1)
+    outside = np.any(parallel & (qs <= 0.0), axis=-1)
+    return ~outside & (t1 - t0 > 1e-9)
 
 
 def polygon_x_range(polygon, y0: float, y1: float) -> tuple[float, float] | None:

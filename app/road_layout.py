@@ -54,7 +54,7 @@ from .framing import (
     polygon_x_range,
     polygon_y_range,
     rect_hits_polygon,
-    segment_hits_rect,
+    segments_hit_rects,
     spread,
 )
 
@@ -273,28 +273,36 @@ def _ndc(view: View, point) -> tuple[float, float]:
     return float(ndc[0, 0]), float(ndc[0, 1])
 
 
-def _on_ground(view: View, ndc_points, owner) -> np.ndarray:
+def _on_ground(view: View, ndc_points, owners) -> np.ndarray:
     """World points (n, 3) seen at NDC ``ndc_points`` (n, 2): where their rays meet the
     plane :data:`GROUND_Z_M` (just above the grass and the asphalt, so that a leader
-    line is not hidden under them), or as deep as ``owner`` where a ray runs above the
-    horizon."""
+    line is not hidden under them), or as deep as their owner (``owners``: one world
+    point, or one per point) where a ray runs above the horizon."""
     ndc = np.atleast_2d(np.asarray(ndc_points, dtype=float))
-    _, owner_depth = view.project(np.asarray(owner, dtype=float))
+    _, owner_depth = view.project(owners)
     far = view.unproject(ndc, 1.0)  # the points one metre deep along their rays
-    origin = np.asarray(view.pose.position, dtype=float)
-    drop = origin[2] - far[:, 2]  # height lost per metre of depth
+    origin_z = float(view.pose.position[2])
+    drop = origin_z - far[:, 2]  # height lost per metre of depth
     with np.errstate(divide="ignore", invalid="ignore"):
-        depth = np.where(drop > 1e-6, (origin[2] - GROUND_Z_M) / drop, owner_depth[0])
+        depth = np.where(drop > 1e-6, (origin_z - GROUND_Z_M) / drop, owner_depth)
     return view.unproject(ndc, depth)
 
 
-def _place(view: View, text: str, rect: Rect, owner, anchor: str,
-           em_ndc_y: float) -> PlacedLabel:
-    position = _on_ground(view, [_ANCHOR_POINTS[anchor](rect)], owner)[0]
-    _, depth = view.project(position)
-    return PlacedLabel(text=text, rect=rect, owner=tuple(float(v) for v in owner),
-                       anchor=anchor, position=tuple(float(v) for v in position),
-                       font_height_m=float(em_ndc_y * view.world_per_ndc_y(float(depth[0]))))
+def _place_all(view: View, items, em_ndc_y: float) -> list[PlacedLabel]:
+    """Put labels into the world: ``items`` are (text, rect, owner, anchor), each label
+    goes where its anchor point's ray meets the ground (see :func:`_on_ground`)."""
+    if not items:
+        return []
+    anchors = [_ANCHOR_POINTS[anchor](rect) for _, rect, _, anchor in items]
+    owners = np.array([owner for _, _, owner, _ in items], dtype=float)
+    positions = _on_ground(view, anchors, owners)
+    _, depths = view.project(positions)
+    per_ndc = view.world_per_ndc_y(1.0)
+    return [PlacedLabel(text=text, rect=rect, owner=tuple(float(v) for v in owner),
+                        anchor=anchor, position=tuple(float(v) for v in position),
+                        font_height_m=float(em_ndc_y * per_ndc * float(depth)))
+            for (text, rect, owner, anchor), position, depth
+            in zip(items, positions, depths, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -348,9 +356,8 @@ class RoadLayout:
         label outside it, two labels overlapping, a label on the road (where the
         vehicles drive), a leader line across a label."""
         out = []
-        ndc, depth = self.view.project(keepout_corners(self.distance_m, len(self.lanes),
-                                                       self.reach_m))
-        if np.any(depth <= 0) or not Rect(*ndc.min(axis=0), *ndc.max(axis=0)).inside(window):
+        if not road_in_view(self.view, self.distance_m, len(self.lanes), self.reach_m,
+                            window):
             out.append("the road is not inside the view")
         labels = self.labels()
         for key, label in labels:
@@ -362,15 +369,23 @@ class RoadLayout:
             for key_b, b in labels[i + 1:]:
                 if a.rect.overlaps(b.rect):
                     out.append(f"{key_a} overlaps {key_b}")
-        for name, line in self.leaders.items():
-            points, _ = self.view.project(line)
-            for key, label in labels:
-                if key == f"readout:{name}":
-                    continue
-                if any(segment_hits_rect(a, b, label.rect)
-                       for a, b in itertools.pairwise(points)):
-                    out.append(f"the leader of {name} crosses {key}")
+        if self.leaders:
+            rects = [(r.x0, r.y0, r.x1, r.y1) for r in (label.rect for _, label in labels)]
+            for name, line in self.leaders.items():
+                points, _ = self.view.project(line)
+                hits = segments_hit_rects(points[:-1], points[1:], rects).any(axis=0)
+                out += [f"the leader of {name} crosses {key}"
+                        for (key, _), hit in zip(labels, hits, strict=True)
+                        if hit and key != f"readout:{name}"]
         return out
+
+
+def road_in_view(view: View, distance_m: float, lanes: int, reach_m: float = 0.0,
+                 window: Rect = FULL_CANVAS) -> bool:
+    """Whether the road's keep-out box (see :func:`keepout_corners`) lies in front of
+    ``view`` and inside ``window`` [NDC]: the first thing a layout needs."""
+    ndc, depth = view.project(keepout_corners(distance_m, lanes, reach_m))
+    return bool(np.all(depth > 0)) and Rect(*ndc.min(axis=0), *ndc.max(axis=0)).inside(window)
 
 
 def layout_road(view: View, distance_m: float, lanes: Sequence[str],
@@ -412,19 +427,26 @@ def layout_road(view: View, distance_m: float, lanes: Sequence[str],
     cx = min(max(cx, window.x0 + 0.5 * stop_w), window.x1 - 0.5 * stop_w)
     span = polygon_y_range(hull, cx - 0.5 * stop_w - gap_x, cx + 0.5 * stop_w + gap_x)
     y0 = (span[1] if span is not None else hull[:, 1].max()) + gap_y
-    stop = _place(view, text, Rect(cx - 0.5 * stop_w, y0, cx + 0.5 * stop_w, y0 + stop_h),
-                  (distance_m + ROAD_AFTER_STOP_M, 0.0, VEHICLE_TOP_M), "bottom-center", em_y)
+    stop_rect = Rect(cx - 0.5 * stop_w, y0, cx + 0.5 * stop_w, y0 + stop_h)
 
-    # The distance marks, right of the near (−Y) edge.
+    # The distance marks, right of the near (−Y) edge; a mark in another label's way, or
+    # whose label a leader line crosses, is dropped.
     spacing, marks = _marks(view, hull, distance_m, n, em_x, em_y, gap_x, gap_y)
-    taken = [label.rect for label in readouts.values()] + [stop.rect]
-    paths = [view.project(line)[0] for line in leaders.values()]
-    marks = tuple(m for m in marks if (m.rect.inside(window) or not clip)
-                  and not any(m.rect.overlaps(rect, gap_y) for rect in taken)
-                  and not any(segment_hits_rect(a, b, m.rect.shrunk(1.0 + GAP_EM))
-                              for path in paths for a, b in itertools.pairwise(path)))
+    taken = [label.rect for label in readouts.values()] + [stop_rect]
+    marks = [m for m in marks if (m[1].inside(window) or not clip)
+             and not any(m[1].overlaps(rect, gap_y) for rect in taken)]
+    if marks and leaders:
+        paths = [view.project(line)[0] for line in leaders.values()]
+        starts = np.vstack([path[:-1] for path in paths])
+        ends = np.vstack([path[1:] for path in paths])
+        grown = [m[1].shrunk(1.0 + GAP_EM) for m in marks]
+        hits = segments_hit_rects(starts, ends, [(r.x0, r.y0, r.x1, r.y1) for r in grown])
+        marks = [m for m, hit in zip(marks, hits.any(axis=0), strict=True) if not hit]
+    stop, *placed = _place_all(
+        view, [(text, stop_rect, (distance_m + ROAD_AFTER_STOP_M, 0.0, VEHICLE_TOP_M),
+                "bottom-center"), *marks], em_y)
     return RoadLayout(view=view, distance_m=distance_m, lanes=lanes, readouts=readouts,
-                      stop=stop, marks=marks, mark_spacing_m=spacing, reach_m=reach_m,
+                      stop=stop, marks=tuple(placed), mark_spacing_m=spacing, reach_m=reach_m,
                       leaders=leaders, keepout=hull)
 
 
@@ -461,36 +483,42 @@ def _readouts(view, hull, lanes, em_x, em_y, window):
         span = polygon_y_range(hull, x - 0.5 * w - gap_x, x + 0.5 * w + gap_x)
         bottoms.append(span[0] if span is not None else hull[:, 1].min())
     top = min(bottoms) - gap_y - LEADER_EM * em_y
-    readouts, leaders = {}, {}
-    for i, name in enumerate(lanes):
-        row_top = top - row_of[i] * (h + gap_y)
-        rect = Rect(xs[i] - 0.5 * w, row_top - h, xs[i] + 0.5 * w, row_top)
-        readouts[name] = _place(view, readout_template(name), rect, owners[i],
-                                "top-center", em_y)
-        # From the lane's start to the readout; a second-row leader first drops to just
-        # above the first row, then straight down through the gap between two readouts.
-        bends = [(xs[i], top + 0.5 * LEADER_EM * em_y), (xs[i], row_top)]
-        leaders[name] = np.vstack([owners[i], _on_ground(view, bends, owners[i])])
+    row_tops = [top - row_of[i] * (h + gap_y) for i in range(n)]
+    labels = _place_all(view, [(readout_template(name),
+                                Rect(xs[i] - 0.5 * w, row_tops[i] - h, xs[i] + 0.5 * w,
+                                     row_tops[i]), owners[i], "top-center")
+                               for i, name in enumerate(lanes)], em_y)
+    # From the lane's start to the readout; a second-row leader first drops to just
+    # above the first row, then straight down through the gap between two readouts.
+    bends = [point for i in range(n)
+             for point in ((xs[i], top + 0.5 * LEADER_EM * em_y), (xs[i], row_tops[i]))]
+    grounded = _on_ground(view, bends, np.repeat(owners, 2, axis=0))
+    readouts = dict(zip(lanes, labels, strict=True))
+    leaders = {name: np.vstack([owners[i], grounded[2 * i:2 * i + 2]])
+               for i, name in enumerate(lanes)}
     return readouts, leaders
 
 
 def _marks(view, hull, distance_m, lanes, em_x, em_y, gap_x, gap_y):
-    """(spacing [m], labels) of the finest mark spacing whose labels keep apart."""
+    """(spacing [m], labels) of the finest mark spacing whose labels keep apart; each
+    label as (text, rect, owner, anchor), for :func:`_place_all`."""
     mark_y = -(0.5 * lanes * LANE_WIDTH_M + TICK_OUTER_M)
-    labels: list[PlacedLabel] = []
+    labels: list = []
     for spacing in mark_spacings(distance_m):
+        xs = mark_positions_m(distance_m, spacing)
+        owners = np.column_stack([xs, np.full(xs.size, mark_y), np.zeros(xs.size)])
+        centres, _ = view.project(owners) if xs.size else (np.zeros((0, 2)), None)
         labels = []
-        for x in mark_positions_m(distance_m, spacing):
+        for x, owner, (cx, cy) in zip(xs, owners, centres, strict=True):
             text = mark_text(float(x))
             w_em, h_em = label_size_em(text)
             w, h = w_em * em_x, h_em * em_y
-            owner = (float(x), mark_y, 0.0)
-            cx, cy = _ndc(view, owner)
+            cx, cy = float(cx), float(cy)
             span = polygon_x_range(hull, cy - 0.5 * h - gap_y, cy + 0.5 * h + gap_y)
             x0 = max(cx, span[1] if span is not None else cx) + gap_x
-            labels.append(_place(view, text, Rect(x0, cy - 0.5 * h, x0 + w, cy + 0.5 * h),
-                                 owner, "center-left", em_y))
-        if not any(a.rect.overlaps(b.rect, gap_y) for a, b in itertools.pairwise(labels)):
+            labels.append((text, Rect(x0, cy - 0.5 * h, x0 + w, cy + 0.5 * h),
+                           tuple(float(v) for v in owner), "center-left"))
+        if not any(a[1].overlaps(b[1], gap_y) for a, b in itertools.pairwise(labels)):
             return spacing, labels
     return spacing, []
 

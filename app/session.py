@@ -56,7 +56,7 @@ from .restore import (
     restore_script,
     state_json,
 )
-from .road_layout import VIEW_FOV_RAD, layout_road, shared_framing
+from .road_layout import VIEW_FOV_RAD, layout_road, road_in_view, shared_framing
 from .scene import CASE_NAMES, Kinematics, RoadScene
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import resend_value, run_script
@@ -591,9 +591,10 @@ class Session:
         fit = self._camera_fit
         if fit is None:  # the session's first results: fit_camera comes next
             return
-        if math.log(fit.distance_m / distance_m) <= math.log(REFIT_RATIO):
-            layout = layout_road(fit.view, distance_m, self.scene.lanes,
-                                 reach_m=self.scene.reach_m)
+        lanes, reach_m = self.scene.lanes, self.scene.reach_m
+        if (math.log(fit.distance_m / distance_m) <= math.log(REFIT_RATIO)
+                and road_in_view(fit.view, distance_m, len(lanes), reach_m)):
+            layout = layout_road(fit.view, distance_m, lanes, reach_m=reach_m)
             if not layout.problems(FULL_CANVAS):
                 self.scene.set_layout(layout)
                 return

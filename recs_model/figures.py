@@ -14,7 +14,6 @@ attributes, so the result is the same figure.
 
 from __future__ import annotations
 
-import copy
 import functools
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -47,11 +46,17 @@ def case_colors() -> dict[str, str]:
 
 
 def _template() -> dict:
-    """The layout part of plotly's ``plotly_white`` template (resolved once, copied)."""
+    """The layout part of plotly's ``plotly_white`` template, resolved once and shared.
+
+    Read-only: every figure dict holds this same object (a deep copy cost ~0.4 ms a
+    figure, three figures an update). Nothing writes into a figure's template: the
+    dashboard serialises its dicts as they are and ``go.Figure`` copies what it is given
+    (``tests/test_dashboard_units.py`` checks that no figure or export changes it).
+    """
     global _TEMPLATE
     if _TEMPLATE is None:
         _TEMPLATE = {"layout": pio.templates["plotly_white"].layout.to_plotly_json()}
-    return copy.deepcopy(_TEMPLATE)
+    return _TEMPLATE
 
 
 @functools.lru_cache(maxsize=256)

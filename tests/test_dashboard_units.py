@@ -454,3 +454,22 @@ def test_a_pause_inside_the_worker_ends_when_a_newer_value_arrives():
     (cut, cut_s), (alone, alone_s) = waited
     assert cut is True and 0.25 <= cut_s < 2.0
     assert alone is False and alone_s >= 0.19
+
+
+def test_no_figure_or_export_writes_into_the_shared_plot_template():
+    # every figure dict holds one resolved plotly_white template (recs_model.figures
+    # ._template); a figure, export or study that wrote into it would restyle all others
+    import plotly.io as pio
+
+    from recs_model import export, study_figures
+    from recs_model.studies import k_study
+
+    table = compare_cases(Parameters())
+    pinned = compare_cases(Parameters().updated({"scenario.v0_kmh": 40.0}))
+    for fig in views.build_figures(table, [c.name for c in table.cases], 3, 1.0, pinned=pinned).values():
+        fig.to_json()
+    export.export_zip_bytes(table)
+    export.plots_html_text(table)
+    study_figures.study_figure(k_study(Parameters(), points=5)).to_json()
+    assert rf._template() == {"layout": pio.templates["plotly_white"].layout.to_plotly_json()}
+    assert rf._template() is rf._template()
