@@ -75,6 +75,8 @@ REFIT_RATIO = 1.5  # refit the camera when X shrinks by more than this factor (o
 # road outgrows the view)
 STAGE_DELAY_S = 0.4  # a new session: between the controls + table and the rest
 SCENE_DELAY_S = 0.06  # an update: between its table + plots and its 3D view
+SCENE_MAX_LAG_S = 0.25  # the 3D view of results a newer input replaced is skipped, if the
+# last one sent is younger than this (the 3D view still follows a drag at ~4 Hz)
 
 
 _guarded = guarded("dashboard")
@@ -155,6 +157,8 @@ class Session:
         self._data: dict | None = None  # parameter dict of the last valid table
         self._table: CaseTable | None = None
         self._shown: Shown | None = None
+        self._scene_table: CaseTable | None = None  # the results the 3D view shows
+        self._scene_sent_at = -math.inf  # when it was last sent [s, time.monotonic]
         self._kinematics: dict[str, Kinematics] = {}
         self._rev = 0
         self._compute_s = 0.0  # compare_cases time of the update being processed [s]
@@ -508,10 +512,12 @@ class Session:
         shown = self._shown
         if invalid and shown is not None:
             self._mark_stale(shown, message)
+            self._catch_up_scene()
         elif table is None or (shown is not None and shown.table is table
                                and shown.visible == state.visible and not self._stale
                                and not self._redraw):
             self._show_status(message, kind)
+            self._catch_up_scene()
         else:
             self._publish(table, state.visible, status=(message, kind))
         # everything of this update is queued for the websocket now (the pause between
@@ -530,7 +536,6 @@ class Session:
             rev = self._rev
             kinematics = self._kinematics
         new_table = self._shown is None or self._shown.table is not table
-        distance_m = table.params.scenario.distance_m
         # Build first, then send the widgets of this update in one atomic batch (every
         # batch costs the browser a layout and paint of its own), and the 3D scene's
         # changes in a second: viser's page applies a batch of widgets only at once, but
@@ -557,13 +562,32 @@ class Session:
                 self.controls.show_k_opt(table.k_opt)
                 self.controls.fit_distance_range(*distance_band_m(table.params))
                 self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
-        if new_table and self._ready:
+        scene_new = self._scene_table is not table
+        if scene_new and self._ready:
             # The browser draws the numbers first: a 3D frame in software WebGL blocks its
             # page for 60–100 ms, and the scene's batch would start one at once. A newer
-            # input cuts the pause short (its numbers matter more than this 3D view).
+            # input cuts the pause short (its numbers matter more than this 3D view), and
+            # then this 3D view is not sent at all: the newer update brings its own (but
+            # the 3D view never lags by more than SCENE_MAX_LAG_S, say while dragging).
             paused = time.perf_counter()
-            self.worker.wait_pending(SCENE_DELAY_S)
+            newer = self.worker.wait_pending(SCENE_DELAY_S)
             self._paused_s = time.perf_counter() - paused
+            if newer and time.monotonic() - self._scene_sent_at < SCENE_MAX_LAG_S:
+                scene_new = None
+        if scene_new is not None:
+            self._publish_scene(table, visible, kinematics, scene_new)
+        self._shown = Shown(table=table, visible=visible)
+        self._stale = False
+        self._redraw = False
+        if new_table:
+            self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
+            self.explore.parameters_changed()  # restart a running sweep, if any
+
+    def _publish_scene(self, table: CaseTable, visible: tuple[str, ...],
+                       kinematics: dict[str, Kinematics], new_table: bool) -> None:
+        """Bring the 3D view to ``table`` (lanes, road, labels, vehicles), showing the
+        vehicles of ``visible``; only their visibility when ``table`` is there already."""
+        distance_m = table.params.scenario.distance_m
         with self.client.atomic():
             if new_table:
                 self.scene.set_lanes(case.name for case in table.cases)
@@ -572,17 +596,26 @@ class Session:
                 self.scene.set_results(kinematics)
                 self._place_road(distance_m)
             self.scene.set_visible(name for name in visible if name in kinematics)
+        self._scene_table = table
+        self._scene_sent_at = time.monotonic()
         duration_s = self.scene.duration_s
         slider_max = max(0.01, round(duration_s + 0.005, 2))
         if self.time_slider.max != slider_max:
             self.time_slider.max = slider_max
         self.player.set_duration(duration_s)
-        self._shown = Shown(table=table, visible=visible)
-        self._stale = False
-        self._redraw = False
-        if new_table:
-            self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
-            self.explore.parameters_changed()  # restart a running sweep, if any
+
+    def _catch_up_scene(self) -> None:
+        """Send the 3D view of the shown results if an update skipped it (a newer input
+        was waiting) and no newer update is coming to send its own."""
+        shown = self._shown
+        if (shown is None or shown.table is self._scene_table
+                or self.worker.wait_pending(0.0)):
+            return
+        with self._lock:
+            kinematics = self._kinematics if self._table is shown.table else None
+        if kinematics is None:
+            kinematics = kinematics_of(shown.table)
+        self._publish_scene(shown.table, shown.visible, kinematics, True)
 
     def _place_road(self, distance_m: float) -> None:
         """Lay the road's labels out for the camera as it was fitted; refit the camera

@@ -328,6 +328,54 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         session.close()
 
 
+def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_server,
+                                                                           monkeypatch):
+    import app.session as app_session
+
+    def slow_compare(params, **options):
+        time.sleep(0.1)  # the next input arrives while this one computes
+        return compare_cases(params, **options)
+
+    monkeypatch.setattr(app_session, "compare_cases", slow_compare)
+    session = app_session.Session(StandInClient(viser_server), Config())
+    sent = []
+    publish_scene = session._publish_scene
+    monkeypatch.setattr(session, "_publish_scene",
+                        lambda table, *a: (sent.append(table.params.scenario.distance_m),
+                                           publish_scene(table, *a)))
+    try:
+        # two valid inputs in a row, the 3D view just sent: only the second one's is
+        session._scene_sent_at = time.monotonic()
+        session.worker.submit(_state(session, distance_m=31.0))
+        time.sleep(0.02)
+        session.worker.submit(_state(session, distance_m=33.0))
+        assert session.worker.wait_idle(10.0)
+        assert sent == [33.0]
+        assert session._scene_table is session.table
+        assert session.scene.duration_s == max(k.duration_s for k in session._kinematics.values())
+        # a valid input, then an invalid one while it computes: the skipped 3D view of the
+        # valid one is sent once the invalid one is refused (nothing newer is coming)
+        sent.clear()
+        session._scene_sent_at = time.monotonic()
+        session.worker.submit(_state(session, distance_m=35.0))
+        time.sleep(0.02)
+        session.worker.submit(_state(session, distance_m=1.5))
+        assert session.worker.wait_idle(10.0)
+        assert sent == [35.0]
+        assert session._scene_table is session.table
+        assert session.table.params.scenario.distance_m == 35.0
+        # the 3D view may lag a drag by SCENE_MAX_LAG_S at most: an old one is sent anyway
+        sent.clear()
+        session._scene_sent_at = time.monotonic() - app_session.SCENE_MAX_LAG_S
+        session.worker.submit(_state(session, distance_m=37.0))
+        time.sleep(0.02)
+        session.worker.submit(_state(session, distance_m=39.0))
+        assert session.worker.wait_idle(10.0)
+        assert sent == [37.0, 39.0]
+    finally:
+        session.close()
+
+
 def test_session_rate_limit(viser_server, monkeypatch):
     import app.session as app_session
 
