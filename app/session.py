@@ -159,7 +159,7 @@ class Session:
         self._shown: Shown | None = None
         self._scene_table: CaseTable | None = None  # the results the 3D view shows
         self._scene_sent_at = -math.inf  # when it was last sent [s, time.monotonic]
-        self._kinematics: dict[str, Kinematics] = {}
+        self._kin: tuple[CaseTable, dict[str, Kinematics]] | None = None  # of the 3D view
         self._rev = 0
         self._compute_s = 0.0  # compare_cases time of the update being processed [s]
         self._paused_s = 0.0  # its pause before the 3D view (SCENE_DELAY_S) [s]
@@ -196,7 +196,8 @@ class Session:
         state = self.controls.snapshot()
         with self._lock:
             self._data = (merge(self._base, state.overrides), state.optimum)
-            self._table, self._kinematics, self._rev = table, kinematics, 1
+            self._table, self._rev = table, 1
+        self._kin = (table, kinematics)
         panel = gui.add_panel()
         tab = panel.add_tab("Results")
         panel.dock_right()
@@ -477,9 +478,8 @@ class Session:
             reasons = "; ".join(f"case {c.name}: {c.reason}" for c in table.cases)
             return None, (f"No case can be computed: {reasons} — the results shown are the "
                           "last valid ones."), "error"
-        kinematics = kinematics_of(table)
         with self._lock:
-            self._data, self._table, self._kinematics = key, table, kinematics
+            self._data, self._table = key, table
         return table, *self._ok_message(table, elapsed_s)
 
     @staticmethod
@@ -534,7 +534,6 @@ class Session:
             if draw_views:
                 self._rev += 1
             rev = self._rev
-            kinematics = self._kinematics
         new_table = self._shown is None or self._shown.table is not table
         # Build first, then send the widgets of this update in one atomic batch (every
         # batch costs the browser a layout and paint of its own), and the 3D scene's
@@ -575,7 +574,7 @@ class Session:
             if newer and time.monotonic() - self._scene_sent_at < SCENE_MAX_LAG_S:
                 scene_new = None
         if scene_new is not None:
-            self._publish_scene(table, visible, kinematics, scene_new)
+            self._publish_scene(table, visible, scene_new)
         self._shown = Shown(table=table, visible=visible)
         self._stale = False
         self._redraw = False
@@ -584,10 +583,13 @@ class Session:
             self.explore.parameters_changed()  # restart a running sweep, if any
 
     def _publish_scene(self, table: CaseTable, visible: tuple[str, ...],
-                       kinematics: dict[str, Kinematics], new_table: bool) -> None:
+                       new_table: bool) -> None:
         """Bring the 3D view to ``table`` (lanes, road, labels, vehicles), showing the
         vehicles of ``visible``; only their visibility when ``table`` is there already."""
         distance_m = table.params.scenario.distance_m
+        if self._kin is None or self._kin[0] is not table:  # (only the 3D view needs them)
+            self._kin = (table, kinematics_of(table))
+        kinematics = self._kin[1]
         with self.client.atomic():
             if new_table:
                 self.scene.set_lanes(case.name for case in table.cases)
@@ -611,11 +613,7 @@ class Session:
         if (shown is None or shown.table is self._scene_table
                 or self.worker.wait_pending(0.0)):
             return
-        with self._lock:
-            kinematics = self._kinematics if self._table is shown.table else None
-        if kinematics is None:
-            kinematics = kinematics_of(shown.table)
-        self._publish_scene(shown.table, shown.visible, kinematics, True)
+        self._publish_scene(shown.table, shown.visible, True)
 
     def _place_road(self, distance_m: float) -> None:
         """Lay the road's labels out for the camera as it was fitted; refit the camera

@@ -352,7 +352,8 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
         assert session.worker.wait_idle(10.0)
         assert sent == [33.0]
         assert session._scene_table is session.table
-        assert session.scene.duration_s == max(k.duration_s for k in session._kinematics.values())
+        assert session.scene.duration_s == max(float(c.sim.time_s[-1]) for c in session.table.cases
+                                               if c.sim is not None)
         # a valid input, then an invalid one while it computes: the skipped 3D view of the
         # valid one is sent once the invalid one is refused (nothing newer is coming)
         sent.clear()
@@ -514,7 +515,8 @@ def test_no_figure_or_export_writes_into_the_shared_plot_template():
 
     table = compare_cases(Parameters())
     pinned = compare_cases(Parameters().updated({"scenario.v0_kmh": 40.0}))
-    for fig in views.build_figures(table, [c.name for c in table.cases], 3, 1.0, pinned=pinned).values():
+    names = [c.name for c in table.cases]
+    for fig in views.build_figures(table, names, 3, 1.0, pinned=pinned).values():
         fig.to_json()
     export.export_zip_bytes(table)
     export.plots_html_text(table)
