@@ -42,6 +42,7 @@ import math
 import os
 import random
 import re
+import signal
 import socket
 import statistics
 import subprocess
@@ -119,33 +120,53 @@ def expected(v0: float, x: float, k: float) -> dict[str, str] | str:
             for c in table.cases}
 
 
+def stop_process(proc: subprocess.Popen, sig: int = signal.SIGTERM,
+                 timeout: float = 15.0) -> int:
+    """Send ``sig`` unless ``proc`` has exited, wait; its exit status (killed if it hangs)."""
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
 class Server:
-    def __init__(self, env_extra: dict[str, str]):
+    """One ``python -m app`` on a free loopback port, its log in /tmp (kept after the
+    run). The constructor starts it; :meth:`wait_ready` waits for its ready line."""
+
+    def __init__(self, env_extra: dict[str, str], avoid: tuple[int, ...] = ()):
         self.port = free_port()
+        while self.port in avoid:  # another server of this run was given it a moment ago
+            self.port = free_port()
+        self.name = "server"
         self.log_path = Path(f"/tmp/recs-soak-{self.port}.log")
         env = dict(os.environ, **env_extra)
-        self.log = self.log_path.open("w")
-        self.proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(self.port)],
-                                     stdout=self.log, stderr=subprocess.STDOUT, env=env)
-        deadline = time.monotonic() + 60
-        while "ready at" not in self.log_path.read_text():
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError("server did not start:\n" + self.log_path.read_text())
-            time.sleep(0.2)
+        with self.log_path.open("w") as log:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "app", "--port", str(self.port)],
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
         self.url = f"ws://127.0.0.1:{self.port}"
 
+    def wait_ready(self, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while "ready at" not in self.log_text():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"{self.name} did not start:\n" + self.log_text())
+            time.sleep(0.2)
+
     def log_text(self) -> str:
-        return self.log_path.read_text()
+        return self.log_path.read_text(errors="replace")
 
     def errors(self) -> list[str]:
-        return [line for line in self.log_path.read_text().splitlines()
+        return [line for line in self.log_text().splitlines()
                 if "Traceback" in line or " ERROR " in line or "Exception" in line]
 
     def stop(self) -> int:
-        self.proc.terminate()
-        code = self.proc.wait(timeout=15)
-        self.log.close()
-        return code
+        """SIGTERM, then wait; the exit status (also when it had exited already)."""
+        return stop_process(self.proc)
 
 
 async def open_session(url: str) -> ViserClient:
@@ -568,6 +589,7 @@ def main(argv=None) -> int:
     ok = True
     seconds = 60 * args.minutes
     try:
+        server.wait_ready()
         if "load" not in args.skip:
             res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds,
                                                args.sweepers, args.sweep_points,
