@@ -1,8 +1,20 @@
 """Soak and abuse test of the dashboard server (not part of the test suite).
 
-``python benchmarks/soak.py [--sessions 20] [--minutes 3] [--cycles 500]`` starts a real
-server (``python -m app``) on a free loopback port and drives it with headless websocket
-sessions (:mod:`viser_ws`, no browser):
+``python benchmarks/soak.py [--sessions 20] [--minutes 3] [--cycles 500] [--replicas 1]``
+starts a real server (``python -m app``) on a free loopback port and drives it with
+headless websocket sessions (:mod:`app.viser_client`, no browser).
+
+With ``--replicas R`` (R >= 2) it starts R identical servers on free loopback ports and a
+real nginx in front of them (``RECS_NGINX``, else ``nginx`` on the PATH, else
+/usr/sbin/nginx; none: exit status 2), configured from the project's template by
+deploy/render.py with its pid, logs and temp files under a private temporary prefix, as
+tests/test_proxy.py runs it. Every session of every part below then goes through nginx's
+port (one websocket each; nginx's ``least_conn`` picks the replica), and the server-side
+figures are those of all replicas together, followed by each replica's own: the sessions
+it held (the distinct ids its log shows opened or closed) and its recompute-to-send.
+``RECS_MAX_SESSIONS``, ``RECS_MAX_PARALLEL_SWEEPS`` and the other limits apply per
+replica. On every exit (pass, failure, Ctrl-C or SIGTERM) nginx and all the servers are
+stopped and the prefix is removed; each server's log stays in /tmp.
 
 1. ``--sessions`` concurrent sessions change V0, X and k for ``--minutes``; after every
    change the session's own table must show the energies the model computes for its own
@@ -15,17 +27,19 @@ sessions (:mod:`viser_ws`, no browser):
    instead (V0 over P points, Run pressed again as soon as the last one is drawn) in
    every second window of ``--sweep-window`` seconds and sit idle, connected, in the
    others. The live figures are split by whether a sweep was outstanding (Run pressed,
-   result not yet drawn) during the update: measured interleaved, the two halves see
-   the same load from the rest of the machine. Reported besides: the sweeps drawn,
-   their wait for a slot and run times, the most sweeps the server ran at once (never
-   more than ``RECS_MAX_PARALLEL_SWEEPS``, taken from the environment) and the longest
-   queue a sweeper was shown.
+   result not yet drawn; with replicas, on any of them) during the update: measured
+   interleaved, the two halves see the same load from the rest of the machine. Reported
+   besides: the sweeps drawn, their wait for a slot and run times, the most sweeps each
+   server ran at once (never more than ``RECS_MAX_PARALLEL_SWEEPS``, taken from the
+   environment) and the longest queue a sweeper was shown.
 2. ``--cycles`` connect/disconnect cycles (each waits for its dashboard, four at a
-   time): server RSS at the start (after 100 warm-up cycles) and at the end.
+   time): each server's RSS at the start (after 100 warm-up cycles per server) and at
+   the end; it must not grow by more than 10 %.
 3. Bad input over the wire: out-of-range, NaN, ±inf, huge and wrongly typed values,
    oversized and malformed uploads, garbage frames; each must produce a clear message
    (or, for a garbage frame, only that connection dropped), the session must stay usable,
-   the server must live, and a bystander session must be unaffected.
+   the servers must live, and a bystander session on the same server must be unaffected
+   (with replicas, bystanders are opened until one lands on the victim's replica).
 
 Traffic goes to 127.0.0.1 only; every loop is bounded in count and time. Exit status 0
 when every check passed.
@@ -40,14 +54,19 @@ import itertools
 import json
 import math
 import os
+import pwd
 import random
 import re
+import shutil
 import signal
 import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+import urllib.error
+import urllib.request
 import uuid
 from pathlib import Path
 
@@ -63,6 +82,8 @@ RESULT_REV = re.compile(r"recs-explore-result' data-rev='(\d+)'")
 QUEUED = re.compile(r"queued \((\d+) ahead\)")
 SLOT_LINE = re.compile(r"explore \S+: slot after ([0-9.]+) ms queued, (\d+) of (\d+) running")
 SWEEP_LINE = re.compile(r"explore \S+: sweep of .* (done|cancelled|failed) in ([0-9.]+) ms")
+SWEEPING = re.compile(r"explore (\d+): slot after")  # the session that sweeps
+SESSION_LINE = re.compile(r"session (\d+) (opened|closed)")
 LIVE_TARGET_SERVER_P95_MS = 250.0  # the soak's target of the server's recompute-to-send
 
 
@@ -160,6 +181,16 @@ class Server:
     def log_text(self) -> str:
         return self.log_path.read_text(errors="replace")
 
+    def log_size(self) -> int:
+        """Where the log ends now: a mark for :meth:`sessions`."""
+        return self.log_path.stat().st_size
+
+    def sessions(self, since: int = 0, kinds: tuple[str, ...] = ("opened", "closed")) -> set[int]:
+        """Ids of the sessions the server logged as opened or closed since the mark
+        ``since`` (one that leaves while its dashboard is built is logged closed only)."""
+        text = self.log_path.read_bytes()[since:].decode(errors="replace")
+        return {int(n) for n, kind in SESSION_LINE.findall(text) if kind in kinds}
+
     def errors(self) -> list[str]:
         return [line for line in self.log_text().splitlines()
                 if "Traceback" in line or " ERROR " in line or "Exception" in line]
@@ -167,6 +198,101 @@ class Server:
     def stop(self) -> int:
         """SIGTERM, then wait; the exit status (also when it had exited already)."""
         return stop_process(self.proc)
+
+
+NGINX_PATHS = ("/usr/sbin/nginx", "/usr/local/sbin/nginx")
+RENDER = Path(__file__).resolve().parent.parent / "deploy" / "render.py"
+
+
+def find_nginx() -> str | None:
+    """The nginx binary as tests/test_proxy.py finds it: ``RECS_NGINX``, else on the
+    PATH, else Debian's or a local build's; None if there is none."""
+    wanted = os.environ.get("RECS_NGINX")
+    if wanted:
+        return wanted if Path(wanted).is_file() else None
+    return shutil.which("nginx") or next((p for p in NGINX_PATHS if Path(p).is_file()), None)
+
+
+def _answers(url: str) -> bool:
+    """Does ``url`` answer 200 with a page (nginx's /healthz passes a replica's)?"""
+    try:
+        with urllib.request.urlopen(url, timeout=5) as response:
+            return response.status == 200 and b"<html" in response.read(4096).lower()
+    except (urllib.error.URLError, OSError):
+        return False
+
+
+class Deployment:
+    """What the soak drives: one server, reached directly (``replicas == 1``), or
+    ``replicas`` identical servers behind a real nginx on a port of its own (the
+    project's template rendered by deploy/render.py, pid, logs and temp files under a
+    private prefix, as tests/test_proxy.py runs it). :meth:`stop` stops whatever was
+    started, also after a start that failed half-way, and removes the prefix."""
+
+    def __init__(self, replicas: int, env_extra: dict[str, str], nginx: str | None = None):
+        self.replicas, self.env_extra, self.nginx = replicas, env_extra, nginx
+        self.servers: list[Server] = []
+        self.proxy: subprocess.Popen | None = None
+        self.prefix: Path | None = None
+        self.port = 0
+        self.url = ""
+
+    def start(self) -> None:
+        for i in range(self.replicas):  # all start (and warm up) at once
+            server = Server(self.env_extra, avoid=tuple(s.port for s in self.servers))
+            if self.replicas > 1:
+                server.name = f"replica {i + 1} (port {server.port})"
+            self.servers.append(server)
+        for server in self.servers:
+            server.wait_ready()
+        if self.replicas == 1:
+            self.port, self.url = self.servers[0].port, self.servers[0].url
+            return
+        self.prefix = Path(tempfile.mkdtemp(prefix="recs-soak-nginx-"))
+        self.port = free_port()
+        conf = self.prefix / "nginx.conf"
+        render = [sys.executable, str(RENDER), "--listen", f"127.0.0.1:{self.port}",
+                  "--prefix", str(self.prefix), "--out", str(conf)]
+        for server in self.servers:
+            render += ["--upstream", f"127.0.0.1:{server.port}"]
+        if os.geteuid() == 0:  # nginx as root: workers keep our account, so they may use prefix
+            render += ["--user", pwd.getpwuid(os.geteuid()).pw_name]
+        done = subprocess.run(render, capture_output=True, text=True, timeout=30)
+        if done.returncode != 0:
+            raise RuntimeError(f"deploy/render.py failed:\n{done.stdout}{done.stderr}")
+        with (self.prefix / "nginx.out").open("w") as out:
+            self.proxy = subprocess.Popen([self.nginx, "-p", str(self.prefix), "-c", str(conf),
+                                           "-g", "daemon off;"], stdout=out,
+                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        deadline = time.monotonic() + 20
+        while not _answers(f"http://127.0.0.1:{self.port}/healthz"):
+            if self.proxy.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("nginx did not start:\n" + self.nginx_log(
+                    "nginx.out") + self.nginx_log())
+            time.sleep(0.2)
+        self.url = f"ws://127.0.0.1:{self.port}"
+
+    def nginx_log(self, name: str = "error.log") -> str:
+        path = self.prefix / name if self.prefix is not None else None
+        return path.read_text(errors="replace") if path is not None and path.exists() else ""
+
+    def alive(self) -> bool:
+        """Is every process of the deployment still running?"""
+        procs = [s.proc for s in self.servers] + ([self.proxy] if self.proxy else [])
+        return all(p.poll() is None for p in procs)
+
+    def stop(self) -> list[tuple[str, int]]:
+        """Stop nginx (SIGQUIT: finish, then exit) and every server (SIGTERM), remove
+        nginx's prefix; ``(name, exit status)`` of each process that was started."""
+        statuses = []
+        try:
+            if self.proxy is not None:
+                statuses.append(("nginx", stop_process(self.proxy, signal.SIGQUIT, 10)))
+            statuses += [(s.name, s.stop()) for s in self.servers]
+        finally:
+            if self.prefix is not None:
+                shutil.rmtree(self.prefix, ignore_errors=True)
+        return statuses
 
 
 async def open_session(url: str) -> ViserClient:
@@ -386,16 +512,20 @@ def server_recomputes(server: Server) -> list[tuple[float, float]]:
     return out
 
 
-def report_load(server: Server, res: dict, what: str) -> bool:
+def report_load(servers: list[Server], res: dict, what: str) -> bool:
     """Print the live sessions' figures of a load phase: all of them, or with sweepers
-    split into those while no sweep was outstanding and those while one was. True when
-    every update matched the model and the server's p95 met the target in each part."""
+    split into those while no sweep was outstanding and those while one was; the
+    server's figures are those of every replica together, and with more than one
+    replica, each replica's sessions (``res["opened"]``) and figures follow. True when
+    every update matched the model and the servers' p95 met the target in each part."""
     activity: SweepActivity = res["activity"]
     ok = not res["failures"]
     print(f"[load] {what}: {len(res['latencies'])} verified updates, "
           f"{len(res['failures'])} mismatches; machine load average (1 min) "
           f"{res['load'][0]:.1f} -> {res['load'][1]:.1f} on {os.cpu_count()} CPUs")
-    recomputes = [(end, d) for end, d in server_recomputes(server) if end >= res["t0"]]
+    per_server = [[(end, d) for end, d in server_recomputes(server) if end >= res["t0"]]
+                  for server in servers]
+    recomputes = [r for rs in per_server for r in rs]
     parts = {"all": lambda a, b: True} if not res["sweepers"] else {
         "no sweep running": lambda a, b: not activity.overlaps(a, b),
         "sweeps running": activity.overlaps}
@@ -410,21 +540,24 @@ def report_load(server: Server, res: dict, what: str) -> bool:
               f"updates (change sent -> matching table received, queueing included): "
               f"median {c_med:.0f} ms, p95 {c_p95:.0f} ms")
         ok &= s_p95 <= LIVE_TARGET_SERVER_P95_MS
+    if len(servers) > 1:
+        for server, rs, opened in zip(servers, per_server, res["opened"], strict=True):
+            s_med, s_p95 = _quantiles_ms([d for _, d in rs])
+            sweeping = len(set(SWEEPING.findall(server.log_text())) & {str(n) for n in opened})
+            print(f"    {server.name}: {len(opened)} sessions"
+                  f"{f' ({sweeping} of them sweepers)' if res['sweepers'] else ''}; server "
+                  f"recompute-to-send over {len(rs)} recomputes: median {s_med:.0f} ms, p95 "
+                  f"{s_p95:.0f} ms")
     for line in res["failures"][:10]:
         print("   ", line)
     return ok
 
 
-def report_sweeps(server: Server, res: dict, sweepers: int, points: int) -> bool:
-    """Print the sweeps of the phase and the queue as the server logged it; True when
-    some sweeps were drawn and the server never ran more than its cap at once."""
+def report_sweeps(servers: list[Server], res: dict, sweepers: int, points: int) -> bool:
+    """Print the sweeps of the phase and the queue as each server logged it; True when
+    some sweeps were drawn and no server ever ran more than its cap at once (the cap,
+    like every ``RECS_*`` limit, is each replica's own)."""
     sweeps = res["sweeps"]
-    log = server.log_text()
-    slots = [(float(wait), int(running), int(limit))
-             for wait, running, limit in SLOT_LINE.findall(log)]
-    ends = SWEEP_LINE.findall(log)
-    limit = slots[0][2] if slots else load_config().max_parallel_sweeps
-    most = max((r for _, r, _ in slots), default=0)
     wait_med, wait_p95 = _quantiles_ms([s["wait_s"] for s in sweeps])
     run_med, run_p95 = _quantiles_ms([s["run_s"] for s in sweeps])
     per_sweeper = [sum(s["index"] == i for s in sweeps)
@@ -436,14 +569,30 @@ def report_sweeps(server: Server, res: dict, sweepers: int, points: int) -> bool
           f"p95 {wait_p95:.0f} ms; running -> drawn: median {run_med:.0f} ms, p95 "
           f"{run_p95:.0f} ms; longest queue shown: "
           f"{max((s['ahead'] for s in sweeps), default=0)} ahead")
-    server_waits = sorted(w for w, _, _ in slots)
-    print(f"[sweeps] server: {len(slots)} slots taken, at most {most} of "
-          f"RECS_MAX_PARALLEL_SWEEPS = {limit} running at once; wait for a slot median "
-          f"{statistics.median(server_waits) if server_waits else math.nan:.0f} ms, max "
-          f"{max(server_waits, default=math.nan):.0f} ms; "
-          f"{sum(e[0] == 'done' for e in ends)} done, "
-          f"{sum(e[0] != 'done' for e in ends)} cancelled (their session closed) or failed")
-    return bool(sweeps) and most <= limit
+    ok = bool(sweeps)
+    limits = []
+    for server in servers:
+        log = server.log_text()
+        slots = [(float(wait), int(running), int(limit))
+                 for wait, running, limit in SLOT_LINE.findall(log)]
+        ends = SWEEP_LINE.findall(log)
+        limit = slots[0][2] if slots else load_config().max_parallel_sweeps
+        most = max((r for _, r, _ in slots), default=0)
+        server_waits = sorted(w for w, _, _ in slots)
+        print(f"[sweeps] {server.name}: {len(slots)} slots taken, at most {most} of "
+              f"RECS_MAX_PARALLEL_SWEEPS = {limit} running at once; wait for a slot median "
+              f"{statistics.median(server_waits) if server_waits else math.nan:.0f} ms, max "
+              f"{max(server_waits, default=math.nan):.0f} ms; "
+              f"{sum(e[0] == 'done' for e in ends)} done, "
+              f"{sum(e[0] != 'done' for e in ends)} cancelled (their session closed) or "
+              "failed")
+        ok &= most <= limit
+        limits.append(limit)
+    if len(servers) > 1:
+        print(f"[sweeps] RECS_MAX_PARALLEL_SWEEPS, like every RECS_* limit, is per replica: "
+              f"the {len(servers)} replicas together may run up to {sum(limits)} sweeps at "
+              f"once on this machine's {os.cpu_count()} CPUs")
+    return ok
 
 
 def _union_length(intervals) -> float:
@@ -456,9 +605,13 @@ def _union_length(intervals) -> float:
     return total
 
 
-async def phase_cycles(server: Server, cycles: int, parallel: int = 4) -> dict:
+async def phase_cycles(url: str, servers: list[Server], cycles: int,
+                       parallel: int = 4) -> dict:
+    """``cycles`` sessions opened and closed through ``url``, ``parallel`` at a time;
+    each server's RSS at the start (after warm-up) and at the end, and how many of the
+    sessions it held."""
     async def one():
-        client = await open_session(server.url)
+        client = await open_session(url)
         await client.__aexit__(None, None, None)
 
     async def run(n):
@@ -466,17 +619,22 @@ async def phase_cycles(server: Server, cycles: int, parallel: int = 4) -> dict:
             await asyncio.gather(*(one() for _ in range(min(parallel, n - start))))
 
     # warm-up to the steady state: allocator pools, caches, viser's thread pool (which
-    # grows to its size over the first hundred or so sessions)
-    await run(100)
+    # grows to its size over the first hundred or so sessions): a hundred per server
+    warm_up = 100 * len(servers)
+    await run(warm_up)
     await asyncio.sleep(8)  # as at the end: disconnects finished, heap trimmed
-    start = rss_kib(server.proc.pid)
+    start = [rss_kib(server.proc.pid) for server in servers]
+    marks = [server.log_size() for server in servers]
     t = time.monotonic()
     await run(cycles)
     elapsed = time.monotonic() - t
     await asyncio.sleep(8)  # let disconnects finish and the server trim its heap
-    end = rss_kib(server.proc.pid)
-    return {"cycles": cycles, "rss_start_mib": start / 1024, "rss_end_mib": end / 1024,
-            "growth_percent": 100 * (end / start - 1), "seconds": elapsed}
+    end = [rss_kib(server.proc.pid) for server in servers]
+    per_server = [{"name": server.name, "sessions": len(server.sessions(mark)),
+                   "rss_start_mib": a / 1024, "rss_end_mib": b / 1024,
+                   "growth_percent": 100 * (b / a - 1)}
+                  for server, mark, a, b in zip(servers, marks, start, end, strict=True)]
+    return {"cycles": cycles, "seconds": elapsed, "warm_up": warm_up, "servers": per_server}
 
 
 async def upload(client: ViserClient, button, name: str, payload: bytes, parts: int = 1):
@@ -492,10 +650,33 @@ async def upload(client: ViserClient, button, name: str, payload: bytes, parts: 
                            "content": payload[i * size:(i + 1) * size]})
 
 
-async def phase_bad_input(server: Server) -> dict:
-    victim = await open_session(server.url)
-    bystander = await open_session(server.url)
-    bystander_table = table_energies(bystander)
+async def open_placed(deployment: Deployment) -> tuple[ViserClient, int]:
+    """A session through the deployment's URL, and the index of the server that opened
+    it (from the servers' logs; -1 if none logged it within 10 s)."""
+    marks = [server.log_size() for server in deployment.servers]
+    client = await open_session(deployment.url)
+    if len(deployment.servers) == 1:
+        return client, 0
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:  # the line follows the dashboard by a moment
+        for i, (server, mark) in enumerate(zip(deployment.servers, marks, strict=True)):
+            if server.sessions(mark, kinds=("opened",)):
+                return client, i
+        await asyncio.sleep(0.1)
+    return client, -1
+
+
+async def phase_bad_input(deployment: Deployment) -> dict:
+    """The bad input, sent by a victim session; bystander sessions are opened until one
+    shares the victim's server (with replicas, nginx may put the first elsewhere)."""
+    url = deployment.url
+    victim, victim_on = await open_placed(deployment)
+    bystanders: list[tuple[ViserClient, int]] = []
+    while len(bystanders) < 2 * len(deployment.servers):
+        bystanders.append(await open_placed(deployment))
+        if bystanders[-1][1] == victim_on:
+            break
+    bystander_tables = [table_energies(b) for b, _ in bystanders]
     results: list[tuple[str, bool, str]] = []
 
     valid_speeds = itertools.cycle([31.0, 32.0, 33.0, 34.0])
@@ -546,11 +727,11 @@ async def phase_bad_input(server: Server) -> dict:
     await victim.send({"type": "GuiUpdateMessage", "uuid": "no-such-widget",
                        "updates": {"value": 1}})
     # a garbage frame: viser drops that one connection; nothing else may notice
-    rogue = await open_session(server.url)
+    rogue = await open_session(url)
     await rogue.send_raw(b"\xc1\x00garbage" * 10)
     await rogue.wait_for(lambda: rogue.closed_reason is not None, 5)
     results.append(("garbage frame closes only that connection",
-                    rogue.closed_reason is not None and server.proc.poll() is None,
+                    rogue.closed_reason is not None and deployment.alive(),
                     str(rogue.closed_reason)[:140]))
     await rogue.__aexit__(None, None, None)
     # the victim still works, and the bystander never saw any of it
@@ -558,10 +739,20 @@ async def phase_bad_input(server: Server) -> dict:
     await victim.set_value(victim.find("V0 ["), 40.0)
     results.append(("victim usable at the end",
                     await victim.wait_for(lambda: table_energies(victim) == want, 10), ""))
-    results.append(("bystander unaffected", table_energies(bystander) == bystander_table, ""))
-    for c in (victim, bystander):
+    unaffected = [table_energies(b) for b, _ in bystanders] == bystander_tables
+    if len(deployment.servers) == 1:
+        results.append(("bystander unaffected", unaffected, ""))
+    else:
+        on = [i for _, i in bystanders]
+        shared = victim_on >= 0 and victim_on in on
+        results.append((f"bystanders unaffected ({len(on)}, on replicas "
+                        f"{', '.join(str(i + 1) if i >= 0 else '?' for i in on)}; the "
+                        f"victim on {victim_on + 1 if victim_on >= 0 else '?'}"
+                        f"{'' if shared else ': none on its replica'})",
+                        unaffected and shared, ""))
+    for c in (victim, *(b for b, _ in bystanders)):
         await c.__aexit__(None, None, None)
-    return {"checks": results, "server_alive": server.proc.poll() is None}
+    return {"checks": results, "server_alive": deployment.alive()}
 
 
 def main(argv=None) -> int:
@@ -579,51 +770,118 @@ def main(argv=None) -> int:
                         help="the sweepers sweep in every second window of S seconds (the "
                         "first is quiet), so that the live latency with and without sweeps "
                         "is measured interleaved, under the same load from elsewhere")
+    parser.add_argument("--replicas", type=int, default=1, metavar="R",
+                        help="R >= 2: R identical servers behind a real nginx (the project's "
+                        "template, deploy/render.py), every session through nginx's port; "
+                        "default 1: one server, reached directly")
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
     args = parser.parse_args(argv)
     if not 0 <= args.sweepers < args.sessions:
         parser.error("--sweepers: from 0 to one less than --sessions")
+    if args.replicas < 1:
+        parser.error("--replicas: at least 1")
 
-    server = Server({"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),
-                     "RECS_LOG_TIMING": "1"})
+    nginx = find_nginx() if args.replicas > 1 else None
+    if args.replicas > 1 and nginx is None:
+        wanted = os.environ.get("RECS_NGINX")
+        where = (f"RECS_NGINX={wanted} is no file" if wanted else "none is on the PATH or at "
+                 f"{' or '.join(NGINX_PATHS)} (apt-get install -y nginx)")
+        print(f"soak: --replicas {args.replicas} needs nginx, and {where}", file=sys.stderr)
+        return 2
+    deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),
+                                            "RECS_LOG_TIMING": "1"}, nginx)
+    # SIGTERM as Ctrl-C: the finally below stops nginx and the servers either way
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    ok = interrupted = False
+    try:
+        ok = run_phases(args, deployment)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        statuses = deployment.stop()
+        if len(statuses) == 1:
+            print(f"[stop] server exit status {statuses[0][1]} after SIGTERM")
+        elif statuses:
+            nginx_status = [code for name, code in statuses if name == "nginx"]
+            print(f"[stop] nginx exit status {nginx_status[0] if nginx_status else '-'} after "
+                  f"SIGQUIT; " + ", ".join(f"{name} exit status {code}"
+                                           for name, code in statuses if name != "nginx")
+                  + " after SIGTERM")
+        ok &= all(code == 0 for _, code in statuses)
+    if interrupted:
+        print("soak: interrupted; nginx and the servers are stopped", file=sys.stderr)
+        return 130
+    print("PASS" if ok else "FAIL")
+    return 0 if ok else 1
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def run_phases(args: argparse.Namespace, deployment: Deployment) -> bool:
+    """Start the deployment and run the phases not skipped; True when all passed."""
+    deployment.start()
+    servers, url, replicas = deployment.servers, deployment.url, len(deployment.servers)
+    via = f" through nginx to {replicas} replicas" if replicas > 1 else ""
+    if replicas > 1:
+        print(f"[setup] {replicas} replicas ({', '.join(s.name for s in servers)}) behind "
+              f"nginx on port {deployment.port} ({deployment.nginx}, least_conn); "
+              f"RECS_MAX_SESSIONS = {deployment.env_extra['RECS_MAX_SESSIONS']} and every "
+              "other RECS_* limit apply per replica")
     ok = True
     seconds = 60 * args.minutes
-    try:
-        server.wait_ready()
-        if "load" not in args.skip:
-            res = asyncio.run(phase_concurrent(server.url, args.sessions, seconds,
-                                               args.sweepers, args.sweep_points,
-                                               args.sweep_window))
-            what = f"{args.sessions} sessions x {args.minutes:g} min"
-            if args.sweepers:
-                what = (f"{args.sessions - args.sweepers} live sessions + {args.sweepers} "
-                        f"sweepers (sweeping every second {args.sweep_window:g} s window) "
-                        f"x {args.minutes:g} min")
-            ok &= report_load(server, res, what)
-            if args.sweepers:
-                ok &= report_sweeps(server, res, args.sweepers, args.sweep_points)
-        if "cycles" not in args.skip:
-            res = asyncio.run(phase_cycles(server, args.cycles))
+    if "load" not in args.skip:
+        marks = [server.log_size() for server in servers]
+        res = asyncio.run(phase_concurrent(url, args.sessions, seconds, args.sweepers,
+                                           args.sweep_points, args.sweep_window))
+        res["opened"] = [s.sessions(m) for s, m in zip(servers, marks, strict=True)]
+        what = f"{args.sessions} sessions{via} x {args.minutes:g} min"
+        if args.sweepers:
+            what = (f"{args.sessions - args.sweepers} live sessions + {args.sweepers} "
+                    f"sweepers (sweeping every second {args.sweep_window:g} s window){via} "
+                    f"x {args.minutes:g} min")
+        ok &= report_load(servers, res, what)
+        if args.sweepers:
+            ok &= report_sweeps(servers, res, args.sweepers, args.sweep_points)
+    if "cycles" not in args.skip:
+        res = asyncio.run(phase_cycles(url, servers, args.cycles))
+        if replicas == 1:
+            (one,) = res["servers"]
             print(f"[cycles] {res['cycles']} connect/disconnect cycles in {res['seconds']:.0f} s: "
-                  f"RSS {res['rss_start_mib']:.0f} MiB -> {res['rss_end_mib']:.0f} MiB "
-                  f"({res['growth_percent']:+.1f} %)")
-            ok &= res["growth_percent"] <= 10
-        if "bad" not in args.skip:
-            res = asyncio.run(phase_bad_input(server))
-            for label, passed, shown in res["checks"]:
-                print(f"[bad] {'ok  ' if passed else 'FAIL'} {label}: {shown}")
-            ok &= all(p for _, p, _ in res["checks"]) and res["server_alive"]
+                  f"RSS {one['rss_start_mib']:.0f} MiB -> {one['rss_end_mib']:.0f} MiB "
+                  f"({one['growth_percent']:+.1f} %)")
+        else:
+            print(f"[cycles] {res['cycles']} connect/disconnect cycles{via} in "
+                  f"{res['seconds']:.0f} s (after {res['warm_up']} to warm up); RSS per replica:")
+            for one in res["servers"]:
+                print(f"    {one['name']}: {one['sessions']} of the sessions; RSS "
+                      f"{one['rss_start_mib']:.0f} MiB -> {one['rss_end_mib']:.0f} MiB "
+                      f"({one['growth_percent']:+.1f} %)")
+        ok &= all(one["growth_percent"] <= 10 for one in res["servers"])
+    if "bad" not in args.skip:
+        res = asyncio.run(phase_bad_input(deployment))
+        for label, passed, shown in res["checks"]:
+            print(f"[bad] {'ok  ' if passed else 'FAIL'} {label}: {shown}")
+        ok &= all(p for _, p, _ in res["checks"]) and res["server_alive"]
+    for server in servers:
         errors = server.errors()
-        print(f"[log] {len(errors)} error lines in the server log ({server.log_path})")
+        if replicas == 1:
+            print(f"[log] {len(errors)} error lines in the server log ({server.log_path})")
+        else:
+            print(f"[log] {server.name}: {len(errors)} error lines in its log "
+                  f"({server.log_path})")
         for line in errors[:10]:
             print("   ", line)
         ok &= not errors
-    finally:
-        code = server.stop()
-        print(f"[stop] server exit status {code} after SIGTERM")
-        ok &= code == 0
-    print("PASS" if ok else "FAIL")
-    return 0 if ok else 1
+    if replicas > 1:
+        lines = deployment.nginx_log().splitlines()
+        print(f"[log] nginx: {len(lines)} lines in its error log (warn and above; removed "
+              "with its prefix at the end)")
+        for line in lines[:10]:
+            print("   ", line)
+    return ok
 
 
 if __name__ == "__main__":
