@@ -168,7 +168,8 @@ class Server:
         with self.log_path.open("w") as log:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "app", "--port", str(self.port)],
-                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                start_new_session=True)  # a Ctrl-C reaches the soak only, which stops it
         self.url = f"ws://127.0.0.1:{self.port}"
 
     def wait_ready(self, timeout: float = 60.0) -> None:
@@ -263,7 +264,8 @@ class Deployment:
         with (self.prefix / "nginx.out").open("w") as out:
             self.proxy = subprocess.Popen([self.nginx, "-p", str(self.prefix), "-c", str(conf),
                                            "-g", "daemon off;"], stdout=out,
-                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                          start_new_session=True)
         deadline = time.monotonic() + 20
         while not _answers(f"http://127.0.0.1:{self.port}/healthz"):
             if self.proxy.poll() is not None or time.monotonic() > deadline:
@@ -790,24 +792,31 @@ def main(argv=None) -> int:
         return 2
     deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),
                                             "RECS_LOG_TIMING": "1"}, nginx)
-    # SIGTERM as Ctrl-C: the finally below stops nginx and the servers either way
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    # The servers and nginx run in sessions of their own, so that neither Ctrl-C nor a
+    # SIGTERM to the soak reaches them: the soak stops them in order, below, whatever
+    # ended the run (SIGTERM counts as Ctrl-C, and neither can interrupt the stopping).
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGTERM, _interrupt)
     ok = interrupted = False
     try:
         ok = run_phases(args, deployment)
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        signal.signal(signal.SIGTERM, previous)
-        statuses = deployment.stop()
+        for sig in handlers:
+            signal.signal(sig, signal.SIG_IGN)
+        try:
+            statuses = deployment.stop()
+        finally:
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
         if len(statuses) == 1:
             print(f"[stop] server exit status {statuses[0][1]} after SIGTERM")
-        elif statuses:
-            nginx_status = [code for name, code in statuses if name == "nginx"]
-            print(f"[stop] nginx exit status {nginx_status[0] if nginx_status else '-'} after "
-                  f"SIGQUIT; " + ", ".join(f"{name} exit status {code}"
-                                           for name, code in statuses if name != "nginx")
-                  + " after SIGTERM")
+        elif statuses:  # nginx first, when it was started
+            parts = [f"{name} exit status {code}" for name, code in statuses]
+            if statuses[0][0] == "nginx":
+                parts[:2] = [f"{parts[0]} after SIGQUIT; {parts[1]}"]
+            print(f"[stop] {', '.join(parts)} after SIGTERM")
         ok &= all(code == 0 for _, code in statuses)
     if interrupted:
         print("soak: interrupted; nginx and the servers are stopped", file=sys.stderr)
