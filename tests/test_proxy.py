@@ -96,7 +96,8 @@ def test_nginx_conf_proxies_websockets_for_long():
     for directive in ("proxy_http_version 1.1;", "proxy_set_header Upgrade $http_upgrade;",
                       "proxy_set_header Connection $connection_upgrade;",
                       "proxy_read_timeout 3600s;", "proxy_send_timeout 3600s;",
-                      "proxy_buffering off;", "least_conn;", "location = /healthz",
+                      "proxy_buffering off;", "least_conn;", "zone recs_replicas 64k;",
+                      "location = /healthz",
                       "listen 8080;"):
         assert directive in active, directive
     assert re.search(r"map \$http_upgrade \$connection_upgrade \{\s*default upgrade;", active)
