@@ -152,6 +152,8 @@ class Session:
         self.client = client
         self._config = config
         self._lock = threading.Lock()
+        self._submit_lock = threading.Lock()
+        self._rejection: str | None = None  # why the last widget update was refused
         self._closed = False
         self._base = Parameters().model_dump()
         self._data: dict | None = None  # parameter dict of the last valid table
@@ -275,7 +277,11 @@ class Session:
     # -- callbacks (viser thread pool): store, signal, return ---------------------------------
     def _controls_changed(self) -> None:
         if not self._closed:
-            self.worker.submit(self.controls.snapshot())
+            # One at a time from snapshot to submit: callbacks run on viser's thread pool,
+            # and a snapshot taken earlier but submitted later would win with old values.
+            with self._submit_lock:
+                self._rejection = None  # a new input: the refusal of an earlier one is past
+                self.worker.submit(self.controls.snapshot())
 
     def _plot_selected(self, slot: int) -> None:
         """A slot's dropdown picked another plot: draw it for what is shown now."""
@@ -506,6 +512,9 @@ class Session:
         self._compute_s = 0.0
         self._paused_s = 0.0
         table, message, kind = self._compute(state)
+        rejection = self._rejection  # refused while this state computed: say so still
+        if rejection is not None and kind != "error":
+            message, kind = rejection, "error"
         invalid = table is None
         if invalid:
             table = self.table
@@ -646,8 +655,12 @@ class Session:
         self._stale = True
 
     def reject_input(self, message: str) -> None:
-        """Show why a widget update was refused; the last valid results stay."""
-        self._show_status(f"{message} — the results shown are the last valid ones.", "error")
+        """Show why a widget update was refused; the last valid results stay (and an
+        update already computing shows this message too, not its own)."""
+        message = f"{message} — the results shown are the last valid ones."
+        with self._submit_lock:
+            self._rejection = message
+        self._show_status(message, "error")
 
     def _show_status(self, message: str, kind: str) -> None:
         content = status_html(in_user_words(message), kind)

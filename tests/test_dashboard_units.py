@@ -377,6 +377,64 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
         session.close()
 
 
+def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_server,
+                                                                       monkeypatch):
+    import app.session as app_session
+
+    def slow_compare(params, **options):
+        time.sleep(0.2)
+        return compare_cases(params, **options)
+
+    monkeypatch.setattr(app_session, "compare_cases", slow_compare)
+    session = app_session.Session(StandInClient(viser_server), Config())
+    try:
+        session.worker.submit(_state(session, v0_kmh=41.0))
+        time.sleep(0.05)  # computing now
+        session.reject_input("R [Ω]: 'x' is not a number")
+        assert session.worker.wait_idle(10.0)
+        assert session.table.params.scenario.v0_kmh == 41.0  # the update was drawn ...
+        assert "is not a number" in session.status.content  # ... under the refusal
+        session._controls_changed()  # the next input: its own status again
+        assert session.worker.wait_idle(10.0)
+        assert "is not a number" not in session.status.content
+    finally:
+        session.close()
+
+
+def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monkeypatch):
+    # callbacks run on viser's thread pool: a snapshot taken first must not be
+    # submitted last (it would win with old values)
+    import app.session as app_session
+
+    session = app_session.Session(StandInClient(viser_server), Config())
+    taken = []
+    snapshot = session.controls.snapshot
+
+    def slow_snapshot():
+        state = snapshot()
+        taken.append(state)
+        if len(taken) == 1:
+            time.sleep(0.1)  # the first callback is pre-empted between snapshot and submit
+        return state
+
+    submitted = []
+    submit = session.worker.submit
+    monkeypatch.setattr(session.controls, "snapshot", slow_snapshot)
+    monkeypatch.setattr(session.worker, "submit", lambda s: (submitted.append(s), submit(s)))
+    try:
+        first = threading.Thread(target=session._controls_changed)
+        first.start()
+        time.sleep(0.02)
+        second = threading.Thread(target=session._controls_changed)
+        second.start()
+        first.join()
+        second.join()
+        # the order they were taken in (the states are equal: compare the objects)
+        assert [id(s) for s in submitted] == [id(s) for s in taken]
+    finally:
+        session.close()
+
+
 def test_session_rate_limit(viser_server, monkeypatch):
     import app.session as app_session
 
