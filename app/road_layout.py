@@ -622,6 +622,19 @@ def _framing_of(step: int, lanes: tuple[str, ...], fov_rad: float, aspect_cent: 
     return layout.view
 
 
+@functools.lru_cache(maxsize=1024)
+def checked_layout(view: View, distance_m: float, lanes: tuple[str, ...],
+                   reach_m: float = 0.0) -> tuple[RoadLayout, tuple[str, ...]]:
+    """:func:`layout_road` on the whole canvas and its :meth:`RoadLayout.problems`, from a
+    cache that every session shares (read-only results).
+
+    The views come from :func:`shared_framing`'s grid, so sessions at the same X (the
+    defaults, a preset, a round number) lay out the same road once.
+    """
+    layout = layout_road(view, distance_m, lanes, reach_m=reach_m)
+    return layout, tuple(layout.problems(FULL_CANVAS))
+
+
 def shared_framing(distance_m: float, lanes: Sequence[str], fov_rad: float, aspect: float,
                    reach_m: float = 0.0) -> tuple[CameraPose, RoadLayout]:
     """:func:`frame_road`, from a cache that every session shares.
@@ -638,7 +651,7 @@ def shared_framing(distance_m: float, lanes: Sequence[str], fov_rad: float, aspe
                   if reach_m > 1.0 else 0)
     view = _framing_of(step, lanes, round(fov_rad, 6), round(100 * aspect), reach_step)
     view = View(view.pose, fov_rad, aspect)
-    layout = layout_road(view, distance_m, lanes, reach_m=reach_m)
-    if layout.problems(FULL_CANVAS):
+    layout, problems = checked_layout(view, distance_m, lanes, reach_m)
+    if problems:
         return frame_road(distance_m, lanes, fov_rad, aspect, reach_m=reach_m)
     return view.pose, layout

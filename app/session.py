@@ -44,7 +44,7 @@ from .config import Config
 from .controls import Controls, ControlState, merge
 from .cycle_panel import CyclePanel
 from .explore_panel import ExplorePanel
-from .framing import FULL_CANVAS, View
+from .framing import View
 from .guards import guarded
 from .page_fixes import hide_upload_toast_script, page_fixes_script
 from .playback import SPEEDS, InputHold, Player, focus_script
@@ -56,7 +56,7 @@ from .restore import (
     restore_script,
     state_json,
 )
-from .road_layout import VIEW_FOV_RAD, layout_road, road_in_view, shared_framing
+from .road_layout import VIEW_FOV_RAD, checked_layout, road_in_view, shared_framing
 from .scene import CASE_NAMES, Kinematics, RoadScene
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import resend_value, run_script
@@ -634,8 +634,8 @@ class Session:
         lanes, reach_m = self.scene.lanes, self.scene.reach_m
         if (math.log(fit.distance_m / distance_m) <= math.log(REFIT_RATIO)
                 and road_in_view(fit.view, distance_m, len(lanes), reach_m)):
-            layout = layout_road(fit.view, distance_m, lanes, reach_m=reach_m)
-            if not layout.problems(FULL_CANVAS):
+            layout, problems = checked_layout(fit.view, distance_m, tuple(lanes), reach_m)
+            if not problems:
                 self.scene.set_layout(layout)
                 return
         self.fit_camera(distance_m)
@@ -702,11 +702,18 @@ class Session:
         _, aspect = _camera_shape(camera)
         pose, layout = shared_framing(distance_m, self.scene.lanes, VIEW_FOV_RAD, aspect,
                                       reach_m=self.scene.reach_m)
+        fit = self._camera_fit
+        # Neighbouring X share a framing: the camera stays where it is if it is there
+        # already and nobody moved it (each of its setters costs viser ~0.3 ms of maths).
+        placed = (fit is not None and fit.view.pose == pose and fit.view.fov_rad == VIEW_FOV_RAD
+                  and np.allclose(camera.position, pose.position, atol=0.05)
+                  and np.allclose(camera.look_at, pose.look_at, atol=0.05))
         with self.client.atomic():
-            camera.fov = VIEW_FOV_RAD
-            camera.up_direction = pose.up
-            camera.position = pose.position
-            camera.look_at = pose.look_at  # after the position, which moves look_at too
+            if not placed:
+                camera.fov = VIEW_FOV_RAD
+                camera.up_direction = pose.up
+                camera.position = pose.position
+                camera.look_at = pose.look_at  # after the position, which moves look_at too
             self.scene.set_layout(layout)
         self._camera_fit = CameraFit(distance_m=distance_m, view=layout.view)
 

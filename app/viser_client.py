@@ -125,6 +125,10 @@ class ViserClient:
         except websockets.ConnectionClosed as err:
             self.closed_reason = str(err)
             self._changed.set()
+        except Exception as err:  # a frame this reader cannot take: say so, do not hang
+            self.closed_reason = f"reader failed: {err!r}"
+            self._changed.set()
+            raise
 
     def _apply(self, msg: dict) -> None:
         self.messages.append(msg)

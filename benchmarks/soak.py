@@ -336,7 +336,9 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
                     latencies.append((sent_wall, time.monotonic() - sent))
                 else:
                     failures.append(f"session {seed}: table {table_energies(client)} != "
-                                    f"model {want} for {state}")
+                                    f"model {want} for {state}"
+                                    + (f" ({client.closed_reason})" if client.closed_reason
+                                       else ""))
             else:
                 # the reason for *these* values must be shown; the table keeps the last valid
                 # result, which may be that of an intermediate value (V0 sent before X)
