@@ -19,7 +19,10 @@ stopped and the prefix is removed; each server's log stays in /tmp.
 1. ``--sessions`` concurrent sessions change V0, X and k for ``--minutes``; after every
    change the session's own table must show the energies the model computes for its own
    parameters (or, for an infeasible combination, an error message and the old table).
-   Reported: the server's own recompute-to-send time of every update (it logs them with
+   Each session's states are drawn from its own seed, and the model's answers for them
+   are computed before the load starts (on every core): checked as it went, the soak's
+   client took ~0.4 of this machine's two cores from the servers it measures. Reported:
+   the server's own recompute-to-send time of every update (it logs them with
    ``RECS_LOG_TIMING=1``), the latency the clients see from the last change sent to the
    matching table received (queueing included), and errors in the server log.
 
@@ -49,10 +52,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import concurrent.futures
 import html
 import itertools
 import json
 import math
+import multiprocessing
 import os
 import pwd
 import random
@@ -306,26 +311,64 @@ async def open_session(url: str) -> ViserClient:
     return client
 
 
-async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list,
-                        ready: asyncio.Barrier | None = None):
-    """Change V0, X and k at random for ``seconds``, checking each table against the
-    model; appends ``(time sent [s since the epoch], latency [s])`` per verified update.
-    With ``ready``, the session waits there once connected (for the others)."""
+def session_states(seed: int, count: int) -> list[dict[str, float]]:
+    """The first ``count`` (V0, X, k) a live session of ``seed`` sets, in order: drawn
+    from their own generator, so that they are known before the load starts."""
     rng = random.Random(seed)
+    states = []
+    for _ in range(count):
+        v0 = float(rng.randint(15, 60))
+        decel = rng.uniform(0.9, 2.2)
+        states.append({"v0": v0, "x": round(max(1.0, (v0 / 3.6) ** 2 / (2 * decel)), 1),
+                       "k": round(rng.uniform(0, 1), 2)})
+    return states
+
+
+def _expected_of(state: dict[str, float]) -> dict[str, str] | str:
+    return expected(state["v0"], state["x"], state["k"])
+
+
+def plan_sessions(seeds: list[int], seconds: float) -> dict[int, list[tuple[dict, object]]]:
+    """Per live session, its states and what the table must show for each, computed
+    before the load on every core: the checks then take no CPU from the servers while
+    they are measured (the model costs the soak what it costs a server). A session
+    changes at most every 0.2 s; one that outruns its plan computes the rest as it goes."""
+    count = int(seconds / 0.45) + 10  # (a change and its sleep of 0.2–0.8 s, ~0.6 s)
+    states = {seed: session_states(seed, count) for seed in seeds}
+    flat = [state for seed in seeds for state in states[seed]]
+    with concurrent.futures.ProcessPoolExecutor(
+            max_workers=os.cpu_count(), mp_context=multiprocessing.get_context("fork")) as pool:
+        wants = list(pool.map(_expected_of, flat, chunksize=64))
+    out, i = {}, 0
+    for seed in seeds:
+        out[seed] = list(zip(states[seed], wants[i:i + count], strict=True))
+        i += count
+    return out
+
+
+async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list,
+                        ready: asyncio.Barrier | None = None,
+                        plan: list[tuple[dict, object]] | None = None):
+    """Change V0, X and k for ``seconds`` (the states of :func:`session_states`, with
+    what the table must show from ``plan``), checking each table against the model;
+    appends ``(time sent [s since the epoch], latency [s])`` per verified update.
+    With ``ready``, the session waits there once connected (for the others)."""
+    pause = random.Random(~seed)  # the sleeps between changes
+    plan = list(plan or [])
     client = await open_session(url)
     v0s, xs, ks = client.find("V0 ["), client.find("X ["), client.find("k (rear share)")
-    state = {"v0": 30.0, "x": 27.38, "k": 0.5}
     if ready is not None:
         await ready.wait()
-        await asyncio.sleep(rng.uniform(0.0, 0.8))  # not all at once after the barrier
+        await asyncio.sleep(pause.uniform(0.0, 0.8))  # not all at once after the barrier
     end = time.monotonic() + seconds
     try:
-        while time.monotonic() < end:
-            state["v0"] = float(rng.randint(15, 60))
-            decel = rng.uniform(0.9, 2.2)
-            state["x"] = round(max(1.0, (state["v0"] / 3.6) ** 2 / (2 * decel)), 1)
-            state["k"] = round(rng.uniform(0, 1), 2)
-            want = expected(state["v0"], state["x"], state["k"])
+        for n in itertools.count():
+            if time.monotonic() >= end:
+                break
+            if n >= len(plan):  # outran the plan: the next state, checked as it goes
+                state = session_states(seed, n + 1)[n]
+                plan.append((state, _expected_of(state)))
+            state, want = plan[n]
             sent, sent_wall = time.monotonic(), time.time()
             await client.set_value(v0s, state["v0"])
             await client.set_value(xs, state["x"])
@@ -350,7 +393,7 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
                 if not ok or table_energies(client) != kept:
                     failures.append(f"session {seed}: reason not shown (or table changed) "
                                     f"for infeasible {state}: {reason}")
-            await asyncio.sleep(rng.uniform(0.2, 0.8))
+            await asyncio.sleep(pause.uniform(0.2, 0.8))
     finally:
         await client.__aexit__(None, None, None)
 
@@ -490,8 +533,10 @@ async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: in
         await ready.wait()
         start["t0"] = time.time()
 
+    plans = plan_sessions(list(range(live)), seconds)
     load_before = os.getloadavg()[0]
-    tasks = [drive_session(url, seconds, i, latencies, failures, ready) for i in range(live)]
+    tasks = [drive_session(url, seconds, i, latencies, failures, ready, plans[i])
+             for i in range(live)]
     tasks += [sweep_session(url, seconds, live + j, sweep_points, window_s, ready, activity,
                             sweeps, failures) for j in range(sweepers)]
     await asyncio.gather(*tasks, *([started()] if sweepers else []))
