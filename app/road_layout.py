@@ -622,8 +622,13 @@ def _framing_of(step: int, lanes: tuple[str, ...], fov_rad: float, aspect_cent: 
     return layout.view
 
 
-@functools.lru_cache(maxsize=1024)
-def checked_layout(view: View, distance_m: float, lanes: tuple[str, ...],
+def _reach_that_counts(distance_m: float, reach_m: float) -> float:
+    """``reach_m``, or 0 where the road runs past it anyway (the keep-out box ends at
+    ``max(X + ROAD_AFTER_STOP_M, reach)``): the same layout, one cache entry."""
+    return reach_m if reach_m > distance_m + ROAD_AFTER_STOP_M else 0.0
+
+
+def checked_layout(view: View, distance_m: float, lanes: Sequence[str],
                    reach_m: float = 0.0) -> tuple[RoadLayout, tuple[str, ...]]:
     """:func:`layout_road` on the whole canvas and its :meth:`RoadLayout.problems`, from a
     cache that every session shares (read-only results).
@@ -631,6 +636,13 @@ def checked_layout(view: View, distance_m: float, lanes: tuple[str, ...],
     The views come from :func:`shared_framing`'s grid, so sessions at the same X (the
     defaults, a preset, a round number) lay out the same road once.
     """
+    return _checked_layout(view, distance_m, tuple(lanes),
+                           _reach_that_counts(distance_m, reach_m))
+
+
+@functools.lru_cache(maxsize=1024)
+def _checked_layout(view: View, distance_m: float, lanes: tuple[str, ...],
+                    reach_m: float) -> tuple[RoadLayout, tuple[str, ...]]:
     layout = layout_road(view, distance_m, lanes, reach_m=reach_m)
     return layout, tuple(layout.problems(FULL_CANVAS))
 
@@ -646,6 +658,7 @@ def shared_framing(distance_m: float, lanes: Sequence[str], fov_rad: float, aspe
     out for the exact X; where that layout has problems the exact framing is used.
     """
     lanes = tuple(lanes)
+    reach_m = _reach_that_counts(distance_m, reach_m)
     step = max(0, math.ceil(math.log(max(distance_m, 1e-3)) / math.log(FRAME_STEP) - 1e-9))
     reach_step = (max(1, math.ceil(math.log(reach_m) / math.log(FRAME_STEP) - 1e-9))
                   if reach_m > 1.0 else 0)

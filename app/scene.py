@@ -28,7 +28,6 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from assets import asset_path, vehicle_geometry
 from recs_model import SimResult, catalogue
@@ -180,11 +179,13 @@ class Kinematics:
         forces = np.column_stack([
             -2.0 * sim["t_front_nm"] / wheel_radius_m, -2.0 * sim["f_friction_front_n"],
             -2.0 * sim["t_rear_nm"] / wheel_radius_m, -2.0 * sim["f_friction_rear_n"]])
+        # both wheel angles at once, as scipy's cumulative_trapezoid computes them (its
+        # array-API dispatch cost more than the sums, twice per case on every update)
+        omega = np.column_stack([sim["omega_front_rad_s"], sim["omega_rear_rad_s"]])
+        angles = np.zeros_like(omega)
+        angles[1:] = np.cumsum(np.diff(t)[:, None] * (omega[1:] + omega[:-1]) / 2.0, axis=0)
         return cls(time_s=t, position_m=np.asarray(sim["position_m"], dtype=float),
-                   angle_front_rad=cumulative_trapezoid(sim["omega_front_rad_s"], t,
-                                                        initial=0.0),
-                   angle_rear_rad=cumulative_trapezoid(sim["omega_rear_rad_s"], t,
-                                                       initial=0.0),
+                   angle_front_rad=angles[:, 0], angle_rear_rad=angles[:, 1],
                    forces_n=np.maximum(forces, 0.0),
                    speed_mps=np.asarray(sim["v_mps"], dtype=float),
                    energy_j=np.asarray(sim["energy_j"], dtype=float))

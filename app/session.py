@@ -634,7 +634,7 @@ class Session:
         lanes, reach_m = self.scene.lanes, self.scene.reach_m
         if (math.log(fit.distance_m / distance_m) <= math.log(REFIT_RATIO)
                 and road_in_view(fit.view, distance_m, len(lanes), reach_m)):
-            layout, problems = checked_layout(fit.view, distance_m, tuple(lanes), reach_m)
+            layout, problems = checked_layout(fit.view, distance_m, lanes, reach_m)
             if not problems:
                 self.scene.set_layout(layout)
                 return
