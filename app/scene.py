@@ -140,11 +140,18 @@ def _wheel_quaternions(angles_rad: np.ndarray) -> np.ndarray:
     return quats
 
 
+def close(a, b, atol: float) -> bool:
+    """``np.allclose(a, b, atol=atol)`` (its rtol of 1e-5 included) without its generality,
+    which cost ~20 µs a call: these compare a few numbers per lane, label and frame."""
+    b = np.asarray(b, dtype=float)
+    return bool(np.all(np.abs(np.subtract(a, b)) <= atol + 1e-5 * np.abs(b)))
+
+
 def _same_pose(sent, pose) -> bool:
     """Whether ``pose`` (x, wheel wxyz, …) would look the same as the one ``sent``."""
     if sent is None:
         return False
-    return abs(sent[0] - pose[0]) < 1e-4 and bool(np.allclose(sent[1], pose[1], atol=1e-5))
+    return abs(sent[0] - pose[0]) < 1e-4 and close(sent[1], pose[1], atol=1e-5)
 
 
 @dataclass(frozen=True)
@@ -663,6 +670,6 @@ def _same_layout(shown: RoadLayout | None, new: RoadLayout) -> bool:
         return False
     old, now = shown.labels(), new.labels()
     return len(old) == len(now) and all(
-        ka == kb and a.text == b.text and np.allclose(a.position, b.position, atol=1e-3)
+        ka == kb and a.text == b.text and close(a.position, b.position, atol=1e-3)
         and math.isclose(a.font_height_m, b.font_height_m, rel_tol=1e-3)
         for (ka, a), (kb, b) in zip(old, now, strict=True))

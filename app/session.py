@@ -26,7 +26,6 @@ import threading
 import time
 from dataclasses import dataclass
 
-import numpy as np
 from pydantic import ValidationError
 
 from recs_model import CaseTable, Parameters, catalogue, compare_cases
@@ -57,7 +56,7 @@ from .restore import (
     state_json,
 )
 from .road_layout import VIEW_FOV_RAD, checked_layout, road_in_view, shared_framing
-from .scene import CASE_NAMES, Kinematics, RoadScene
+from .scene import CASE_NAMES, Kinematics, RoadScene, close
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import resend_value, run_script
 from .wording import in_user_words
@@ -706,8 +705,8 @@ class Session:
         # Neighbouring X share a framing: the camera stays where it is if it is there
         # already and nobody moved it (each of its setters costs viser ~0.3 ms of maths).
         placed = (fit is not None and fit.view.pose == pose and fit.view.fov_rad == VIEW_FOV_RAD
-                  and np.allclose(camera.position, pose.position, atol=0.05)
-                  and np.allclose(camera.look_at, pose.look_at, atol=0.05))
+                  and close(camera.position, pose.position, atol=0.05)
+                  and close(camera.look_at, pose.look_at, atol=0.05))
         with self.client.atomic():
             if not placed:
                 camera.fov = VIEW_FOV_RAD
@@ -728,7 +727,7 @@ class Session:
         if fit is None or self._closed:
             return
         _, aspect = _camera_shape(camera)
-        untouched = np.allclose(camera.position, fit.position, atol=0.05)
+        untouched = close(camera.position, fit.position, atol=0.05)
         if untouched and abs(aspect / fit.aspect - 1.0) > 0.05:
             self.fit_camera(fit.distance_m)
 
