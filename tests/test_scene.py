@@ -209,6 +209,21 @@ def test_spread_keeps_order_and_pitch_and_moves_as_little_as_it_can():
         assert np.isclose(out.mean(), values.mean())  # a crowd moves about its middle
 
 
+def test_the_vectorised_segment_test_agrees_with_the_scalar_one():
+    # segments through, beside, along and ending on the edges of rectangles (grid
+    # coordinates, so that touching and parallel cases occur), and degenerate ones
+    rng = np.random.default_rng(7)
+    pts = rng.integers(-2, 4, size=(400, 4)).astype(float) / 2.0
+    pts[:40, 2:] = pts[:40, :2]  # a point, no segment
+    rects = [Rect(0.0, 0.0, 1.0, 1.0), Rect(-0.5, 0.5, 0.5, 1.5), Rect(0.25, -1.0, 2.0, 0.0)]
+    hits = framing.segments_hit_rects(pts[:, :2], pts[:, 2:],
+                                      [(r.x0, r.y0, r.x1, r.y1) for r in rects])
+    assert hits.shape == (len(pts), len(rects))
+    expected = [[framing.segment_hits_rect(p[:2], p[2:], r) for r in rects] for p in pts]
+    assert hits.tolist() == expected
+    assert 0 < hits.sum() < hits.size
+
+
 def test_rectangles_segments_and_polygons():
     r = Rect(0.0, 0.0, 1.0, 1.0)
     assert r.overlaps(Rect(0.9, 0.9, 2.0, 2.0)) and not r.overlaps(Rect(1.0, 0.0, 2.0, 1.0))
