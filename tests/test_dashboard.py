@@ -120,10 +120,12 @@ def set_value(page, label: str, value: float) -> None:
 def table_rows(page) -> dict[str, dict[str, str]]:
     """The results table: case letter -> {column header: cell text} as shown.
 
-    Read in one script, so that an update arriving meanwhile cannot mix two tables.
+    Read in one script, so that an update arriving meanwhile cannot mix two tables; the
+    table shown (an element of a page rebuilt after a reconnect may linger unseen).
     """
     headers, rows = page.evaluate("""() => {
-      const table = document.querySelector('.recs-table');
+      const all = [...document.querySelectorAll('.recs-table')];
+      const table = all.find(e => e.offsetParent !== null) || all[0];
       if (!table) return [[], []];
       const text = (e) => e.innerText.trim();
       return [[...table.querySelectorAll('thead th')].map(text),
@@ -483,7 +485,9 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
             if table_rows(page) == rows:
                 break
             page.wait_for_timeout(250)
-        assert table_rows(page) == rows
+        assert table_rows(page) == rows, (status_text(page), page.evaluate(
+            "() => [...document.querySelectorAll('.recs-table')].map("
+            "e => [e.offsetParent !== null, e.querySelectorAll('tbody tr').length])"))
     finally:
         context.close()
         server.stop()
