@@ -19,20 +19,30 @@ def cmd_serve(args) -> int:
     return serve(host=args.host, port=args.port)
 
 
-def cmd_health(args) -> int:
-    """Exit 0 if a dashboard answers on the port (the Docker HEALTHCHECK)."""
+def dashboard_answers(url: str, timeout: float = 5.0) -> str:
+    """Why ``url`` does not serve the dashboard's page (200 with HTML), or "" if it does.
+
+    The Docker HEALTHCHECK (``recs health``), the proxy test and the soak all ask this,
+    of a replica or of nginx's ``/healthz``.
+    """
     import urllib.error
     import urllib.request
 
-    url = f"http://{args.host}:{args.port}/"
     try:
-        with urllib.request.urlopen(url, timeout=args.timeout) as response:
+        with urllib.request.urlopen(url, timeout=timeout) as response:
             body = response.read(4096).decode("utf-8", "replace")
             ok = response.status == 200 and "<html" in body.lower()
     except (urllib.error.URLError, OSError) as err:
-        raise UsageError(f"health: {url} does not answer ({err})") from None
-    if not ok:
-        raise UsageError(f"health: {url} answered, but not with the dashboard page")
+        return f"{url} does not answer ({err})"
+    return "" if ok else f"{url} answered, but not with the dashboard page"
+
+
+def cmd_health(args) -> int:
+    """Exit 0 if a dashboard answers on the port (the Docker HEALTHCHECK)."""
+    url = f"http://{args.host}:{args.port}/"
+    problem = dashboard_answers(url, args.timeout)
+    if problem:
+        raise UsageError(f"health: {problem}")
     print(f"ok {url}")
     return 0
 

@@ -54,6 +54,7 @@ import argparse
 import asyncio
 import concurrent.futures
 import html
+import importlib.util
 import itertools
 import json
 import math
@@ -70,11 +71,10 @@ import subprocess
 import sys
 import tempfile
 import time
-import urllib.error
-import urllib.request
 import uuid
 from pathlib import Path
 
+from app.cli import dashboard_answers
 from app.config import load_config
 from app.viser_client import ViserClient
 from recs_model import Parameters, compare_cases
@@ -206,26 +206,19 @@ class Server:
         return stop_process(self.proc)
 
 
-NGINX_PATHS = ("/usr/sbin/nginx", "/usr/local/sbin/nginx")
 RENDER = Path(__file__).resolve().parent.parent / "deploy" / "render.py"
 
 
-def find_nginx() -> str | None:
-    """The nginx binary as tests/test_proxy.py finds it: ``RECS_NGINX``, else on the
-    PATH, else Debian's or a local build's; None if there is none."""
-    wanted = os.environ.get("RECS_NGINX")
-    if wanted:
-        return wanted if Path(wanted).is_file() else None
-    return shutil.which("nginx") or next((p for p in NGINX_PATHS if Path(p).is_file()), None)
+def _deploy_render():
+    """deploy/render.py as a module (not a package: it runs with the standard library
+    alone), for its nginx lookup, which tests/test_proxy.py uses too."""
+    spec = importlib.util.spec_from_file_location("recs_deploy_render", RENDER)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def _answers(url: str) -> bool:
-    """Does ``url`` answer 200 with a page (nginx's /healthz passes a replica's)?"""
-    try:
-        with urllib.request.urlopen(url, timeout=5) as response:
-            return response.status == 200 and b"<html" in response.read(4096).lower()
-    except (urllib.error.URLError, OSError):
-        return False
+deploy_render = _deploy_render()
 
 
 class Deployment:
@@ -272,7 +265,7 @@ class Deployment:
                                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                           start_new_session=True)
         deadline = time.monotonic() + 20
-        while not _answers(f"http://127.0.0.1:{self.port}/healthz"):
+        while dashboard_answers(f"http://127.0.0.1:{self.port}/healthz"):
             if self.proxy.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError("nginx did not start:\n" + self.nginx_log(
                     "nginx.out") + self.nginx_log())
@@ -830,11 +823,11 @@ def main(argv=None) -> int:
     if args.replicas < 1:
         parser.error("--replicas: at least 1")
 
-    nginx = find_nginx() if args.replicas > 1 else None
+    nginx = deploy_render.find_nginx() if args.replicas > 1 else None
     if args.replicas > 1 and nginx is None:
         wanted = os.environ.get("RECS_NGINX")
         where = (f"RECS_NGINX={wanted} is no file" if wanted else "none is on the PATH or at "
-                 f"{' or '.join(NGINX_PATHS)} (apt-get install -y nginx)")
+                 f"{' or '.join(deploy_render.NGINX_PATHS)} (apt-get install -y nginx)")
         print(f"soak: --replicas {args.replicas} needs nginx, and {where}", file=sys.stderr)
         return 2
     deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),

@@ -16,7 +16,9 @@ Only the standard library; no envsubst (the template's own `$` variables are ngi
 from __future__ import annotations
 
 import argparse
+import os
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -27,6 +29,19 @@ COMPOSE_REPLICAS = ("recs-1:8080", "recs-2:8080", "recs-3:8080")
 COMPOSE_LISTEN = "8080"
 TEMP_PATHS = ("client_body", "proxy", "fastcgi", "uwsgi", "scgi")
 _ADDRESS = re.compile(r"^(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]+):\d{1,5}$")
+
+
+NGINX_PATHS = ("/usr/sbin/nginx", "/usr/local/sbin/nginx")
+"""Where Debian's nginx, or a local build, is when it is not on the PATH."""
+
+
+def find_nginx() -> str | None:
+    """The nginx binary: ``RECS_NGINX`` if set (None if no such file), else the one on
+    the PATH, else one of :data:`NGINX_PATHS`; None if there is none."""
+    wanted = os.environ.get("RECS_NGINX")
+    if wanted:
+        return wanted if Path(wanted).is_file() else None
+    return shutil.which("nginx") or next((p for p in NGINX_PATHS if Path(p).is_file()), None)
 
 
 def render(upstreams: list[str], listen: str = COMPOSE_LISTEN, prefix: str | None = None,

@@ -343,13 +343,17 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
     monkeypatch.setattr(session, "_publish_scene",
                         lambda table, *a: (sent.append(table.params.scenario.distance_m),
                                            publish_scene(table, *a)))
+
+    def second_input_while_first_computes(first_m: float, second_m: float) -> None:
+        session.worker.submit(_state(session, distance_m=first_m))
+        time.sleep(0.02)
+        session.worker.submit(_state(session, distance_m=second_m))
+        assert session.worker.wait_idle(10.0)
+
     try:
         # two valid inputs in a row, the 3D view just sent: only the second one's is
         session._scene_sent_at = time.monotonic()
-        session.worker.submit(_state(session, distance_m=31.0))
-        time.sleep(0.02)
-        session.worker.submit(_state(session, distance_m=33.0))
-        assert session.worker.wait_idle(10.0)
+        second_input_while_first_computes(31.0, 33.0)
         assert sent == [33.0]
         assert session._scene_table is session.table
         assert session.scene.duration_s == max(float(c.sim.time_s[-1]) for c in session.table.cases
@@ -358,20 +362,14 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
         # valid one is sent once the invalid one is refused (nothing newer is coming)
         sent.clear()
         session._scene_sent_at = time.monotonic()
-        session.worker.submit(_state(session, distance_m=35.0))
-        time.sleep(0.02)
-        session.worker.submit(_state(session, distance_m=1.5))
-        assert session.worker.wait_idle(10.0)
+        second_input_while_first_computes(35.0, 1.5)
         assert sent == [35.0]
         assert session._scene_table is session.table
         assert session.table.params.scenario.distance_m == 35.0
         # the 3D view may lag a drag by SCENE_MAX_LAG_S at most: an old one is sent anyway
         sent.clear()
         session._scene_sent_at = time.monotonic() - app_session.SCENE_MAX_LAG_S
-        session.worker.submit(_state(session, distance_m=37.0))
-        time.sleep(0.02)
-        session.worker.submit(_state(session, distance_m=39.0))
-        assert session.worker.wait_idle(10.0)
+        second_input_while_first_computes(37.0, 39.0)
         assert sent == [37.0, 39.0]
     finally:
         session.close()

@@ -19,18 +19,17 @@ import importlib.util
 import os
 import pwd
 import re
-import shutil
 import signal
 import subprocess
 import sys
 import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 
 import pytest
 from conftest import REPO, free_port, open_page, start_server
 from test_dashboard import CASES, set_value, table_rows, wait_loaded, wait_update
+
+from app.cli import dashboard_answers
 
 DEPLOY = REPO / "deploy"
 V0 = "V0 [km/h]"
@@ -52,12 +51,7 @@ render = _load_render()
 def nginx() -> str:
     """The nginx binary (Debian's /usr/sbin/nginx, or RECS_NGINX); fails in CI, else skips."""
     wanted = os.environ.get("RECS_NGINX")
-    if wanted:
-        found = wanted if Path(wanted).is_file() else None
-    else:
-        found = shutil.which("nginx") or next(
-            (p for p in ("/usr/sbin/nginx", "/usr/local/sbin/nginx") if Path(p).is_file()),
-            None)
+    found = render.find_nginx()
     if found is None:
         reason = f"no nginx at {wanted}" if wanted else \
             "nginx is not installed (apt-get install -y nginx)"
@@ -166,14 +160,6 @@ def _wait(predicate, timeout: float, what: str, interval: float = 0.2):
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
-def _answers(url: str) -> bool:
-    try:
-        with urllib.request.urlopen(url, timeout=5) as response:
-            return response.status == 200 and b"<html" in response.read(4096).lower()
-    except (urllib.error.URLError, OSError):
-        return False
-
-
 def _opened(server) -> int:
     return len(SESSION_OPENED.findall(server.log()))
 
@@ -215,7 +201,7 @@ def test_two_replicas_behind_nginx(nginx, browser, tmp_path):
                                       "-g", "daemon off;"], stdout=out, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL)
         url = f"http://127.0.0.1:{port}"
-        _wait(lambda: proxy.poll() is not None or _answers(f"{url}/healthz"), 20,
+        _wait(lambda: proxy.poll() is not None or not dashboard_answers(f"{url}/healthz"), 20,
               "nginx to answer on /healthz")
         assert proxy.poll() is None, f"nginx exited with {proxy.returncode}\n{evidence()}"
 
