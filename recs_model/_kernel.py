@@ -25,7 +25,14 @@ linearly implicit Rosenbrock–W method whose order 2 does not depend on the Jac
 so the 4×4 Jacobian of the stiff part is enough (exact where no limit is reached; where a
 motor is at its envelope its torque's dependence on V and z is left out) and the other
 states ride along explicitly. The explicit time dependence (the reference) enters through
-∂f/∂t, which cut the error about a hundredfold against leaving it out.
+∂f/∂t, which cut the error about a hundredfold against leaving it out. The 4×4 systems
+are solved by the Jacobian's sparsity (:func:`_w_factor`), with a pivoted LU where that
+would be unsafe.
+
+Every function compiles with numba's ``error_model="numpy"``: a float division by zero
+gives inf or nan (which the energy-balance check of :mod:`recs_model.simulation` then
+sees) instead of raising, so that no division carries a branch for the exception. The
+results are the same to the bit, and a step is a fifth faster.
 
 The reference is either a trajectory of the paper (:func:`reference`, on [0, t1], then
 standstill) or tabulated: linear between given samples, a drive cycle
@@ -79,7 +86,7 @@ N_ALG = len(OUTPUT_NAMES)
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference(t, tr, segment):
     """Reference speed, acceleration and jerk; segment 0 is braking [0, t1], 1 standstill.
 
@@ -100,7 +107,7 @@ def reference(t, tr, segment):
     return v, acc, jerk
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tanh(x):
     # tanh is exactly ±1 in double precision beyond |x| ≈ 19.1; skip the call there
     if x > 20.0:
@@ -110,7 +117,7 @@ def _tanh(x):
     return math.tanh(x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def magic_formula(s, b, c, d, e):
     """Normalised tire force F/N and its slope d(F/N)/ds at slip ratio ``s``."""
     bs = b * s
@@ -120,7 +127,7 @@ def magic_formula(s, b, c, d, e):
     return d * math.sin(ang), d * math.cos(ang) * c / (1.0 + phi * phi) * dphi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _slip(v, w, r, vfloor):
     """Slip ratio (rω − V)/max(|V|, |rω|, v_floor) and its partials wrt V and ω."""
     rw = r * w
@@ -137,7 +144,7 @@ def _slip(v, w, r, vfloor):
     return s, ds_dv, ds_dw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def torque_capacity(tmax, pmax, w):
     """Largest torque magnitude of a motor at wheel speed ``w`` [N m]: min(Tmax, Pmax/|ω|)."""
     aw = abs(w)
@@ -146,7 +153,7 @@ def torque_capacity(tmax, pmax, w):
     return tmax
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _move(deficit, own, other, cap_other, room_grip_other):
     """Hand a motor's torque ``deficit`` (signed) to the other axle's motor, within that
     motor's envelope and the other axle's spare grip (both as torque magnitudes).
@@ -166,7 +173,7 @@ def _move(deficit, own, other, cap_other, room_grip_other):
     return deficit, other
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     """Time derivative ``dy`` of the state, the algebraic outputs ``alg``, the Jacobian
     ``jac`` (4×4) and the time derivative ``dfdt`` (4) of the stiff part.
@@ -365,7 +372,7 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     dfdt[3] = a_ref
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu_factor(a, piv):
     """In-place LU factorisation with partial pivoting of a small square matrix."""
     n = a.shape[0]
@@ -387,7 +394,7 @@ def _lu_factor(a, piv):
                 a[row, j] -= f * a[col, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu_solve(a, piv, b):
     """Solve in place for the first n entries of ``b`` with the factors of :func:`_lu_factor`."""
     n = a.shape[0]
@@ -404,6 +411,50 @@ def _lu_solve(a, piv, b):
         for j in range(i + 1, n):
             b[i] -= a[i, j] * b[j]
         b[i] /= a[i, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _w_factor(w, fac):
+    """Factor W = I − γhJ by the sparsity of the stiff Jacobian; False where unsafe.
+
+    J has J[0,3] = J[1,2] = J[2,1] = 0 and the row (−1, 0, 0, 0) for z (see
+    :func:`evaluate`), so z follows from V, ωf and ωr from V and z, and V from a scalar
+    equation (the Schur complement s): a few multiplications instead of an LU with
+    pivoting, a third of the time of a step. Elimination in this order needs no
+    pivoting where the pivots W11, W22 and s are at least 1/2. On the stable side of
+    the tire curve J11, J22, J00 < 0 and all three exceed 1; where one does not
+    (a wheel past the peak of μ(s) at low speed), :func:`_lu_factor` takes over.
+    ``fac`` receives 1/W11, 1/W22, the two elimination factors, 1/s and γh.
+    """
+    g = w[3, 0]
+    if abs(w[1, 1]) < 0.5 or abs(w[2, 2]) < 0.5:
+        return False
+    i11 = 1.0 / w[1, 1]
+    i22 = 1.0 / w[2, 2]
+    c1 = (w[1, 0] - g * w[1, 3]) * i11
+    c2 = (w[2, 0] - g * w[2, 3]) * i22
+    s = w[0, 0] - w[0, 1] * c1 - w[0, 2] * c2
+    if abs(s) < 0.5:
+        return False
+    fac[0] = i11
+    fac[1] = i22
+    fac[2] = c1
+    fac[3] = c2
+    fac[4] = 1.0 / s
+    fac[5] = g
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _w_solve(w, fac, b):
+    """Solve W x = b in place for the first four entries of ``b`` (:func:`_w_factor`)."""
+    u1 = (b[1] - w[1, 3] * b[3]) * fac[0]
+    u2 = (b[2] - w[2, 3] * b[3]) * fac[1]
+    x0 = (b[0] - w[0, 1] * u1 - w[0, 2] * u2) * fac[4]
+    b[0] = x0
+    b[1] = u1 - fac[2] * x0
+    b[2] = u2 - fac[3] * x0
+    b[3] = b[3] - fac[5] * x0
 
 
 # The first step of each segment is split geometrically: the torque command jumps at
@@ -445,7 +496,7 @@ def rows_needed_tabulated(ref_n, n2, stride=1):
     return rows + int(piece_rows(ref_n[0], True, stride) + piece_rows(n2, True, stride)) + 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch, offsets,
                     t_out, y_out, alg_out, record, final_out, ref_t, ref_v, ref_n, ref_start,
                     ref_count, stride_batch):
@@ -484,6 +535,7 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
     dfdt2 = np.empty(N_STIFF)
     w = np.empty((N_STIFF, N_STIFF))
     piv = np.empty(N_STIFF, dtype=np.int64)
+    fac = np.empty(6)
     tr = np.empty(tr_batch.shape[1])
     n_first = FIRST_STEP_FRACTIONS.shape[0]
     for run in range(p_batch.shape[0]):
@@ -565,12 +617,17 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
                     for b in range(N_STIFF):
                         w[a, b] = -GAMMA * h * jac[a, b]
                     w[a, a] += 1.0
-                _lu_factor(w, piv)
+                structured = _w_factor(w, fac)
+                if not structured:
+                    _lu_factor(w, piv)
                 for j in range(N_STATES):
                     k1[j] = f1[j]
                 for j in range(N_STIFF):
                     k1[j] += GAMMA * h * dfdt[j]
-                _lu_solve(w, piv, k1)
+                if structured:
+                    _w_solve(w, fac, k1)
+                else:
+                    _lu_solve(w, piv, k1)
                 for j in range(N_STATES):
                     y2[j] = y[j] + h * k1[j]
                 evaluate(t + h, y2, p, tr, segment, f2, alg2, jac2, dfdt2)
@@ -578,7 +635,10 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
                     k2[j] = f2[j] - 2.0 * k1[j]
                 for j in range(N_STIFF):
                     k2[j] -= GAMMA * h * dfdt[j]
-                _lu_solve(w, piv, k2)
+                if structured:
+                    _w_solve(w, fac, k2)
+                else:
+                    _lu_solve(w, piv, k2)
                 for j in range(N_STATES):
                     y[j] += h * (1.5 * k1[j] + 0.5 * k2[j])
         if record:

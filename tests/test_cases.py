@@ -135,16 +135,24 @@ def test_calibration_to_braking_times():
 def test_the_papers_scenario_is_unchanged_since_the_limits_came():
     """Regression: `recs cases --format json` of the landed version before the output
     catalogue and the limits (commit 3a80128, stored in tests/data) against now. With no
-    limit reached and every switch off, every value it had is the same to the last bit;
-    only keys were added."""
+    limit reached and every switch off, every value it had is the same to rounding, and
+    only keys were added. (To the last bit until the kernel solved its 4×4 systems by
+    their sparsity instead of a pivoted LU: that moved energies by ~1e-15 relative, and
+    the gains, a difference of two energies, by ~1e-13 percentage points; the bounds
+    below leave a factor of ~1000 to those and are far below a physical change.)"""
     import json
+    import math
     from pathlib import Path
 
     old = json.loads((Path(__file__).parent / "data" / "cases_paper_3a80128.json").read_text())
     new = json.loads(json.dumps(TABLE.to_dict()))
     assert new["k_opt"] == old["k_opt"]
     for before, now in zip(old["cases"], new["cases"], strict=True):
-        assert {key: now[key] for key in before} == before
+        for key, value in before.items():
+            if isinstance(value, float) and isinstance(now[key], float):
+                assert math.isclose(now[key], value, rel_tol=1e-12, abs_tol=1e-10), key
+            else:
+                assert now[key] == value, key
 
 
 def test_summary_csv_reads_back_with_a_reason_that_has_commas():

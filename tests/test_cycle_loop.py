@@ -2,8 +2,8 @@
 
 Physics checked here:
 
-- the paper's runs (analytic reference, ``ref_count == 0``) are bit for bit what they
-  were before the tabulated reference existed;
+- the paper's runs (analytic reference, ``ref_count == 0``) are what they were before
+  the tabulated reference existed, to rounding;
 - a tabulated reference through the samples of an analytic trajectory reproduces that
   trajectory's run: exactly for the linear trajectory 1, to the interpolation error
   (the trapezoid rule's, in the distance) for the exponential trajectory 3;
@@ -69,13 +69,16 @@ def _cases(params=PARAMS):
 # the analytic reference is untouched
 
 
-def test_the_papers_runs_are_bit_identical_to_before():
+def test_the_papers_runs_are_unchanged_since_before_the_tabulated_reference():
+    # Bit for bit until the kernel solved its 4×4 systems by their sparsity instead of a
+    # pivoted LU, which moved these by ≤ 1e-15 relative (a few ulps): 1e-12 leaves a
+    # factor of ~1000 and is far below any change of the model or the integrator.
     cases = _cases()
     sims = simulate_many([(PARAMS, cases[n].trajectory, cases[n].k) for n in BEFORE])
     for (name, (w, x, slip)), sim in zip(BEFORE.items(), sims, strict=True):
-        assert sim.energy_j == float.fromhex(w), name
-        assert sim.distance_m == float.fromhex(x), name
-        assert sim.slip_loss_j == float.fromhex(slip), name
+        assert sim.energy_j == pytest.approx(float.fromhex(w), rel=1e-12), name
+        assert sim.distance_m == pytest.approx(float.fromhex(x), rel=1e-12), name
+        assert sim.slip_loss_j == pytest.approx(float.fromhex(slip), rel=1e-12), name
 
 
 def test_tabulated_runs_in_the_same_batch_leave_the_analytic_ones_alone():

@@ -111,6 +111,43 @@ def test_fast_path_matches_tight_reference(params):
         assert fast.copper_loss_j == pytest.approx(ref.copper_loss_j, rel=5e-3), pc.name
 
 
+def _w_pattern(rng, gh, diag_scale):
+    """W = I − γhJ with the stiff Jacobian's zeros (J[0,3] = J[1,2] = J[2,1] = 0, z row
+    (−1, 0, 0, 0)), random entries elsewhere."""
+    jac = rng.normal(size=(4, 4)) * diag_scale
+    jac[0, 3] = jac[1, 2] = jac[2, 1] = 0.0
+    jac[3] = (-1.0, 0.0, 0.0, 0.0)
+    return np.eye(4) - gh * jac
+
+
+def test_structured_solve_of_the_rosenbrock_matrix_equals_a_dense_solve():
+    # The kernel solves (I − γhJ) x = b by the pattern of J instead of a pivoted LU; its
+    # answer must be the dense one to rounding (the pivots are ≥ 1/2 when it is used, so
+    # the bound is a few ulps times the condition number), and it must refuse, leaving
+    # the pivoted LU to the integrator, where a pivot is small.
+    from recs_model import _kernel as kern
+
+    rng = np.random.default_rng(7)
+    used = refused = 0
+    for _ in range(2000):
+        w = _w_pattern(rng, gh=float(rng.uniform(1e-4, 0.05)),
+                       diag_scale=float(10 ** rng.uniform(0, 3)))
+        b = rng.normal(size=4)
+        fac = np.empty(6)
+        if not kern._w_factor(w.copy(), fac):
+            refused += 1
+            assert min(abs(w[1, 1]), abs(w[2, 2])) < 0.5 or abs(
+                np.linalg.det(w) / np.linalg.det(w[1:, 1:])) < 0.5
+            continue
+        used += 1
+        x = b.copy()
+        kern._w_solve(w, fac, x)
+        expect = np.linalg.solve(w, b)
+        tol = 64 * np.finfo(float).eps * np.linalg.cond(w) * np.linalg.norm(expect)
+        assert np.linalg.norm(x - expect) <= tol
+    assert used > 500 and refused > 50  # both branches were exercised
+
+
 # -- background batch runs (the dashboard's sweeps) ------------------------------------
 
 
@@ -138,7 +175,11 @@ def test_background_runs_go_to_low_priority_threads_with_equal_results(monkeypat
     assert back.rows == live.rows  # the same numbers, bit for bit
     if simulation._N_THREADS == 1:  # one chunk per batch: run inline by the caller
         pytest.skip("one CPU: batch runs never use a pool")
-    assert threads["live"] and all(n.startswith("recs-sim_") for n in threads["live"]), threads
+    # live runs: the caller takes a chunk itself, the live pool the others
+    caller = threading.current_thread().name
+    assert threads["live"] and all(n.startswith("recs-sim_") or n == caller
+                                   for n in threads["live"]), threads
+    assert any(n.startswith("recs-sim_") for n in threads["live"]), threads
     assert threads["background"] and all(n.startswith("recs-sim-background_")
                                          for n in threads["background"]), threads
     if sys.platform.startswith("linux"):  # policy and nice value are per thread there
@@ -177,3 +218,38 @@ def test_lower_thread_priority_changes_only_the_calling_thread():
     want = (os.SCHED_IDLE, max(15, base[1]))
     assert seen == {"ok": True, "after": want, "again": True, "after again": want}
     assert state() == base
+
+
+# -- record buffers lent again ---------------------------------------------------------
+
+
+def test_a_record_buffer_is_lent_again_only_once_its_results_are_gone():
+    from recs_model import record_buffers
+
+    record_buffers.clear()
+    first = record_buffers.take(1000)
+    view = first[10:20].reshape(2, 5)
+    del first
+    second = record_buffers.take(1000)
+    assert not np.shares_memory(view, second)  # the view keeps the first one in use
+    del view
+    third = record_buffers.take(900)  # within the slack: the first one again
+    assert third.size == 900
+    assert np.shares_memory(third, record_buffers._kept[0])
+    assert not np.shares_memory(third, second)
+    assert not np.shares_memory(record_buffers.take(100), third)  # too small for it
+
+
+def test_results_kept_while_others_are_computed_stay_intact():
+    # the live dashboard holds a session's last results while the next ones are
+    # computed into lent buffers: none may be written into a series still held
+    params = [PARAMS.updated({"scenario.v0_kmh": v}) for v in (20.0, 30.0, 45.0)]
+    held = [simulate(p, _case(p, "B").trajectory, _case(p, "B").k) for p in params]
+    copies = [(s.time_s.copy(), s.states.copy(), s.outputs.copy()) for s in held]
+    for v in np.linspace(10.0, 60.0, 30):  # many recomputes, their results dropped
+        p = PARAMS.updated({"scenario.v0_kmh": float(v)})
+        simulate(p, _case(p, "A").trajectory, 0.5)
+    for sim, (t, y, alg) in zip(held, copies, strict=True):
+        assert np.array_equal(sim.time_s, t)
+        assert np.array_equal(sim.states, y)
+        assert np.array_equal(sim.outputs, alg)
