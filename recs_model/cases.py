@@ -198,7 +198,7 @@ def reference_energy_j(params: Parameters, k: float, traj: Trajectory) -> float:
     """
     coeffs = pin_coefficients(params, k)
     t = 0.5 * traj.t1_s * (_GAUSS_T + 1.0)
-    pin = coeffs.power_w(traj.velocity(t), traj.acceleration(t))
+    pin = coeffs.power_w(*traj.while_braking(t))
     return float(-0.5 * traj.t1_s * np.dot(_GAUSS_W, pin))
 
 
@@ -347,12 +347,13 @@ def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     beyond the motor's rated maximum speed (not enforced by the envelope)."""
     found = []
     for axle, motor in (("front", params.motors.front), ("rear", params.motors.rear)):
-        at_limit = np.abs(sim[f"t_{axle}_nm"]) >= 0.999 * sim[f"t_limit_{axle}_nm"]
-        if np.any(at_limit):
-            held = float(np.sum(np.diff(sim.time_s)[at_limit[:-1]]))
+        at_limit = np.abs(sim[f"t_{axle}_nm"][:-1]) >= 0.999 * sim[f"t_limit_{axle}_nm"][:-1]
+        if at_limit.any():
+            held = float(np.sum(np.diff(sim.time_s)[at_limit]))
             found.append(f"{axle} motors at their envelope (min(Tmax, Pmax/ω)) for "
                          f"{held:.2f} s")
-        w_peak = float(np.max(np.abs(sim[f"omega_{axle}_rad_s"])))
+        omega = sim[f"omega_{axle}_rad_s"]
+        w_peak = float(max(omega.max(), -omega.min()))
         if w_peak > rpm_to_rad_s(motor.max_speed_rpm):
             found.append(f"{axle} wheel speed {w_peak * 60 / (2 * np.pi):.0f} rpm exceeds the "
                          f"motor's maximum {motor.max_speed_rpm:.0f} rpm")

@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _kernel as kern
-from . import catalogue
+from . import catalogue, record_buffers
 from .params import Parameters
 from .trajectories import Trajectory
 from .units import GRAVITY_MPS2
@@ -380,9 +380,13 @@ def _pool() -> ThreadPoolExecutor:
 
 def _buffers(total: int, workspace: dict | None):
     """Flat record buffers for ``total`` samples; taken from ``workspace`` (grown there
-    when too small) so that a caller running many batches touches fresh memory once."""
+    when too small) so that a caller running many batches touches fresh memory once,
+    else views of one buffer that :mod:`~recs_model.record_buffers` lends again once its
+    results are gone."""
     if workspace is None:
-        return np.empty(total), np.empty(total * kern.N_STATES), np.empty(total * kern.N_ALG)
+        buf = record_buffers.take(total * (1 + kern.N_STATES + kern.N_ALG))
+        y_end = total * (1 + kern.N_STATES)
+        return buf[:total], buf[total:y_end], buf[y_end:]
     if workspace.get("rows", -1) < total:
         workspace.update(rows=total, t=np.empty(total), y=np.empty(total * kern.N_STATES),
                          alg=np.empty(total * kern.N_ALG))
@@ -415,10 +419,18 @@ def _run(packed: _Packed, record: bool, workspace: dict | None = None):
                              pk.ref_t, pk.ref_v, pk.ref_n, pk.ref_start[a:b],
                              pk.ref_count[a:b], pk.stride[a:b])
 
-    if len(edges) == 2:
+    pieces = list(itertools.pairwise(edges))
+    if len(pieces) == 1:
         chunk(0, n_runs)
-    else:
-        for future in [pool.submit(chunk, a, b) for a, b in itertools.pairwise(edges)]:
+    elif pool is _POOL:
+        # the calling thread takes the first chunk itself: waking a pool thread costs
+        # ~0.1 ms here, a tenth of a live recompute
+        futures = [pool.submit(chunk, a, b) for a, b in pieces[1:]]
+        chunk(*pieces[0])
+        for future in futures:
+            future.result()
+    else:  # background: every chunk at the pool's low priority, none on the caller's
+        for future in [pool.submit(chunk, a, b) for a, b in pieces]:
             future.result()
     return offsets, t, y.reshape(total, kern.N_STATES), alg.reshape(total, kern.N_ALG), final
 

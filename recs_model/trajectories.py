@@ -14,6 +14,7 @@ The exponential e^{α (t − t1)} is shifted so that nothing overflows for long 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -55,6 +56,21 @@ class Trajectory:
         a = self.alpha_per_s
         return np.exp(a * (t - self.t1_s)), np.exp(-a * t)
 
+    def while_braking(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """V(t) [m/s] and dV/dt [m/s²] at times ``t_s`` inside [0, t1] [s].
+
+        The same numbers as :meth:`velocity` and :meth:`acceleration` there, for a third
+        of the time (the exponentials once; trajectory 1 without them): what the
+        planning's checks and quadratures call, on every change of a setting.
+        """
+        if self.alpha_per_s == 0.0 and self.c_up_mps == 0.0 and self.c_down_mps == 0.0:
+            # (0 + 0 + β) + s t is β + s t in floating point: the same bits
+            return self.beta_mps + self.slope_mps2 * t_s, np.full_like(t_s, self.slope_mps2)
+        up, down = self._exps(t_s)
+        v = self.c_up_mps * up + self.c_down_mps * down + self.beta_mps + self.slope_mps2 * t_s
+        a = self.alpha_per_s * (self.c_up_mps * up - self.c_down_mps * down) + self.slope_mps2
+        return v, a
+
     def velocity(self, t_s):
         """Reference speed V(t) [m/s]; 0 after t1."""
         t = np.asarray(t_s, dtype=float)
@@ -95,13 +111,27 @@ class Trajectory:
 
     def max_deceleration(self, n: int = 257) -> float:
         """Largest deceleration −dV/dt on [0, t1] [m/s²] (sampled, plus both ends)."""
-        t = np.linspace(0.0, self.t1_s, n)
-        return float(max(0.0, -np.min(self.acceleration(t))))
+        if self.alpha_per_s == 0.0:
+            return max(0.0, -self.slope_mps2)  # constant: every sample is the slope
+        _, acc = self.while_braking(_grid(self.t1_s, n))
+        return float(max(0.0, -np.min(acc)))
 
     def as_array(self) -> np.ndarray:
         """The seven numbers (V0, t1, α, cu, cd, β, s) the simulation kernel reads."""
         return np.array([self.v0_mps, self.t1_s, self.alpha_per_s, self.c_up_mps,
                          self.c_down_mps, self.beta_mps, self.slope_mps2])
+
+
+@functools.lru_cache(maxsize=8)
+def _steps(n: int) -> np.ndarray:
+    return np.arange(n, dtype=float)
+
+
+def _grid(t1_s: float, n: int) -> np.ndarray:
+    """``np.linspace(0, t1_s, n)``, the same bits, without its overhead."""
+    t = _steps(n) * (t1_s / (n - 1))
+    t[-1] = t1_s
+    return t
 
 
 class InfeasibleTrajectoryError(ValueError):
@@ -151,10 +181,9 @@ def reverses_before_stop(traj: Trajectory, n: int = 257) -> bool:
 
     A trajectory that meets V(t1) = 0 from below has dV/dt > 0 at t1.
     """
-    t = np.linspace(0.0, traj.t1_s, n)
+    v, acc = traj.while_braking(_grid(traj.t1_s, n))
     v_scale = max(traj.v0_mps, 1e-9)
-    return bool(np.min(traj.velocity(t[:-1])) < -1e-9 * v_scale
-                or traj.acceleration(traj.t1_s) > 1e-12 * v_scale)
+    return bool(np.min(v[:-1]) < -1e-9 * v_scale or acc[-1] > 1e-12 * v_scale)
 
 
 def _free_beta(coeffs: PinCoefficients) -> float:
