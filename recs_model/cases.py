@@ -352,8 +352,7 @@ def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
             held = float(np.sum(np.diff(sim.time_s)[at_limit]))
             found.append(f"{axle} motors at their envelope (min(Tmax, Pmax/ω)) for "
                          f"{held:.2f} s")
-        omega = sim[f"omega_{axle}_rad_s"]
-        w_peak = float(max(omega.max(), -omega.min()))
+        w_peak = float(np.abs(sim[f"omega_{axle}_rad_s"]).max())
         if w_peak > rpm_to_rad_s(motor.max_speed_rpm):
             found.append(f"{axle} wheel speed {w_peak * 60 / (2 * np.pi):.0f} rpm exceeds the "
                          f"motor's maximum {motor.max_speed_rpm:.0f} rpm")
