@@ -60,7 +60,7 @@ from .scene import CASE_NAMES, Kinematics, RoadScene, close
 from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
 from .viser_compat import resend_value, run_script
 from .wording import in_user_words
-from .worker import LatestWins
+from .worker import LatestWins, NumbersFirst
 
 logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
@@ -76,6 +76,9 @@ STAGE_DELAY_S = 0.4  # a new session: between the controls + table and the rest
 SCENE_DELAY_S = 0.06  # an update: between its table + plots and its 3D view
 SCENE_MAX_LAG_S = 0.25  # the 3D view of results a newer input replaced is skipped, if the
 # last one sent is younger than this (the 3D view still follows a drag at ~4 Hz)
+SCENE_YIELD_S = 0.5  # with other sessions' numbers in flight, a 3D view waits this long
+SCENE_MAX_LAG_BUSY_S = 1.0  # for them, and then lags by at most this much
+NUMBERS = NumbersFirst()  # every session of the process: whose numbers are in flight
 
 
 _guarded = guarded("dashboard")
@@ -510,7 +513,8 @@ class Session:
         started = time.perf_counter()
         self._compute_s = 0.0
         self._paused_s = 0.0
-        table, message, kind = self._compute(state)
+        with NUMBERS.working():
+            table, message, kind = self._compute(state)
         rejection = self._rejection  # refused while this state computed: say so still
         if rejection is not None and kind != "error":
             message, kind = rejection, "error"
@@ -548,6 +552,39 @@ class Session:
         # changes in a second: viser's page applies a batch of widgets only at once, but
         # waits for a 3D frame (60–100 ms in software WebGL) before applying a batch
         # with anything of the scene in it.
+        with NUMBERS.working():
+            self._send_numbers(table, visible, rev, status, draw_views, new_table)
+        scene_new = self._scene_table is not table
+        if scene_new and self._ready:
+            # The browser draws the numbers first: a 3D frame in software WebGL blocks its
+            # page for 60–100 ms, and the scene's batch would start one at once. A newer
+            # input cuts the pause short (its numbers matter more than this 3D view), and
+            # then this 3D view is not sent at all: the newer update brings its own (but
+            # the 3D view never lags by more than SCENE_MAX_LAG_S, say while dragging).
+            # While other sessions' numbers are in flight, the view waits for them too
+            # (SCENE_YIELD_S), and may then lag by up to SCENE_MAX_LAG_BUSY_S.
+            paused = time.perf_counter()
+            newer = self.worker.wait_pending(SCENE_DELAY_S)
+            busy = False
+            if not newer:
+                newer, busy = NUMBERS.wait_quiet(self.worker, SCENE_YIELD_S)
+            self._paused_s = time.perf_counter() - paused
+            max_lag = SCENE_MAX_LAG_BUSY_S if busy else SCENE_MAX_LAG_S
+            if newer and time.monotonic() - self._scene_sent_at < max_lag:
+                scene_new = None
+        if scene_new is not None:
+            self._publish_scene(table, visible, scene_new)
+        self._shown = Shown(table=table, visible=visible)
+        self._stale = False
+        self._redraw = False
+        if new_table:
+            self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
+            self.explore.parameters_changed()  # restart a running sweep, if any
+
+    def _send_numbers(self, table: CaseTable, visible: tuple[str, ...], rev: int,
+                      status: tuple[str, str] | None, draw_views: bool,
+                      new_table: bool) -> None:
+        """The widgets of an update (table, plots, status, kept settings), in one batch."""
         prepared = (self.views.prepare(table, visible, rev, self.player.time_s)
                     if draw_views else None)
         with self.client.atomic():
@@ -569,26 +606,6 @@ class Session:
                 self.controls.show_k_opt(table.k_opt)
                 self.controls.fit_distance_range(*distance_band_m(table.params))
                 self.controls.note_auto_t1(table["B"].t1_s, table["C"].t1_s)  # None: keep
-        scene_new = self._scene_table is not table
-        if scene_new and self._ready:
-            # The browser draws the numbers first: a 3D frame in software WebGL blocks its
-            # page for 60–100 ms, and the scene's batch would start one at once. A newer
-            # input cuts the pause short (its numbers matter more than this 3D view), and
-            # then this 3D view is not sent at all: the newer update brings its own (but
-            # the 3D view never lags by more than SCENE_MAX_LAG_S, say while dragging).
-            paused = time.perf_counter()
-            newer = self.worker.wait_pending(SCENE_DELAY_S)
-            self._paused_s = time.perf_counter() - paused
-            if newer and time.monotonic() - self._scene_sent_at < SCENE_MAX_LAG_S:
-                scene_new = None
-        if scene_new is not None:
-            self._publish_scene(table, visible, scene_new)
-        self._shown = Shown(table=table, visible=visible)
-        self._stale = False
-        self._redraw = False
-        if new_table:
-            self.cycles.parameters_changed()  # recompute a shown drive cycle, if any
-            self.explore.parameters_changed()  # restart a running sweep, if any
 
     def _publish_scene(self, table: CaseTable, visible: tuple[str, ...],
                        new_table: bool) -> None:

@@ -9,6 +9,7 @@ newest when it is free, so intermediate values are skipped, never queued.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
@@ -68,17 +69,28 @@ class LatestWins:
             self._pending = value
             self._cond.notify_all()
 
-    def wait_pending(self, timeout: float) -> bool:
+    def wait_pending(self, timeout: float, until: Callable[[], bool] | None = None) -> bool:
         """Block until a new value is pending (True) or ``timeout`` [s] passed (False);
-        for the processing callback to pause without holding up a newer value."""
+        for the processing callback to pause without holding up a newer value.
+
+        With ``until``, stop waiting (False) as soon as it returns True; it is checked
+        before waiting and whenever :meth:`poke` is called.
+        """
         deadline = time.monotonic() + timeout
         with self._cond:
             while self._pending is _EMPTY and not self._stopping:
+                if until is not None and until():
+                    return False
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return False
                 self._cond.wait(remaining)
         return True
+
+    def poke(self) -> None:
+        """Wake a :meth:`wait_pending` so that it checks its ``until`` again."""
+        with self._cond:
+            self._cond.notify_all()
 
     def wait_idle(self, timeout: float) -> bool:
         """Block until nothing is pending or running; False if ``timeout`` [s] passed."""
@@ -133,3 +145,60 @@ class LatestWins:
                     self._busy = False
                     self.processed += 1
                     self._cond.notify_all()
+
+
+class NumbersFirst:
+    """How many sessions of the process are computing or sending their numbers (table,
+    plots) right now; the 3D views wait for none to be, for a bounded time.
+
+    A 3D view costs the server more than the numbers it shows (road, labels, camera,
+    vehicles: about a third of its time with many sessions), and its sessions' users
+    look at the numbers first. With the process busy, a view waits; a newer input of its
+    own session meanwhile replaces it (see ``app.session``), so that under load fewer
+    views are built, and those that are, are built while no numbers wait.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._count = 0
+        self._waiting: set[LatestWins] = set()
+
+    @property
+    def quiet(self) -> bool:
+        """True when no session is computing or sending its numbers."""
+        return self._count == 0
+
+    @contextlib.contextmanager
+    def working(self):
+        """Count the calling session as busy with its numbers inside."""
+        with self._lock:
+            self._count += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._count -= 1
+                wake = list(self._waiting) if self._count == 0 else []
+            for worker in wake:
+                worker.poke()
+
+    def wait_quiet(self, worker: LatestWins, timeout: float) -> tuple[bool, bool]:
+        """Wait, on ``worker``'s thread, until the process is quiet, ``worker`` has a
+        newer value pending, or ``timeout`` [s] passed.
+
+        Returns
+        -------
+        newer : bool
+            A newer value is pending for ``worker``.
+        busy : bool
+            The process was busy when the wait began.
+        """
+        if self.quiet:
+            return False, False
+        with self._lock:
+            self._waiting.add(worker)
+        try:
+            return worker.wait_pending(timeout, until=lambda: self._count == 0), True
+        finally:
+            with self._lock:
+                self._waiting.discard(worker)

@@ -147,6 +147,57 @@ def test_worker_survives_an_exception():
     assert seen == [2]
 
 
+def test_a_3d_view_waits_for_other_sessions_numbers_and_no_longer():
+    # NumbersFirst: on its session's worker, a 3D view waits while another session's
+    # numbers are in flight; it wakes as soon as they are sent (not at a poll), or for a
+    # newer input of its own session, or gives up after its timeout.
+    from app.worker import NumbersFirst
+
+    numbers = NumbersFirst()
+    seen = []
+
+    def process(timeout):  # the session's worker: a 3D view about to be built
+        started = time.monotonic()
+        seen.append((numbers.wait_quiet(worker, timeout), time.monotonic() - started))
+
+    worker = LatestWins(process)
+    release = threading.Event()
+
+    def other_session():
+        with numbers.working():
+            release.wait(5.0)
+
+    def view_waits(timeout, meanwhile=None):
+        release.clear()
+        thread = threading.Thread(target=other_session)
+        thread.start()
+        while numbers.quiet:
+            time.sleep(0.001)
+        seen.clear()
+        worker.submit(timeout)
+        time.sleep(0.2)
+        if meanwhile is not None:
+            meanwhile()
+        assert worker.wait_idle(5.0)
+        release.set()
+        thread.join()
+        return seen[0]
+
+    try:
+        worker.submit(5.0)
+        assert worker.wait_idle(5.0) and seen == [((False, False), pytest.approx(0, abs=0.1))]
+        (newer, busy), waited = view_waits(5.0, meanwhile=release.set)
+        assert (newer, busy) == (False, True) and 0.15 <= waited < 2.0  # woken when sent
+        (newer, busy), waited = view_waits(5.0, meanwhile=lambda: worker.submit(0.0))
+        assert (newer, busy) == (True, True) and waited < 2.0  # its own newer input
+        (newer, busy), waited = view_waits(0.1)
+        assert (newer, busy) == (False, True) and 0.09 <= waited < 0.2  # timed out
+        assert numbers.quiet
+    finally:
+        release.set()
+        worker.stop()
+
+
 # -- playback ----------------------------------------------------------------------------------
 
 
