@@ -77,7 +77,9 @@ SCENE_DELAY_S = 0.06  # an update: between its table + plots and its 3D view
 SCENE_MAX_LAG_S = 0.25  # the 3D view of results a newer input replaced is skipped, if the
 # last one sent is younger than this (the 3D view still follows a drag at ~4 Hz)
 SCENE_YIELD_S = 0.5  # with other sessions' numbers in flight, a 3D view waits this long
-SCENE_MAX_LAG_BUSY_S = 1.0  # for them, and then lags by at most this much
+# for them; and a session's 3D view is rebuilt at most every SCENE_INTERVAL_BUSY_S (a
+# newer input within replaces it), so that it lags by about that much under load
+SCENE_INTERVAL_BUSY_S = 1.0
 NUMBERS = NumbersFirst()  # every session of the process: whose numbers are in flight
 
 
@@ -554,6 +556,7 @@ class Session:
         # with anything of the scene in it.
         with NUMBERS.working():
             self._send_numbers(table, visible, rev, status, draw_views, new_table)
+        numbers_sent = time.perf_counter()
         scene_new = self._scene_table is not table
         if scene_new and self._ready:
             # The browser draws the numbers first: a 3D frame in software WebGL blocks its
@@ -561,19 +564,28 @@ class Session:
             # input cuts the pause short (its numbers matter more than this 3D view), and
             # then this 3D view is not sent at all: the newer update brings its own (but
             # the 3D view never lags by more than SCENE_MAX_LAG_S, say while dragging).
-            # While other sessions' numbers are in flight, the view waits for them too
-            # (SCENE_YIELD_S), and may then lag by up to SCENE_MAX_LAG_BUSY_S.
+            # With other sessions' numbers in flight, the view is rebuilt at most every
+            # SCENE_INTERVAL_BUSY_S (a newer input within replaces it), and it waits for
+            # their numbers to be sent (SCENE_YIELD_S at most).
             paused = time.perf_counter()
             newer = self.worker.wait_pending(SCENE_DELAY_S)
-            busy = False
-            if not newer:
-                newer, busy = NUMBERS.wait_quiet(self.worker, SCENE_YIELD_S)
+            busy = not newer and not NUMBERS.quiet
+            if busy:
+                rest = self._scene_sent_at + SCENE_INTERVAL_BUSY_S - time.monotonic()
+                newer = rest > 0 and self.worker.wait_pending(rest)
+                if not newer:
+                    newer, _ = NUMBERS.wait_quiet(self.worker, SCENE_YIELD_S)
             self._paused_s = time.perf_counter() - paused
-            max_lag = SCENE_MAX_LAG_BUSY_S if busy else SCENE_MAX_LAG_S
+            max_lag = SCENE_INTERVAL_BUSY_S if busy else SCENE_MAX_LAG_S
             if newer and time.monotonic() - self._scene_sent_at < max_lag:
                 scene_new = None
+                timing_logger.debug("session %s: 3D view skipped for a newer input",
+                                    self.client.client_id)
         if scene_new is not None:
             self._publish_scene(table, visible, scene_new)
+            timing_logger.debug("session %s: 3D view sent %.1f ms after its numbers",
+                                self.client.client_id,
+                                1e3 * (time.perf_counter() - numbers_sent))
         self._shown = Shown(table=table, visible=visible)
         self._stale = False
         self._redraw = False

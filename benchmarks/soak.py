@@ -538,6 +538,8 @@ async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: in
             "t0": start["t0"], "load": (load_before, os.getloadavg()[0])}
 
 
+SCENE_SENT = re.compile(r"3D view sent ([0-9.]+) ms after its numbers")
+SCENE_SKIPPED = re.compile(r"3D view skipped for a newer input")
 LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),(\d{3}) .*recompute-to-send "
                       r"([0-9.]+) ms", re.M)
 
@@ -590,6 +592,14 @@ def report_load(servers: list[Server], res: dict, what: str) -> bool:
                   f"{f' ({sweeping} of them sweepers)' if res['sweepers'] else ''}; server "
                   f"recompute-to-send over {len(rs)} recomputes: median {s_med:.0f} ms, p95 "
                   f"{s_p95:.0f} ms")
+    text = "".join(server.log_text() for server in servers)
+    sent = [float(ms) / 1e3 for ms in SCENE_SENT.findall(text)]
+    if sent:
+        s_med, s_p95 = _quantiles_ms(sent)
+        print(f"    3D views (whole run, warm-up included): {len(sent)} sent, "
+              f"{len(SCENE_SKIPPED.findall(text))} skipped for a newer input of their "
+              f"session; sent after their numbers: median {s_med:.0f} ms, p95 {s_p95:.0f} "
+              f"ms, max {1e3 * max(sent):.0f} ms")
     for line in res["failures"][:10]:
         print("   ", line)
     return ok

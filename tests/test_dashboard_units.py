@@ -426,6 +426,54 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
         session.close()
 
 
+def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_server,
+                                                                         monkeypatch):
+    # With other sessions' numbers in flight, a 3D view sent less than
+    # SCENE_INTERVAL_BUSY_S ago is not rebuilt for an input that a newer one replaces
+    # within that interval; the newer one's is sent, about that interval after the last.
+    import app.session as app_session
+
+    session = app_session.Session(StandInClient(viser_server), Config())
+    sent = []
+    publish_scene = session._publish_scene
+    monkeypatch.setattr(session, "_publish_scene",
+                        lambda table, *a: (sent.append((table.params.scenario.distance_m,
+                                                        time.monotonic())),
+                                           publish_scene(table, *a)))
+    release = threading.Event()
+
+    def other_session():
+        with app_session.NUMBERS.working():
+            release.wait(10.0)
+
+    def two_inputs_apart(first_m: float, second_m: float) -> float:
+        started = session._scene_sent_at = time.monotonic()
+        session.worker.submit(_state(session, distance_m=first_m))
+        time.sleep(0.3)  # the first one's numbers are sent; its 3D view waits
+        session.worker.submit(_state(session, distance_m=second_m))
+        assert session.worker.wait_idle(10.0)
+        return started
+
+    busy = threading.Thread(target=other_session)
+    try:
+        two_inputs_apart(31.0, 33.0)  # the process quiet: both 3D views are built
+        assert [m for m, _ in sent] == [31.0, 33.0]
+        sent.clear()
+        busy.start()
+        while app_session.NUMBERS.quiet:
+            time.sleep(0.001)
+        started = two_inputs_apart(35.0, 37.0)
+        assert [m for m, _ in sent] == [37.0]
+        # sent once the interval had passed, and the wait for quiet gave up
+        assert sent[0][1] - started >= app_session.SCENE_INTERVAL_BUSY_S - 0.05
+        assert session._scene_table is session.table
+    finally:
+        release.set()
+        if busy.is_alive():
+            busy.join()
+        session.close()
+
+
 def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_server,
                                                                        monkeypatch):
     import app.session as app_session
