@@ -1,7 +1,9 @@
 """Benchmark of the closed-loop simulation: ``python benchmarks/model.py``.
 
 Prints, in one run on this machine: the median time of ``compare_cases(Parameters())``
-(parameters to table, compiled path, warm), the same with the Radau reference, their
+(parameters to table, compiled path, warm; and after a pause of 0.2 s before each call,
+as between a person's inputs, where the machine has idled and its caches gone cold),
+the same with the Radau reference, their
 ratio, the largest relative difference in energy and distance over a grid of scenarios
 at the edges of the slider ranges, the first-call time cold and with the on-disk
 compilation cache (each in a fresh interpreter), and the time of a 1,000-run sweep.
@@ -30,9 +32,11 @@ print(t_import - t, time.perf_counter() - t_import)
 """
 
 
-def _median_s(fn, repeat: int) -> float:
+def _median_s(fn, repeat: int, pause_s: float = 0.0) -> float:
     times = []
     for _ in range(repeat):
+        if pause_s:
+            time.sleep(pause_s)
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
@@ -127,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     ref = _median_s(lambda: compare_cases(Parameters(), reference=True), args.ref_repeat)
     print(f"compare_cases(Parameters()), compiled, warm: median {1e3 * fast:.2f} ms "
           f"({args.repeat} runs)")
+    paused = _median_s(lambda: compare_cases(Parameters()), args.repeat, pause_s=0.2)
+    print(f"same, each call after a pause of 0.2 s: median {1e3 * paused:.2f} ms "
+          f"(x{paused / fast:.2f} of warm)")
     print(f"same with the Radau reference (rtol 1e-9):  median {1e3 * ref:.1f} ms "
           f"({args.ref_repeat} runs)")
     print(f"speed-up: {ref / fast:.0f}x")
