@@ -20,6 +20,9 @@ import numpy as np
 
 KEEP = 8
 """Buffers kept for lending again: about the recomputes in flight at once, plus some."""
+LARGEST = 4 * 1024 * 1024
+"""Elements (32 MiB) above which a buffer is not kept: a drive cycle's run, rare and
+large, is not worth holding on to."""
 SLACK = 2.0
 """A kept buffer is lent for a request of at least 1/SLACK of its size, so that a small
 result does not pin a large block."""
@@ -33,7 +36,8 @@ _IDLE_REFS = 3
 
 def take(size: int) -> np.ndarray:
     """A float64 array of ``size`` elements (contents undefined): a kept one that nothing
-    refers to any more, or a new one, which is kept in place of the oldest.
+    refers to any more, or a new one, which is kept in place of the oldest (unless it
+    is larger than :data:`LARGEST`).
 
     Parameters
     ----------
@@ -46,6 +50,8 @@ def take(size: int) -> np.ndarray:
         Exactly ``size`` elements: a view of the buffer when it is larger. Results must
         hold on to views of it (slices, reshapes), never to raw pointers.
     """
+    if size > LARGEST:
+        return np.empty(size)
     with _lock:
         for buf in _kept:
             if size <= buf.size <= SLACK * size and sys.getrefcount(buf) == _IDLE_REFS:

@@ -253,3 +253,12 @@ def test_results_kept_while_others_are_computed_stay_intact():
         assert np.array_equal(sim.time_s, t)
         assert np.array_equal(sim.states, y)
         assert np.array_equal(sim.outputs, alg)
+
+
+def test_a_very_large_record_buffer_is_not_kept():
+    from recs_model import record_buffers
+
+    record_buffers.clear()
+    big = record_buffers.take(record_buffers.LARGEST + 1)
+    assert big.size == record_buffers.LARGEST + 1
+    assert not record_buffers._kept
