@@ -22,6 +22,7 @@ shifts it sideways — the look-at point is off the scene's centre then.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -309,12 +310,12 @@ def segment_hits_rect(a, b, rect: Rect) -> bool:
     return t1 - t0 > 1e-9
 
 
-def segments_hit_rects(starts, ends, rects) -> np.ndarray:
+def segments_hit_rects(starts, ends, rects: Sequence[Rect]) -> np.ndarray:
     """:func:`segment_hits_rect` of every segment ``starts[i]`` → ``ends[i]`` (n, 2)
-    against every rectangle of ``rects`` (m, 4: x0, y0, x1, y1): a boolean (n, m)."""
+    against every rectangle of ``rects`` (m): a boolean (n, m)."""
     a = np.asarray(starts, dtype=float).reshape(-1, 1, 2)
     d = np.asarray(ends, dtype=float).reshape(-1, 1, 2) - a
-    r = np.asarray(rects, dtype=float).reshape(1, -1, 4)
+    r = np.array([(q.x0, q.y0, q.x1, q.y1) for q in rects], dtype=float).reshape(1, -1, 4)
     ps = np.stack([-d[..., 0], d[..., 0], -d[..., 1], d[..., 1]], axis=-1)
     qs = np.stack([a[..., 0] - r[..., 0], r[..., 2] - a[..., 0],
                    a[..., 1] - r[..., 1], r[..., 3] - a[..., 1]], axis=-1)

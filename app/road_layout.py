@@ -370,7 +370,7 @@ class RoadLayout:
                 if a.rect.overlaps(b.rect):
                     out.append(f"{key_a} overlaps {key_b}")
         if self.leaders:
-            rects = [(r.x0, r.y0, r.x1, r.y1) for r in (label.rect for _, label in labels)]
+            rects = [label.rect for _, label in labels]
             for name, line in self.leaders.items():
                 points, _ = self.view.project(line)
                 hits = segments_hit_rects(points[:-1], points[1:], rects).any(axis=0)
@@ -440,7 +440,7 @@ def layout_road(view: View, distance_m: float, lanes: Sequence[str],
         starts = np.vstack([path[:-1] for path in paths])
         ends = np.vstack([path[1:] for path in paths])
         grown = [m[1].shrunk(1.0 + GAP_EM) for m in marks]
-        hits = segments_hit_rects(starts, ends, [(r.x0, r.y0, r.x1, r.y1) for r in grown])
+        hits = segments_hit_rects(starts, ends, grown)
         marks = [m for m, hit in zip(marks, hits.any(axis=0), strict=True) if not hit]
     stop, *placed = _place_all(
         view, [(text, stop_rect, (distance_m + ROAD_AFTER_STOP_M, 0.0, VEHICLE_TOP_M),

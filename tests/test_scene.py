@@ -216,8 +216,7 @@ def test_the_vectorised_segment_test_agrees_with_the_scalar_one():
     pts = rng.integers(-2, 4, size=(400, 4)).astype(float) / 2.0
     pts[:40, 2:] = pts[:40, :2]  # a point, no segment
     rects = [Rect(0.0, 0.0, 1.0, 1.0), Rect(-0.5, 0.5, 0.5, 1.5), Rect(0.25, -1.0, 2.0, 0.0)]
-    hits = framing.segments_hit_rects(pts[:, :2], pts[:, 2:],
-                                      [(r.x0, r.y0, r.x1, r.y1) for r in rects])
+    hits = framing.segments_hit_rects(pts[:, :2], pts[:, 2:], rects)
     assert hits.shape == (len(pts), len(rects))
     expected = [[framing.segment_hits_rect(p[:2], p[2:], r) for r in rects] for p in pts]
     assert hits.tolist() == expected
