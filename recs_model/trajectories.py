@@ -59,9 +59,10 @@ class Trajectory:
     def while_braking(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """V(t) [m/s] and dV/dt [m/s²] at times ``t_s`` inside [0, t1] [s].
 
-        The same numbers as :meth:`velocity` and :meth:`acceleration` there, for a third
-        of the time (the exponentials once; trajectory 1 without them): what the
-        planning's checks and quadratures call, on every change of a setting.
+        :meth:`velocity` and :meth:`acceleration` are this, held at 0 after t1; called
+        directly it costs a third of the two (the exponentials once, trajectory 1
+        without them, no clipping): what the planning's checks and quadratures call, on
+        every change of a setting.
         """
         if self.alpha_per_s == 0.0 and self.c_up_mps == 0.0 and self.c_down_mps == 0.0:
             # (0 + 0 + β) + s t is β + s t in floating point: the same bits
@@ -74,17 +75,13 @@ class Trajectory:
     def velocity(self, t_s):
         """Reference speed V(t) [m/s]; 0 after t1."""
         t = np.asarray(t_s, dtype=float)
-        tc = np.clip(t, 0.0, self.t1_s)
-        up, down = self._exps(tc)
-        v = self.c_up_mps * up + self.c_down_mps * down + self.beta_mps + self.slope_mps2 * tc
+        v, _ = self.while_braking(np.clip(t, 0.0, self.t1_s))
         return np.where(t > self.t1_s, 0.0, v)
 
     def acceleration(self, t_s):
         """Reference acceleration dV/dt [m/s²]; 0 after t1."""
         t = np.asarray(t_s, dtype=float)
-        tc = np.clip(t, 0.0, self.t1_s)
-        up, down = self._exps(tc)
-        a = self.alpha_per_s * (self.c_up_mps * up - self.c_down_mps * down) + self.slope_mps2
+        _, a = self.while_braking(np.clip(t, 0.0, self.t1_s))
         return np.where(t > self.t1_s, 0.0, a)
 
     def jerk(self, t_s):
