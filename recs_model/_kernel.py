@@ -617,6 +617,8 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
                     for b in range(N_STIFF):
                         w[a, b] = -GAMMA * h * jac[a, b]
                     w[a, a] += 1.0
+                # (the two solves below are written out: a helper choosing between
+                # them, even with numba's inline="always", made a step ~25 % slower)
                 structured = _w_factor(w, fac)
                 if not structured:
                     _lu_factor(w, piv)
