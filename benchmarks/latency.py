@@ -33,10 +33,8 @@ failed to load (use ``--strict`` to exit 1 when a target is missed).
 from __future__ import annotations
 
 import argparse
-import datetime
 import math
 import os
-import re
 import signal
 import socket
 import statistics
@@ -45,6 +43,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from timing_log import recomputes
 
 from app.views import SLOT_DEFAULTS
 
@@ -113,16 +113,12 @@ def start_server() -> tuple[subprocess.Popen, str, Path]:
     return process, f"http://127.0.0.1:{port}", log_path
 
 
-def server_costs(log_text: str, until: float = math.inf) -> tuple[list[float], list[float]]:
-    """The server's recompute-to-send time of every update and its compare_cases part
-    [ms], from its ``RECS_LOG_TIMING`` lines; only those logged before ``until`` [s since
-    the epoch] (the log's times are local wall-clock time, to the ms)."""
-    lines = re.findall(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),(\d{3}) .*recompute-to-send "
-                       r"([0-9.]+) ms \(compute ([0-9.]+) ms\)", log_text, re.M)
-    kept = [(a, b) for stamp, ms, a, b in lines
-            if datetime.datetime.strptime(stamp, "%Y-%m-%d %H:%M:%S").timestamp()
-            + int(ms) / 1e3 <= until]
-    return [float(a) for a, _ in kept], [float(b) for _, b in kept]
+def server_costs(rows: list[tuple[float, float, float]], until: float = math.inf
+                 ) -> tuple[list[float], list[float]]:
+    """The recompute-to-send time and its compare_cases part [ms] of the updates of
+    ``rows`` (:func:`timing_log.recomputes`) logged before ``until`` [s since the epoch]."""
+    kept = [(total, compute) for logged, total, compute in rows if logged <= until]
+    return [total for total, _ in kept], [compute for _, compute in kept]
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -322,9 +318,9 @@ def main(argv: list[str] | None = None) -> int:
             process.send_signal(signal.SIGTERM)
             process.wait(15)
     if log_path is not None:  # (the server's own timing: only for a server started here)
-        text = log_path.read_text(encoding="utf-8")
-        result["server_ms"] = server_costs(text)
-        result["server_ms_changes"] = server_costs(text, until=result["changes_until"])
+        rows = recomputes(log_path.read_text(encoding="utf-8"))
+        result["server_ms"] = server_costs(rows)
+        result["server_ms_changes"] = server_costs(rows, until=result["changes_until"])
     ok = report(result, args.playing)
     return 1 if args.strict and not ok else 0
 

@@ -74,6 +74,8 @@ import time
 import uuid
 from pathlib import Path
 
+from timing_log import recomputes
+
 from app.cli import dashboard_answers
 from app.config import load_config
 from app.viser_client import ViserClient
@@ -540,20 +542,12 @@ async def phase_concurrent(url: str, sessions: int, seconds: float, sweepers: in
 
 SCENE_SENT = re.compile(r"3D view sent ([0-9.]+) ms after its numbers")
 SCENE_SKIPPED = re.compile(r"3D view skipped for a newer input")
-LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d),(\d{3}) .*recompute-to-send "
-                      r"([0-9.]+) ms", re.M)
 
 
 def server_recomputes(server: Server) -> list[tuple[float, float]]:
     """``(end [s since the epoch], duration [s])`` of every recompute the server logged
-    (``RECS_LOG_TIMING``; its log times are local wall-clock time to the ms)."""
-    import datetime
-
-    out = []
-    for stamp, ms, duration in LOG_TIME.findall(server.log_text()):
-        end = datetime.datetime.strptime(stamp, "%Y-%m-%d %H:%M:%S").timestamp()
-        out.append((end + int(ms) / 1e3, float(duration) / 1e3))
-    return out
+    (``RECS_LOG_TIMING``)."""
+    return [(end, total / 1e3) for end, total, _ in recomputes(server.log_text())]
 
 
 def report_load(servers: list[Server], res: dict, what: str) -> bool:
