@@ -273,9 +273,10 @@ def report(result: dict, playing: bool) -> bool:
                          " changes (median / p95)",
                          f"{statistics.median(steps):.1f} / {percentile(steps, 0.95):.1f} ms",
                          statistics.median(steps) <= 2.5, "≤ 2.5 ms"))
-        rows.append(("server, compare_cases of every update, drags to V0 5 km/h included",
-                     f"{statistics.median(compute):.1f} / {percentile(compute, 0.95):.1f} ms",
-                     None, ""))
+        if result["drags"]:
+            rows.append(("server, compare_cases of every update, drags to V0 5 km/h included",
+                         f"{statistics.median(compute):.1f} / {percentile(compute, 0.95):.1f} ms",
+                         None, ""))
     for i, d in enumerate(result["drags"]):
         rows.append((f"drag {i + 1}: V0 120 → 5 km/h in 2 s ({d['moves']} mouse moves)",
                      f"{d['frames']} frames", None, ""))
