@@ -5,6 +5,7 @@ with a stand-in client, and the server's start-up and shutdown behaviour.
 
 from __future__ import annotations
 
+import contextlib
 import html
 import json
 import math
@@ -147,6 +148,27 @@ def test_worker_survives_an_exception():
     assert seen == [2]
 
 
+@contextlib.contextmanager
+def _other_session_busy(numbers):
+    """Inside, another session's numbers are in flight (on a thread of their own) in
+    ``numbers`` (a ``NumbersFirst``); setting the event yielded sends them early."""
+    release = threading.Event()
+
+    def other_session():
+        with numbers.working():
+            release.wait(10.0)
+
+    thread = threading.Thread(target=other_session)
+    thread.start()
+    while numbers.quiet:
+        time.sleep(0.001)
+    try:
+        yield release
+    finally:
+        release.set()
+        thread.join()
+
+
 def test_a_3d_view_waits_for_other_sessions_numbers_and_no_longer():
     # NumbersFirst: on its session's worker, a 3D view waits while another session's
     # numbers are in flight; it wakes as soon as they are sent (not at a poll), or for a
@@ -161,40 +183,28 @@ def test_a_3d_view_waits_for_other_sessions_numbers_and_no_longer():
         seen.append((numbers.wait_quiet(worker, timeout), time.monotonic() - started))
 
     worker = LatestWins(process)
-    release = threading.Event()
-
-    def other_session():
-        with numbers.working():
-            release.wait(5.0)
 
     def view_waits(timeout, meanwhile=None):
-        release.clear()
-        thread = threading.Thread(target=other_session)
-        thread.start()
-        while numbers.quiet:
-            time.sleep(0.001)
-        seen.clear()
-        worker.submit(timeout)
-        time.sleep(0.2)
-        if meanwhile is not None:
-            meanwhile()
-        assert worker.wait_idle(5.0)
-        release.set()
-        thread.join()
+        with _other_session_busy(numbers) as release:
+            seen.clear()
+            worker.submit(timeout)
+            time.sleep(0.2)
+            if meanwhile is not None:
+                meanwhile(release)
+            assert worker.wait_idle(5.0)
         return seen[0]
 
     try:
         worker.submit(5.0)
         assert worker.wait_idle(5.0) and seen == [((False, False), pytest.approx(0, abs=0.1))]
-        (newer, busy), waited = view_waits(5.0, meanwhile=release.set)
+        (newer, busy), waited = view_waits(5.0, meanwhile=lambda release: release.set())
         assert (newer, busy) == (False, True) and 0.15 <= waited < 2.0  # woken when sent
-        (newer, busy), waited = view_waits(5.0, meanwhile=lambda: worker.submit(0.0))
+        (newer, busy), waited = view_waits(5.0, meanwhile=lambda _: worker.submit(0.0))
         assert (newer, busy) == (True, True) and waited < 2.0  # its own newer input
         (newer, busy), waited = view_waits(0.1)
         assert (newer, busy) == (False, True) and 0.09 <= waited < 0.2  # timed out
         assert numbers.quiet
     finally:
-        release.set()
         worker.stop()
 
 
@@ -440,12 +450,6 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
                         lambda table, *a: (sent.append((table.params.scenario.distance_m,
                                                         time.monotonic())),
                                            publish_scene(table, *a)))
-    release = threading.Event()
-
-    def other_session():
-        with app_session.NUMBERS.working():
-            release.wait(10.0)
-
     def two_inputs_apart(first_m: float, second_m: float) -> float:
         started = session._scene_sent_at = time.monotonic()
         session.worker.submit(_state(session, distance_m=first_m))
@@ -454,23 +458,17 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
         assert session.worker.wait_idle(10.0)
         return started
 
-    busy = threading.Thread(target=other_session)
     try:
         two_inputs_apart(31.0, 33.0)  # the process quiet: both 3D views are built
         assert [m for m, _ in sent] == [31.0, 33.0]
         sent.clear()
-        busy.start()
-        while app_session.NUMBERS.quiet:
-            time.sleep(0.001)
-        started = two_inputs_apart(35.0, 37.0)
+        with _other_session_busy(app_session.NUMBERS):
+            started = two_inputs_apart(35.0, 37.0)
         assert [m for m, _ in sent] == [37.0]
         # sent once the interval had passed, and the wait for quiet gave up
         assert sent[0][1] - started >= app_session.SCENE_INTERVAL_BUSY_S - 0.05
         assert session._scene_table is session.table
     finally:
-        release.set()
-        if busy.is_alive():
-            busy.join()
         session.close()
 
 
