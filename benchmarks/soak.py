@@ -544,10 +544,10 @@ SCENE_SENT = re.compile(r"3D view sent ([0-9.]+) ms after its numbers")
 SCENE_SKIPPED = re.compile(r"3D view skipped for a newer input")
 
 
-def server_recomputes(server: Server) -> list[tuple[float, float]]:
-    """``(end [s since the epoch], duration [s])`` of every recompute the server logged
-    (``RECS_LOG_TIMING``)."""
-    return [(end, total / 1e3) for end, total, _ in recomputes(server.log_text())]
+def server_recomputes(log_text: str) -> list[tuple[float, float]]:
+    """``(end [s since the epoch], duration [s])`` of every recompute a server logged
+    (``RECS_LOG_TIMING``) in ``log_text``."""
+    return [(end, total / 1e3) for end, total, _ in recomputes(log_text)]
 
 
 def report_load(servers: list[Server], res: dict, what: str) -> bool:
@@ -561,8 +561,9 @@ def report_load(servers: list[Server], res: dict, what: str) -> bool:
     print(f"[load] {what}: {len(res['latencies'])} verified updates, "
           f"{len(res['failures'])} mismatches; machine load average (1 min) "
           f"{res['load'][0]:.1f} -> {res['load'][1]:.1f} on {os.cpu_count()} CPUs")
-    per_server = [[(end, d) for end, d in server_recomputes(server) if end >= res["t0"]]
-                  for server in servers]
+    logs = [server.log_text() for server in servers]  # read once for every figure below
+    per_server = [[(end, d) for end, d in server_recomputes(log) if end >= res["t0"]]
+                  for log in logs]
     recomputes = [r for rs in per_server for r in rs]
     parts = {"all": lambda a, b: True} if not res["sweepers"] else {
         "no sweep running": lambda a, b: not activity.overlaps(a, b),
@@ -579,14 +580,15 @@ def report_load(servers: list[Server], res: dict, what: str) -> bool:
               f"median {c_med:.0f} ms, p95 {c_p95:.0f} ms")
         ok &= s_p95 <= LIVE_TARGET_SERVER_P95_MS
     if len(servers) > 1:
-        for server, rs, opened in zip(servers, per_server, res["opened"], strict=True):
+        for server, log, rs, opened in zip(servers, logs, per_server, res["opened"],
+                                           strict=True):
             s_med, s_p95 = _quantiles_ms([d for _, d in rs])
-            sweeping = len(set(SWEEPING.findall(server.log_text())) & {str(n) for n in opened})
+            sweeping = len(set(SWEEPING.findall(log)) & {str(n) for n in opened})
             print(f"    {server.name}: {len(opened)} sessions"
                   f"{f' ({sweeping} of them sweepers)' if res['sweepers'] else ''}; server "
                   f"recompute-to-send over {len(rs)} recomputes: median {s_med:.0f} ms, p95 "
                   f"{s_p95:.0f} ms")
-    text = "".join(server.log_text() for server in servers)
+    text = "".join(logs)
     sent = [float(ms) / 1e3 for ms in SCENE_SENT.findall(text)]
     if sent:
         s_med, s_p95 = _quantiles_ms(sent)
