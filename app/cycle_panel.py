@@ -34,9 +34,7 @@ import time
 from collections.abc import Callable
 
 from recs_model import Parameters
-from recs_model import cycle_figures as cf
-from recs_model import figures as rf
-from recs_model.cycles import (
+from recs_model.cycles.energy import (
     CycleResult,
     DriveCycle,
     cycle_names,
@@ -44,7 +42,9 @@ from recs_model.cycles import (
     load_cycle,
     parse_trace,
 )
-from recs_model.export import cycle_html_text, cycle_samples_csv_text
+from recs_model.report import cycle_figures as cf
+from recs_model.report import figures as rf
+from recs_model.report.export import cycle_html_text, cycle_samples_csv_text
 from recs_model.units import KMH_PER_MPS
 
 from .cycle_scene import CycleScene

@@ -40,11 +40,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from recs_model import Parameters, catalogue
-from recs_model import figures as rf
-from recs_model.export import study_export_files, sweep_export_files
-from recs_model.simulation import background
+from recs_model.engine.runner import background
+from recs_model.report import figures as rf
+from recs_model.report.export import study_export_files, sweep_export_files
+from recs_model.report.study_figures import study_spec, sweep_spec
 from recs_model.studies import STUDY_HELP, StudyResult, run_study, study_names
-from recs_model.study_figures import study_spec, sweep_spec
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 
 from .config import Config, sweep_slots

@@ -31,7 +31,7 @@ import numpy as np
 
 from assets import asset_path, vehicle_geometry
 from recs_model import SimResult, catalogue
-from recs_model.figures import case_colors
+from recs_model.report.figures import case_colors
 
 from . import road_layout
 from .framing import CameraPose, Rect

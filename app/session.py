@@ -30,14 +30,14 @@ from pydantic import ValidationError
 
 from recs_model import CaseTable, Parameters, catalogue, compare_cases
 from recs_model.cases import distance_band_m
-from recs_model.export import (
+from recs_model.params import describe_validation_error, parameters_from_json
+from recs_model.report.export import (
     export_zip_bytes,
     parameters_json_text,
     plots_html_text,
     scenario_stem,
     summary_csv_text,
 )
-from recs_model.params import describe_validation_error, parameters_from_json
 
 from .config import Config
 from .controls import Controls, ControlState, merge

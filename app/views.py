@@ -26,7 +26,7 @@ from collections.abc import Iterable
 import orjson
 
 from recs_model import CaseTable
-from recs_model import figures as rf
+from recs_model.report import figures as rf
 
 from .viser_compat import run_script
 from .wording import in_user_words

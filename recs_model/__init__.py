@@ -11,7 +11,13 @@ comparison of cases A–F (Tables III–IV).
 
 from . import catalogue
 from .cases import CaseResult, CaseTable, compare_cases, plan_cases, reference_energy_j
-from .losses import PinCoefficients, pin_coefficients
+from .engine.runner import (
+    SimResult,
+    simulate,
+    simulate_final_states,
+    simulate_many,
+    simulate_reference,
+)
 from .params import (
     Controller,
     Losses,
@@ -24,14 +30,8 @@ from .params import (
     Tire,
     Vehicle,
 )
-from .simulation import (
-    SimResult,
-    simulate,
-    simulate_final_states,
-    simulate_many,
-    simulate_reference,
-)
-from .trajectories import Trajectory
+from .physics.losses import PinCoefficients, pin_coefficients
+from .physics.trajectories import Trajectory
 
 __all__ = [
     "CaseResult",

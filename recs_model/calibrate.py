@@ -21,9 +21,9 @@ from scipy.optimize import least_squares
 
 from .cases import CaseTable, compare_cases
 from .catalogue import case_spec
-from .losses import pin_coefficients
 from .params import Parameters
-from .trajectories import free_braking_time_for_distance
+from .physics.losses import pin_coefficients
+from .physics.trajectories import free_braking_time_for_distance
 from .units import j_to_kws
 
 

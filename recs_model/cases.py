@@ -19,16 +19,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import _kernel as kern
 from . import catalogue
 from .catalogue import CaseSpec
-from .losses import PinCoefficients, pin_coefficients
+from .engine import _kernel as kern
+from .engine.runner import SimResult, simulate_many, simulate_reference
 from .params import Parameters
-from .simulation import SimResult, simulate_many, simulate_reference
+from .physics.losses import PinCoefficients, pin_coefficients
 
 if TYPE_CHECKING:
     from .optimum import OptimumResult
-from .trajectories import (
+from .physics.trajectories import (
     InfeasibleTrajectoryError,
     Trajectory,
     constant_deceleration,
@@ -147,7 +147,7 @@ def distance_band_m(params: Parameters) -> tuple[float, float]:
     """The distances X worth offering at the scenario's V0 and tires [m]:
     (shortest stop on the total grip, V0²/(2 η D g); farthest X trajectory 3 reaches at
     kopt before it would have to reverse, or inf)."""
-    from .trajectories import free_distance_m, longest_free_braking_time
+    from .physics.trajectories import free_distance_m, longest_free_braking_time
 
     v0 = params.scenario.v0_mps
     x_min = v0 * v0 / (2.0 * tire_limit_mps2(params))
@@ -337,7 +337,7 @@ class CaseTable:
 
     def plot(self, which: str = "dashboard"):
         """A plotly figure of the comparison (see :mod:`recs_model.figures`)."""
-        from . import figures
+        from .report import figures
 
         return figures.figure(which, self)
 
@@ -415,8 +415,8 @@ def best_constant_k(params: Parameters, xatol: float = 1e-4) -> tuple[float, flo
     """
     from scipy.optimize import minimize_scalar
 
-    from .simulation import simulate_final_states
-    from .trajectories import constant_deceleration
+    from .engine.runner import simulate_final_states
+    from .physics.trajectories import constant_deceleration
 
     sc = params.scenario
     traj = constant_deceleration(sc.v0_mps, sc.distance_m)

@@ -27,8 +27,8 @@ import sys
 import threading
 import time
 
-from .images import IMAGE_FORMATS
 from .params import Parameters, load_parameters
+from .report.images import IMAGE_FORMATS
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -102,7 +102,7 @@ def _table_text(table) -> str:
 
 def cmd_cases(args) -> int:
     from .cases import compare_cases
-    from .export import summary_csv_text
+    from .report.export import summary_csv_text
 
     table = compare_cases(_params(args), optimum=args.optimum)
     if args.format == "json":
@@ -121,7 +121,7 @@ def _check_images(args) -> None:
         return
     if getattr(args, "out", None) is None:
         raise UsageError("--images: needs --out DIR to write the images into")
-    from .images import ImageError, chromium_path
+    from .report.images import ImageError, chromium_path
 
     try:
         chromium_path()
@@ -130,7 +130,7 @@ def _check_images(args) -> None:
 
 
 def _write_images(figures: dict, out: str, fmt: str) -> list:
-    from .images import ImageError, write_images
+    from .report.images import ImageError, write_images
 
     try:
         return write_images(figures, out, fmt)
@@ -142,13 +142,13 @@ def _write_images(figures: dict, out: str, fmt: str) -> list:
 
 def cmd_export(args) -> int:
     from .cases import compare_cases
-    from .export import export_files
+    from .report.export import export_files
 
     _check_images(args)
     table = compare_cases(_params(args), optimum=args.optimum)
     paths = _write_named(export_files(table), args.out)
     if args.images is not None:
-        from .figures import PLOTS, dashboard_figure, figure
+        from .report.figures import PLOTS, dashboard_figure, figure
 
         figs = {f"plot_{entry.name}": figure(entry.name, table) for entry in PLOTS}
         figs["plots"] = dashboard_figure(table)
@@ -250,7 +250,7 @@ def cmd_calibrate(args) -> int:
 
 
 def _write_params(path: str, params) -> None:
-    from .export import parameters_json_text
+    from .report.export import parameters_json_text
 
     try:
         with open(path, "w", encoding="utf-8") as fh:
@@ -291,7 +291,7 @@ def _cycle_table_text(result, max_kept_lines: int = 12) -> str:
 
 
 def cmd_cycle(args) -> int:
-    from .cycles import cycle_names, evaluate_cycle, load_cycle, load_trace
+    from .cycles.energy import cycle_names, evaluate_cycle, load_cycle, load_trace
 
     if (args.name is None) == (args.trace is None):
         raise UsageError("cycle: give a cycle NAME or --trace FILE, not both or neither; "
@@ -307,7 +307,7 @@ def cmd_cycle(args) -> int:
     except ValueError as err:
         raise UsageError(f"cycle error: {err}") from None
     if args.out is not None:
-        from .export import cycle_export_files
+        from .report.export import cycle_export_files
 
         paths = _write_named(cycle_export_files(result), args.out)
         for path in paths:  # stdout stays the chosen format
@@ -315,7 +315,7 @@ def cmd_cycle(args) -> int:
     if args.format == "json":
         print(json.dumps(result.to_dict(), indent=2))
     elif args.format == "csv":
-        from .export import cycle_summary_csv_text
+        from .report.export import cycle_summary_csv_text
 
         sys.stdout.write(cycle_summary_csv_text(result))
     else:
@@ -412,7 +412,7 @@ SWEEP_TABLE_COLUMNS = ("case", "k", "t1_s", "energy_kws", "sim_energy_kws", "gai
 
 
 def _write_named(files: dict[str, str], out: str) -> list:
-    from .export import write_files
+    from .report.export import write_files
 
     try:
         return write_files(files, out)
@@ -478,7 +478,7 @@ def cmd_sweep(args) -> int:
     if isinstance(result, int):
         return result
     if args.out is not None:
-        from .export import sweep_export_files
+        from .report.export import sweep_export_files
 
         _write_grid_out(args, sweep_export_files(result), "sweep", result)
     if not _print_grid_data(args, result):
@@ -508,7 +508,7 @@ def cmd_study(args) -> int:
     if isinstance(result, int):
         return result
     if args.out is not None:
-        from .export import study_export_files
+        from .report.export import study_export_files
 
         _write_grid_out(args, study_export_files(result), f"study_{result.name}", result)
     if not _print_grid_data(args, result):

@@ -357,8 +357,8 @@ def default_t1_s(params: Parameters, problem: Problem) -> tuple[float, str]:
     InfeasibleTrajectoryError
         For "F" when trajectory 3 cannot reach X (then no default exists).
     """
-    from .losses import pin_coefficients
-    from .trajectories import free_braking_time_for_distance
+    from .physics.losses import pin_coefficients
+    from .physics.trajectories import free_braking_time_for_distance
 
     sc = params.scenario
     if problem == "E":
@@ -375,8 +375,8 @@ def default_t1_s(params: Parameters, problem: Problem) -> tuple[float, str]:
 def _initial_guess(params: Parameters, problem: str, t1: float, n: int,
                    scales: dict[str, float]) -> np.ndarray:
     """Scaled initial guess: the closed-form trajectory at kopt, envelope-clipped torques."""
-    from .losses import motor_torques_nm, pin_coefficients
-    from .trajectories import optimal_fixed_distance, optimal_free_distance
+    from .physics.losses import motor_torques_nm, pin_coefficients
+    from .physics.trajectories import optimal_fixed_distance, optimal_free_distance
 
     sc = params.scenario
     veh = params.vehicle
@@ -597,7 +597,7 @@ def solve_optimum(params: Parameters, problem: Problem, *, t1_s: float | None = 
     (True, 27.38)
     """
     _check_arguments(params, problem, t1_s, n_intervals, load_transfer, friction_brakes)
-    from .trajectories import InfeasibleTrajectoryError
+    from .physics.trajectories import InfeasibleTrajectoryError
 
     n = int(n_intervals)
     load_transfer = bool(load_transfer)
@@ -690,8 +690,8 @@ def as_sim_result(params: Parameters, res: OptimumResult):
     trapezoidal integrals the solver maximised; losses the optimum does not model
     (inverter, iron, mechanical) are zero.
     """
-    from . import _kernel as kern
-    from .simulation import SimResult
+    from .engine import _kernel as kern
+    from .engine.runner import SimResult
 
     veh = params.vehicle
     r = veh.wheel_radius_m
@@ -762,7 +762,7 @@ def torque_split_coefficients(params: Parameters):
     -------
     PinCoefficients
     """
-    from .losses import PinCoefficients
+    from .physics.losses import PinCoefficients
 
     veh = params.vehicle
     r = veh.wheel_radius_m

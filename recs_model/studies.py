@@ -71,7 +71,7 @@ class StudyResult:
 
     def to_csv_text(self) -> str:
         """The rows as CSV (header :attr:`columns`)."""
-        from .export import table_csv_text
+        from .report.export import table_csv_text
 
         return table_csv_text(self.columns, self.rows)
 
@@ -83,7 +83,7 @@ class StudyResult:
 
     def plot(self):
         """The study's figure (:func:`recs_model.study_figures.study_figure`)."""
-        from .study_figures import study_figure
+        from .report.study_figures import study_figure
 
         return study_figure(self)
 

@@ -42,7 +42,6 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
-from . import _kernel as kern
 from . import catalogue
 from .cases import (
     PlannedCase,
@@ -51,8 +50,9 @@ from .cases import (
     reference_energy_j,
     tracking_failure_at,
 )
+from .engine import _kernel as kern
+from .engine.runner import _pack, _run_checked, step_counts
 from .params import Parameters, describe_validation_error
-from .simulation import _pack, _run_checked, step_counts
 
 DEFAULT_MAX_POINTS = 10_000
 """Largest grid :func:`run_sweep` accepts unless told otherwise (points, not runs)."""
@@ -539,7 +539,7 @@ class SweepResult:
 
     def to_csv_text(self) -> str:
         """The rows as CSV (header :attr:`columns`)."""
-        from .export import table_csv_text
+        from .report.export import table_csv_text
 
         return table_csv_text(self.columns, self.rows)
 
@@ -588,7 +588,7 @@ class SweepResult:
 
     def plot(self, column: str = "sim_energy_kws"):
         """The sweep's figure (:func:`recs_model.study_figures.sweep_figure`)."""
-        from .study_figures import sweep_figure
+        from .report.study_figures import sweep_figure
 
         return sweep_figure(self, column)
 

@@ -159,7 +159,7 @@ def test_summary_csv_reads_back_with_a_reason_that_has_commas():
     import csv
     import io
 
-    from recs_model.export import summary_csv_text
+    from recs_model.report.export import summary_csv_text
 
     table = compare_cases(Parameters().updated({"scenario.distance_m": 3}))
     rows = list(csv.DictReader(io.StringIO(summary_csv_text(table))))

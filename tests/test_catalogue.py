@@ -8,10 +8,10 @@ import pytest
 
 from app import views
 from recs_model import Parameters, catalogue, compare_cases
-from recs_model import figures as rf
 from recs_model.catalogue import Column, Signal
 from recs_model.cli import _table_text
-from recs_model.export import case_csv_text, export_files, summary_csv_text
+from recs_model.report import figures as rf
+from recs_model.report.export import case_csv_text, export_files, summary_csv_text
 
 TABLE = compare_cases(Parameters())
 

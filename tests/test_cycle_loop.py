@@ -26,16 +26,16 @@ import numpy as np
 import pytest
 
 from recs_model import Parameters, catalogue, plan_cases, simulate, simulate_many
-from recs_model import simulation as simulation_module
-from recs_model.cycle_loop import (
+from recs_model.cycles.closed_loop import (
     record_stride,
     reference_steps,
     simulate_cycle,
     simulate_tabulated,
     tracking_rms,
 )
-from recs_model.cycles import DriveCycle, cycle_names, evaluate_cycle, load_cycle
-from recs_model.simulation import step_counts
+from recs_model.cycles.energy import DriveCycle, cycle_names, evaluate_cycle, load_cycle
+from recs_model.engine import runner as simulation_module
+from recs_model.engine.runner import step_counts
 from recs_model.units import GRAVITY_MPS2
 
 REPO = Path(__file__).resolve().parents[1]
@@ -87,7 +87,7 @@ def test_tabulated_runs_in_the_same_batch_leave_the_analytic_ones_alone():
     cycle = load_cycle("nedc")
     alone = [simulate(PARAMS, pc.trajectory, pc.k) for pc in cases.values()]
     packed = simulation_module._pack([(PARAMS, pc.trajectory, pc.k) for pc in cases.values()])
-    from recs_model.cycle_loop import _pack_tabulated
+    from recs_model.cycles.closed_loop import _pack_tabulated
 
     tab = _pack_tabulated([(PARAMS, cycle.time_s[:200], cycle.speed_mps[:200], 0.5, 20)])
     both = simulation_module._Packed(*(

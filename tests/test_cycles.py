@@ -21,7 +21,7 @@ import pytest
 from scipy.integrate import quad
 
 from recs_model import Parameters, catalogue
-from recs_model.cycles import (
+from recs_model.cycles.energy import (
     MAX_TRACE_ROWS,
     DriveCycle,
     cycle_names,
@@ -31,14 +31,14 @@ from recs_model.cycles import (
     optimal_phase,
     parse_trace,
 )
-from recs_model.losses import (
+from recs_model.params import load_parameters
+from recs_model.physics.losses import (
     copper_loss_w,
     motor_torques_nm,
     output_power_w,
     pin_coefficients,
 )
-from recs_model.params import load_parameters
-from recs_model.trajectories import optimal_fixed_distance
+from recs_model.physics.trajectories import optimal_fixed_distance
 
 REPO = Path(__file__).resolve().parents[1]
 RECS = [sys.executable, "-m", "app.cli"]

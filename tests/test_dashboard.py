@@ -23,7 +23,7 @@ from conftest import REPO, open_page, start_server
 from app import views
 from app.viser_client import decode_frame
 from recs_model import catalogue
-from recs_model import figures as rf
+from recs_model.report import figures as rf
 
 pytestmark = pytest.mark.browser
 

@@ -30,8 +30,8 @@ from app.server import PortError, check_port
 from app.worker import LatestWins
 from assets import asset_path
 from recs_model import Parameters, compare_cases
-from recs_model import figures as rf
 from recs_model.params import TIRE_PRESETS, Scenario
+from recs_model.report import figures as rf
 
 # -- config ----------------------------------------------------------------------------
 
@@ -663,7 +663,7 @@ def test_no_figure_or_export_writes_into_the_shared_plot_template():
     # ._template); a figure, export or study that wrote into it would restyle all others
     import plotly.io as pio
 
-    from recs_model import export, study_figures
+    from recs_model.report import export, study_figures
     from recs_model.studies import k_study
 
     table = compare_cases(Parameters())

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from recs_model.images import DEFAULT_CHROMIUM, _page_generator, write_images
+from recs_model.report.images import DEFAULT_CHROMIUM, _page_generator, write_images
 from recs_model.studies import run_study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -91,7 +91,7 @@ def test_writes_valid_png_svg_and_pdf(tmp_path):
 def test_cli_writes_every_figure_as_an_image(tmp_path):
     out = tmp_path / "export"
     proc = _recs("export", "--out", str(out), "--images", "png")
-    from recs_model.figures import plot_names
+    from recs_model.report.figures import plot_names
 
     expected = [f"plot_{name}.png" for name in plot_names()] + ["plots.png"]
     for name in expected:

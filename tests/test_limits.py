@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from recs_model import Parameters, catalogue, compare_cases
-from recs_model._kernel import torque_capacity
 from recs_model.calibrate import calibrate_experiment
+from recs_model.engine._kernel import torque_capacity
 from recs_model.params import LOSS_PRESETS
 from recs_model.units import GRAVITY_MPS2
 

@@ -5,7 +5,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from recs_model import Parameters, pin_coefficients
-from recs_model.losses import copper_loss_w, motor_torques_nm, output_power_w
+from recs_model.physics.losses import copper_loss_w, motor_torques_nm, output_power_w
 
 
 def _params(rf=0.5772, rr=2.8555, jf=1.24, jr=1.26):

@@ -14,7 +14,7 @@ from recs_model import (
     simulate_reference,
 )
 from recs_model.params import TIRE_PRESETS
-from recs_model.trajectories import longest_free_braking_time
+from recs_model.physics.trajectories import longest_free_braking_time
 
 PARAMS = Parameters()
 
@@ -125,7 +125,7 @@ def test_structured_solve_of_the_rosenbrock_matrix_equals_a_dense_solve():
     # answer must be the dense one to rounding (the pivots are ≥ 1/2 when it is used, so
     # the bound is a few ulps times the condition number), and it must refuse, leaving
     # the pivoted LU to the integrator, where a pivot is small.
-    from recs_model import _kernel as kern
+    from recs_model.engine import _kernel as kern
 
     rng = np.random.default_rng(7)
     used = refused = 0
@@ -156,7 +156,7 @@ def test_background_runs_go_to_low_priority_threads_with_equal_results(monkeypat
     import sys
     import threading
 
-    from recs_model import simulation
+    from recs_model.engine import runner as simulation
     from recs_model.sweep import run_sweep
 
     threads: dict[str, set[str]] = {"live": set(), "background": set()}
@@ -195,7 +195,7 @@ def test_lower_thread_priority_changes_only_the_calling_thread():
     import sys
     import threading
 
-    from recs_model import simulation
+    from recs_model.engine import runner as simulation
 
     if not sys.platform.startswith("linux"):
         pytest.skip("a scheduling policy and nice value per thread are Linux's")
@@ -224,7 +224,7 @@ def test_lower_thread_priority_changes_only_the_calling_thread():
 
 
 def test_a_record_buffer_is_lent_again_only_once_its_results_are_gone():
-    from recs_model import record_buffers
+    from recs_model.engine import record_buffers
 
     record_buffers.clear()
     first = record_buffers.take(1000)
@@ -256,7 +256,7 @@ def test_results_kept_while_others_are_computed_stay_intact():
 
 
 def test_a_very_large_record_buffer_is_not_kept():
-    from recs_model import record_buffers
+    from recs_model.engine import record_buffers
 
     record_buffers.clear()
     big = record_buffers.take(record_buffers.LARGEST + 1)

@@ -8,7 +8,7 @@ from scipy.integrate import quad
 
 from recs_model import Parameters, pin_coefficients
 from recs_model.cases import reference_energy_j
-from recs_model.trajectories import (
+from recs_model.physics.trajectories import (
     constant_deceleration,
     free_braking_time_for_distance,
     free_distance_m,

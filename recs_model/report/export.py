@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cases import CaseResult, CaseTable
-from .params import Parameters
+from ..cases import CaseResult, CaseTable
+from ..params import Parameters
 
 
 def _fmt(value) -> str:

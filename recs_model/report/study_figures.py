@@ -13,12 +13,12 @@ from typing import TYPE_CHECKING, Any
 
 import plotly.graph_objects as go
 
-from . import catalogue
+from .. import catalogue
 from .figures import _template, case_colors, to_figure
 
 if TYPE_CHECKING:  # figures read results, they never compute them
-    from .studies import StudyResult
-    from .sweep import SweepResult
+    from ..studies import StudyResult
+    from ..sweep import SweepResult
 
 INFEASIBLE_COLOR = "#7f7f7f"
 PLOT_BG = "#f2f2f2"  # what an empty (infeasible) cell of a heat map shows

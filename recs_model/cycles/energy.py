@@ -57,14 +57,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import catalogue
-from .catalogue import CycleStrategy
-from .losses import PinCoefficients, motor_torques_nm, pin_coefficients
-from .params import Parameters
-from .units import KMH_PER_MPS, rpm_to_rad_s
+from .. import catalogue
+from ..catalogue import CycleStrategy
+from ..params import Parameters
+from ..physics.losses import PinCoefficients, motor_torques_nm, pin_coefficients
+from ..units import KMH_PER_MPS, rpm_to_rad_s
 
 if TYPE_CHECKING:
-    from .cycle_loop import ClosedLoop
+    from .closed_loop import ClosedLoop
 
 MAX_TRACE_BYTES = 2_000_000
 """Largest trace file accepted [bytes]."""
@@ -984,7 +984,7 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
 def _closed_loop(params: Parameters, cycle: DriveCycle, results: list[StrategyResult],
                  grid_t: np.ndarray, v_optimal: np.ndarray) -> list[StrategyResult]:
     """``results`` with the closed-loop run of each strategy, run in parallel."""
-    from .cycle_loop import DEFAULT_RECORD_STEP_S, ClosedLoop, simulate_tabulated
+    from .closed_loop import DEFAULT_RECORD_STEP_S, ClosedLoop, simulate_tabulated
 
     refs = [(grid_t, v_optimal) if s.spec.optimise_phases else (cycle.time_s, cycle.speed_mps)
             for s in results]

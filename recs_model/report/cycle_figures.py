@@ -16,12 +16,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import plotly.graph_objects as go
 
-from . import catalogue
+from .. import catalogue
+from ..units import KMH_PER_MPS
 from .figures import decimate_indices, to_figure
-from .units import KMH_PER_MPS
 
 if TYPE_CHECKING:
-    from .cycles import CycleResult
+    from ..cycles.energy import CycleResult
 
 DEFAULT_MAX_POINTS = 3000
 

@@ -26,11 +26,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import catalogue
+from ..params import Parameters
+from ..physics.trajectories import Trajectory
+from ..units import GRAVITY_MPS2
 from . import _kernel as kern
-from . import catalogue, record_buffers
-from .params import Parameters
-from .trajectories import Trajectory
-from .units import GRAVITY_MPS2
+from . import record_buffers
 
 
 def parameter_vector(params: Parameters, k: float) -> np.ndarray:

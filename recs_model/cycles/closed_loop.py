@@ -33,9 +33,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import _kernel as kern
-from .params import Parameters
-from .simulation import (
+from ..engine import _kernel as kern
+from ..engine.runner import (
     REFINE_FACTOR,
     SimResult,
     _Packed,
@@ -43,9 +42,10 @@ from .simulation import (
     _run_checked,
     parameter_vector,
 )
+from ..params import Parameters
 
 if TYPE_CHECKING:
-    from .cycles import DriveCycle
+    from .energy import DriveCycle
 
 DEFAULT_RECORD_STEP_S = 0.1
 """Time between recorded samples of a closed-loop cycle run [s] (rounded to a whole number

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import Parameters
-from .units import GRAVITY_MPS2
+from ..params import Parameters
+from ..units import GRAVITY_MPS2
 
 
 @dataclass(frozen=True)

@@ -23,11 +23,11 @@ import numpy as np
 import plotly.graph_objects as go
 import plotly.io as pio
 
-from . import catalogue
-from .units import GRAVITY_MPS2, KMH_PER_MPS
+from .. import catalogue
+from ..units import GRAVITY_MPS2, KMH_PER_MPS
 
 if TYPE_CHECKING:  # figures read results, they never compute them
-    from .cases import CaseTable
+    from ..cases import CaseTable
 
 DEFAULT_MAX_POINTS = 300
 
