@@ -34,7 +34,7 @@ import time
 from collections.abc import Callable
 
 from recs_model import Parameters
-from recs_model.cycles.energy import (
+from recs_model.cycles import (
     CycleResult,
     DriveCycle,
     cycle_names,

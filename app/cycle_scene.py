@@ -39,7 +39,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from assets import asset_path, vehicle_geometry
-from recs_model.cycles.energy import CycleResult, StrategyResult
+from recs_model.cycles import CycleResult, StrategyResult
 from recs_model.units import KMH_PER_MPS
 
 from .guards import guarded

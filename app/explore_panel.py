@@ -39,8 +39,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from recs_model import Parameters, catalogue
-from recs_model.engine.runner import background
+from recs_model import Parameters, background, catalogue
 from recs_model.report import figures as rf
 from recs_model.report.export import study_export_files, sweep_export_files
 from recs_model.report.study_figures import study_spec, sweep_spec

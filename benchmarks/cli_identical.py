@@ -8,8 +8,8 @@ the commit before it and comparing them with the commit after::
     python benchmarks/cli_identical.py --compare /tmp/cli-before      # this checkout
 
 Each command runs as ``app.cli.main`` in a fresh interpreter with the checkout as working
-directory, so the checkout's own code answers (whatever is installed). ``--quick`` runs the two fastest
-commands only (the smoke test of the benchmarks).
+directory, so the checkout's own code answers (whatever is installed). ``--quick`` runs
+the two fastest commands only (the smoke test of the benchmarks).
 """
 
 from __future__ import annotations

@@ -81,12 +81,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cold-repeat", type=int, default=3)
     args = parser.parse_args(argv)
     from recs_model import Parameters
+    from recs_model.cycles import evaluate_cycle, load_cycle
     from recs_model.cycles.closed_loop import (
         DEFAULT_RECORD_STEP_S,
         reference_steps,
         simulate_tabulated,
     )
-    from recs_model.cycles.energy import evaluate_cycle, load_cycle
     from recs_model.engine.runner import _POOL
 
     params = Parameters()

@@ -18,7 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=20)
     args = parser.parse_args(argv)
     from recs_model import Parameters
-    from recs_model.cycles.energy import cycle_names, evaluate_cycle, load_cycle
+    from recs_model.cycles import cycle_names, evaluate_cycle, load_cycle
 
     params = Parameters()
     for name in cycle_names():

@@ -13,6 +13,7 @@ from . import catalogue
 from .cases import CaseResult, CaseTable, compare_cases, plan_cases, reference_energy_j
 from .engine.runner import (
     SimResult,
+    background,
     simulate,
     simulate_final_states,
     simulate_many,
@@ -49,6 +50,7 @@ __all__ = [
     "Tire",
     "Trajectory",
     "Vehicle",
+    "background",
     "catalogue",
     "compare_cases",
     "pin_coefficients",

@@ -291,7 +291,7 @@ def _cycle_table_text(result, max_kept_lines: int = 12) -> str:
 
 
 def cmd_cycle(args) -> int:
-    from .cycles.energy import cycle_names, evaluate_cycle, load_cycle, load_trace
+    from .cycles import cycle_names, evaluate_cycle, load_cycle, load_trace
 
     if (args.name is None) == (args.trace is None):
         raise UsageError("cycle: give a cycle NAME or --trace FILE, not both or neither; "

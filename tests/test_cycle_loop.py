@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 from recs_model import Parameters, catalogue, plan_cases, simulate, simulate_many
+from recs_model.cycles import DriveCycle, cycle_names, evaluate_cycle, load_cycle
 from recs_model.cycles.closed_loop import (
     record_stride,
     reference_steps,
@@ -33,7 +34,6 @@ from recs_model.cycles.closed_loop import (
     simulate_tabulated,
     tracking_rms,
 )
-from recs_model.cycles.energy import DriveCycle, cycle_names, evaluate_cycle, load_cycle
 from recs_model.engine import runner as simulation_module
 from recs_model.engine.runner import step_counts
 from recs_model.units import GRAVITY_MPS2

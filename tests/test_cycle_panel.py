@@ -13,7 +13,7 @@ from conftest import StandInClient
 
 from app import cycle_panel as cp
 from recs_model import Parameters, catalogue
-from recs_model.cycles.energy import evaluate_cycle, load_cycle
+from recs_model.cycles import evaluate_cycle, load_cycle
 from recs_model.report import cycle_figures as cf
 from recs_model.report.export import cycle_export_files
 
@@ -74,7 +74,7 @@ def test_table_leaves_out_a_column_without_values_and_names_the_cycle(udds):
 
 def test_kept_phases_are_listed_with_their_reason():
     # a hard launch: 0 → 100 km/h in 4 s is far beyond the motors on the optimal profile
-    from recs_model.cycles.energy import parse_trace
+    from recs_model.cycles import parse_trace
 
     cycle = parse_trace("time_s,speed_kmh\n0,0\n4,100\n20,100\n60,0\n", source="hard.csv")
     result = evaluate_cycle(PARAMS, cycle)

@@ -16,7 +16,7 @@ from app import cycle_scene as cs
 from app.playback import PlaybackClock
 from app.scene import RoadScene
 from recs_model import Parameters
-from recs_model.cycles.energy import evaluate_cycle, load_cycle, parse_trace
+from recs_model.cycles import evaluate_cycle, load_cycle, parse_trace
 
 PARAMS = Parameters()
 SHORT_TRACE = "time_s,speed_kmh\n0,0\n10,20\n20,50\n40,50\n50,20\n60,0\n"

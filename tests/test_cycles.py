@@ -21,7 +21,7 @@ import pytest
 from scipy.integrate import quad
 
 from recs_model import Parameters, catalogue
-from recs_model.cycles.energy import (
+from recs_model.cycles import (
     MAX_TRACE_ROWS,
     DriveCycle,
     cycle_names,

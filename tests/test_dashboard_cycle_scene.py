@@ -18,7 +18,7 @@ from test_dashboard_cycles import TRACE_INPUT, open_cycle_tab, wait_cycle
 
 from app import cycle_scene as cs
 from recs_model import Parameters
-from recs_model.cycles.energy import evaluate_cycle, parse_trace
+from recs_model.cycles import evaluate_cycle, parse_trace
 
 pytestmark = pytest.mark.browser
 

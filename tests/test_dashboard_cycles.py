@@ -16,7 +16,7 @@ from conftest import REPO
 from test_dashboard import set_value
 
 from recs_model import Parameters, catalogue
-from recs_model.cycles.energy import evaluate_cycle, load_cycle
+from recs_model.cycles import evaluate_cycle, load_cycle
 from recs_model.report import cycle_figures as cf
 
 pytestmark = pytest.mark.browser

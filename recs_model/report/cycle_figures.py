@@ -21,7 +21,7 @@ from ..units import KMH_PER_MPS
 from .figures import decimate_indices, to_figure
 
 if TYPE_CHECKING:
-    from ..cycles.energy import CycleResult
+    from ..cycles import CycleResult
 
 DEFAULT_MAX_POINTS = 3000
 
