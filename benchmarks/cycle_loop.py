@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         reference_steps,
         simulate_tabulated,
     )
-    from recs_model.engine.runner import _POOL
+    from recs_model.engine.runner import thread_count
 
     params = Parameters()
     cycle = load_cycle(args.cycle)
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     sims = simulate_tabulated(runs)  # warm up (compiles on the first call)
     print(f"{cycle.title}: {cycle.duration_s:g} s, {len(cycle.time_s)} samples; "
           f"dt {params.simulation.dt_s * 1000:g} ms ({params.simulation.hold_dt_s * 1000:g} ms "
-          f"at standstill), {_POOL._max_workers} threads, {os.cpu_count()} CPUs")
+          f"at standstill), {thread_count()} threads, {os.cpu_count()} CPUs")
     for s, run, sim in zip(plain.strategies, runs, sims, strict=True):
         steps = int(reference_steps(params, run[1], run[2]).sum())
         print(f"  {s.name:9s} {len(run[1]):6d} reference samples  {steps:7d} steps  "
@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(f"NOT fast enough for the dashboard: {total:.2f} s, {total - TARGET_S:.2f} s "
               f"over the {TARGET_S:g} s target (one run alone {one[0]:.2f} s: "
-              f"{len(runs)} runs on {_POOL._max_workers} threads)")
+              f"{len(runs)} runs on {thread_count()} threads)")
     return 0
 
 

@@ -21,8 +21,7 @@ import numpy as np
 
 from . import catalogue
 from .catalogue import CaseSpec
-from .engine import _kernel as kern
-from .engine.runner import SimResult, simulate_many, simulate_reference
+from .engine.runner import RunSummary, SimResult, simulate_many, simulate_reference
 from .params import Parameters
 from .physics.losses import PinCoefficients, pin_coefficients
 
@@ -219,7 +218,10 @@ class CaseResult:
     energy_j : float or None
         Regenerated energy along the reference on the loss model [J].
     sim : SimResult or None
-        The closed-loop run.
+        The closed-loop run (None in a sweep's rows, which keep only its summary).
+    summary : RunSummary or None
+        What the summary columns read of the run: its end values and peaks (None where
+        the case was not run).
     gain_percent : float or None
         Simulated energy over the baseline case's, in percent; None where the baseline
         is infeasible or regenerates nothing (a percentage of a base ≤ 0 misleads).
@@ -238,6 +240,7 @@ class CaseResult:
     reason: str = ""
     energy_j: float | None = None
     sim: SimResult | None = None
+    summary: RunSummary | None = None
     gain_percent: float | None = None
     gain_kws: float | None = None
     warnings: tuple[str, ...] = ()
@@ -251,7 +254,7 @@ class CaseResult:
     @property
     def feasible(self) -> bool:
         """True when the case was simulated."""
-        return self.sim is not None
+        return self.summary is not None
 
     @property
     def t1_s(self) -> float | None:
@@ -403,6 +406,37 @@ def gain_over_baseline(energy_j: float, base_energy_j: float | None
     return gain_kws, gain_percent
 
 
+def summary_row(params: Parameters, pc: PlannedCase, summary: RunSummary | None,
+                reason: str, base_energy_j: float | None,
+                columns: tuple[catalogue.Column, ...] | None = None) -> dict:
+    """One case's summary row from its plan and its run's summary, as
+    :meth:`CaseTable.rows` gives it: the row a sweep or a study keeps per grid point.
+
+    Parameters
+    ----------
+    params : Parameters
+    pc : PlannedCase
+    summary : RunSummary or None
+        The run's summary (None where the case was not run or failed).
+    reason : str
+        Why the case is infeasible (the plan's or the tracking check's), else empty.
+    base_energy_j : float or None
+        The baseline case's simulated energy at the same point [J] (None: infeasible).
+    columns : tuple of Column, optional
+        Default :func:`~recs_model.catalogue.sweep_columns`.
+    """
+    if reason or summary is None:
+        case = CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory, reason=reason)
+    else:
+        gain_kws, gain_percent = gain_over_baseline(summary.energy_j, base_energy_j)
+        case = CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
+                          energy_j=reference_energy_j(params, pc.k, pc.trajectory),
+                          summary=summary, gain_kws=gain_kws, gain_percent=gain_percent)
+    table = CaseTable(params=params, k_opt=params.k_opt, cases=(case,))
+    return catalogue.row(case, table, catalogue.sweep_columns() if columns is None
+                         else columns)
+
+
 def best_constant_k(params: Parameters, xatol: float = 1e-4) -> tuple[float, float]:
     """The constant k whose closed loop regenerates most on trajectory 1 (cases A and D's
     constant deceleration, which does not depend on k) [–, J].
@@ -423,7 +457,7 @@ def best_constant_k(params: Parameters, xatol: float = 1e-4) -> tuple[float, flo
 
     def energies(ks):
         final = simulate_final_states([(params, traj, float(k)) for k in ks])
-        return final[:, kern.S_EREG]
+        return final["energy_j"]
 
     grid = np.linspace(0.0, 1.0, 21)
     values = energies(grid)
@@ -460,7 +494,8 @@ def _optimum_cases(params: Parameters) -> list[CaseResult]:
             notes.append(f"stops {res.distance_m - x:.1f} m past X: F's problem leaves the "
                          "distance free")
         out.append(CaseResult(spec=spec, k=None, trajectory=None, energy_j=res.energy_j,
-                              sim=sim, optimum=res, warnings=tuple(notes)))
+                              sim=sim, summary=RunSummary.from_sim(sim), optimum=res,
+                              warnings=tuple(notes)))
     return out
 
 
@@ -515,6 +550,7 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
         cases.append(CaseResult(
             spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
             energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
+            summary=RunSummary.from_sim(sim),
             gain_percent=gain_percent, gain_kws=gain_kws,
             warnings=_motor_notes(params, sim)))
     if optimum:

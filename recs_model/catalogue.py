@@ -293,38 +293,26 @@ def _kws(joules: float | None) -> float | None:
     return None if joules is None else joules / 1000.0
 
 
-def _sim(signal_name: str) -> Callable[[Any, Any], Any]:
-    """The last sample of a signal (a cumulative energy: the run's total)."""
-    return lambda case, _t: None if case.sim is None else case.sim.final(signal_name)
-
-
-def _sim_kws(signal_name: str) -> Callable[[Any, Any], Any]:
-    """:func:`_sim` of an energy in J, as kWs."""
-    return lambda case, _t: None if case.sim is None else _kws(case.sim.final(signal_name))
-
-
-def _peak(name: str) -> Callable[[Any, Any], Any]:
-    """Largest magnitude of a signal over the run."""
+def _run(field_name: str) -> Callable[[Any, Any], Any]:
+    """A value of the case's run summary (``RunSummary``: end values and peaks); None
+    where the case was not run."""
     def value(case, _t):
-        if case.sim is None:
-            return None
-        return float(max(abs(case.sim[name].max()), abs(case.sim[name].min())))
+        summary = case.summary
+        return None if summary is None else getattr(summary, field_name)
     return value
 
 
-def _peak_power(axle: str) -> Callable[[Any, Any], Any]:
-    """Largest mechanical power |T ω| of one motor of ``axle`` [W]."""
+def _run_kws(field_name: str) -> Callable[[Any, Any], Any]:
+    """:func:`_run` of an energy in J, as kWs."""
     def value(case, _t):
-        if case.sim is None:
-            return None
-        sim = case.sim
-        return float(abs(sim[f"t_{axle}_nm"] * sim[f"omega_{axle}_rad_s"]).max())
+        summary = case.summary
+        return None if summary is None else _kws(getattr(summary, field_name))
     return value
 
 
 def _use(axle: str, what: str) -> Callable[[Any, Any], Any]:
     """Peak torque or power of one motor of ``axle`` as a fraction of its Table II limit."""
-    peak = _peak(f"t_{axle}_nm") if what == "torque" else _peak_power(axle)
+    peak = _run(f"peak_{what}_{axle}_{'nm' if what == 'torque' else 'w'}")
 
     def value(case, table):
         got = peak(case, table)
@@ -358,25 +346,25 @@ COLUMNS: tuple[Column, ...] = (
     Column("t1_s", "s", "t1", lambda c, _t: c.t1_s, views=_CLI_APP),
     Column("distance_m", "m", "X ref", lambda c, _t: c.distance_m),
     Column("energy_kws", "kWs", "W ref", lambda c, _t: _kws(c.energy_j), views=_CLI_APP),
-    Column("sim_energy_kws", "kWs", "W sim", _sim_kws("energy_j"), views=_CLI_APP),
-    Column("sim_distance_m", "m", "X sim", _sim("position_m"), views=_CLI_APP),
+    Column("sim_energy_kws", "kWs", "W sim", _run_kws("energy_j"), views=_CLI_APP),
+    Column("sim_distance_m", "m", "X sim", _run("distance_m"), views=_CLI_APP),
     Column("gain_percent", "%", "gain", lambda c, _t: c.gain_percent, display="+.2f",
            views=_CLI_APP),
     Column("gain_kws", "kWs", "gain", lambda c, _t: c.gain_kws, display="+.2f"),
-    Column("copper_loss_kws", "kWs", "copper", _sim_kws("copper_loss_j")),
-    Column("slip_loss_kws", "kWs", "slip", _sim_kws("slip_loss_j")),
-    Column("resistance_loss_kws", "kWs", "resistance", _sim_kws("resistance_loss_j")),
-    Column("friction_energy_kws", "kWs", "W fric", _sim_kws("friction_loss_j"),
+    Column("copper_loss_kws", "kWs", "copper", _run_kws("copper_loss_j")),
+    Column("slip_loss_kws", "kWs", "slip", _run_kws("slip_loss_j")),
+    Column("resistance_loss_kws", "kWs", "resistance", _run_kws("resistance_loss_j")),
+    Column("friction_energy_kws", "kWs", "W fric", _run_kws("friction_loss_j"),
            views=frozenset({"cli", "app"})),
-    Column("inverter_loss_kws", "kWs", "inverter", _sim_kws("inverter_loss_j")),
-    Column("iron_loss_kws", "kWs", "iron", _sim_kws("iron_loss_j")),
-    Column("mechanical_loss_kws", "kWs", "mechanical", _sim_kws("mechanical_loss_j")),
+    Column("inverter_loss_kws", "kWs", "inverter", _run_kws("inverter_loss_j")),
+    Column("iron_loss_kws", "kWs", "iron", _run_kws("iron_loss_j")),
+    Column("mechanical_loss_kws", "kWs", "mechanical", _run_kws("mechanical_loss_j")),
     Column("max_deceleration_mps2", "m/s²", "max decel.",
            lambda c, _t: c.max_deceleration_mps2),
-    Column("peak_torque_front_nm", "N m", "Tf peak", _peak("t_front_nm"), display=".0f"),
-    Column("peak_torque_rear_nm", "N m", "Tr peak", _peak("t_rear_nm"), display=".0f"),
-    Column("peak_power_front_w", "W", "Pf peak", _peak_power("front"), display=".0f"),
-    Column("peak_power_rear_w", "W", "Pr peak", _peak_power("rear"), display=".0f"),
+    Column("peak_torque_front_nm", "N m", "Tf peak", _run("peak_torque_front_nm"), display=".0f"),
+    Column("peak_torque_rear_nm", "N m", "Tr peak", _run("peak_torque_rear_nm"), display=".0f"),
+    Column("peak_power_front_w", "W", "Pf peak", _run("peak_power_front_w"), display=".0f"),
+    Column("peak_power_rear_w", "W", "Pr peak", _run("peak_power_rear_w"), display=".0f"),
     Column("torque_use_front", "–", "Tf/Tmax", _use("front", "torque"), display=".0%"),
     Column("torque_use_rear", "–", "Tr/Tmax", _use("rear", "torque"), display=".0%"),
     Column("power_use_front", "–", "Pf/Pmax", _use("front", "power"), display=".0%"),

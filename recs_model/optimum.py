@@ -85,7 +85,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .params import Parameters
+from .params import Parameters, wheel_loads_n
 from .units import GRAVITY_MPS2, KMH_PER_MPS, rpm_to_rad_s
 
 Problem = Literal["E", "F"]
@@ -94,7 +94,8 @@ PROBLEMS = ("E", "F")
 DEFAULT_INTERVALS = 100
 """Default number of trapezoidal intervals N (h ≈ 0.066 s for the paper's E)."""
 
-_P_NAMES = ("mass", "radius", "j_front", "j_rear", "c_front", "c_rear", "f0", "b",
+_P_NAMES = ("mass", "equivalent_mass", "radius", "j_front", "j_rear", "c_front", "c_rear",
+            "f0", "b",
             "d_peak", "hg", "lf", "lr", "p_front", "p_rear", "v0", "distance", "t1",
             "t_scale_front", "t_scale_rear", "b_scale", "e_scale", "reg")
 _P = {name: i for i, name in enumerate(_P_NAMES)}
@@ -228,14 +229,12 @@ def _expressions(w, p, n: int, problem: str):
     bf = w[3 * n1:4 * n1] * q["b_scale"]
     br = w[4 * n1:5 * n1] * q["b_scale"]
     m, r = q["mass"], q["radius"]
-    meq = m + 2.0 * (q["j_front"] + q["j_rear"]) / r**2
+    meq = q["equivalent_mass"]
     omega = v / r
     a = (2.0 * (tf + tr) / r - 2.0 * (bf + br) - q["f0"] - q["b"] * v) / meq
     fxf = (tf - r * bf - q["j_front"] * a / r) / r
     fxr = (tr - r * br - q["j_rear"] * a / r) / r
-    wheelbase = q["lf"] + q["lr"]
-    nf = m * (GRAVITY_MPS2 * q["lr"] - a * q["hg"]) / (2.0 * wheelbase)
-    nr = m * (GRAVITY_MPS2 * q["lf"] + a * q["hg"]) / (2.0 * wheelbase)
+    nf, nr = wheel_loads_n(m, q["lf"], q["lr"], q["hg"], a)
     pin = (2.0 * (tf * omega + q["c_front"] * tf**2)
            + 2.0 * (tr * omega + q["c_rear"] * tr**2))
     h = q["t1"] / n
@@ -339,12 +338,6 @@ class _Setup:
     t1_field: str
 
 
-def _meq(params: Parameters) -> float:
-    veh = params.vehicle
-    return veh.mass_kg + 2.0 * (veh.wheel_inertia_front_kgm2
-                                + veh.wheel_inertia_rear_kgm2) / veh.wheel_radius_m**2
-
-
 def default_t1_s(params: Parameters, problem: Problem) -> tuple[float, str]:
     """The default braking time of ``problem`` [s] and the parameter it comes from.
 
@@ -414,14 +407,14 @@ def _setup(params: Parameters, problem: str, t1: float, t1_field: str, n: int,
         "t_scale_front": mot.front.max_torque_nm,
         "t_scale_rear": mot.rear.max_torque_nm,
         "b_scale": 0.25 * params.tire.d_peak * veh.mass_kg * GRAVITY_MPS2,
-        "e_scale": 0.5 * _meq(params) * v0**2,
+        "e_scale": 0.5 * params.vehicle.equivalent_mass_kg * v0**2,
         "v_max": v_max,
     }
     values = {
-        "mass": veh.mass_kg, "radius": r, "j_front": veh.wheel_inertia_front_kgm2,
-        "j_rear": veh.wheel_inertia_rear_kgm2, "c_front": mot.front.loss_coefficient,
-        "c_rear": mot.rear.loss_coefficient,
-        "f0": params.resistance.rolling_coefficient * veh.mass_kg * GRAVITY_MPS2,
+        "mass": veh.mass_kg, "equivalent_mass": veh.equivalent_mass_kg, "radius": r,
+        "j_front": veh.wheel_inertia_front_kgm2, "j_rear": veh.wheel_inertia_rear_kgm2,
+        "c_front": mot.front.loss_coefficient, "c_rear": mot.rear.loss_coefficient,
+        "f0": params.rolling_force_n,
         "b": params.resistance.viscous_n_s_per_m, "d_peak": params.tire.d_peak,
         "hg": veh.cg_height_m if load_transfer else 0.0, "lf": veh.lf_m, "lr": veh.lr_m,
         "p_front": mot.front.max_power_w, "p_rear": mot.rear.max_power_w, "v0": v0,
@@ -456,7 +449,7 @@ def shortest_stop(params: Parameters) -> tuple[float, float]:
     """
     veh = params.vehicle
     m = veh.mass_kg
-    c = (params.tire.d_peak + params.resistance.rolling_coefficient) * m * GRAVITY_MPS2
+    c = params.tire.d_peak * veh.weight_n + params.rolling_force_n
     b = params.resistance.viscous_n_s_per_m
     v0 = params.scenario.v0_mps
     if b * v0 < 1e-9 * c:
@@ -650,14 +643,12 @@ def _result(params: Parameters, problem: str, setup: _Setup, n: int, load_transf
     with np.errstate(invalid="ignore", divide="ignore"):
         k = np.where(np.abs(total) > 1e-3 * max(float(np.max(np.abs(total))), 1e-9),
                      nodes["fxr"] / total, np.nan)
-    res = params.resistance
-    f_dr = res.rolling_coefficient * params.vehicle.mass_kg * GRAVITY_MPS2 \
-        + res.viscous_n_s_per_m * v
+    f_dr = params.driving_resistance_n(v)
     energy = -_trapz(nodes["pin"], h)
     friction = _trapz(2.0 * (nodes["bf"] + nodes["br"]) * v, h)
     copper = _trapz(2.0 * (cf * nodes["tf"]**2 + cr * nodes["tr"]**2), h)
     resistance = _trapz(f_dr * v, h)
-    kinetic = 0.5 * _meq(params) * params.scenario.v0_mps**2
+    kinetic = 0.5 * params.vehicle.equivalent_mass_kg * params.scenario.v0_mps**2
     return OptimumResult(
         problem=problem, t1_s=t1, time_s=np.linspace(0.0, t1, n + 1), v_mps=v, a_mps2=a,
         k=k, torque_front_nm=nodes["tf"], torque_rear_nm=nodes["tr"],
@@ -690,53 +681,40 @@ def as_sim_result(params: Parameters, res: OptimumResult):
     trapezoidal integrals the solver maximised; losses the optimum does not model
     (inverter, iron, mechanical) are zero.
     """
-    from .engine import _kernel as kern
-    from .engine.runner import SimResult
+    from .engine.runner import sim_result_from_signals
 
     veh = params.vehicle
-    r = veh.wheel_radius_m
     t, v = res.time_s, res.v_mps
-    n = len(t)
-    w = v / r
+    w = v / veh.wheel_radius_m
     cf = params.motors.front.loss_coefficient
     cr = params.motors.rear.loss_coefficient
     tf, tr = res.torque_front_nm, res.torque_rear_nm
-    f_dr = (params.resistance.rolling_coefficient * veh.mass_kg * GRAVITY_MPS2
-            + params.resistance.viscous_n_s_per_m * v)
-    y = np.zeros((n, kern.N_STATES))
-    y[:, kern.S_V] = v
-    y[:, kern.S_WF] = y[:, kern.S_WR] = w
-    y[:, kern.S_X] = _cumulative(v, t)
-    y[:, kern.S_EREG] = _cumulative(-res.power_w, t)
-    y[:, kern.S_ECU] = _cumulative(2.0 * (cf * tf**2 + cr * tr**2), t)
-    y[:, kern.S_ERES] = _cumulative(f_dr * v, t)
-    y[:, kern.S_TBF] = res.friction_front_n * r
-    y[:, kern.S_TBR] = res.friction_rear_n * r
-    y[:, kern.S_EFF] = _cumulative(2.0 * res.friction_front_n * v, t)
-    y[:, kern.S_EFR] = _cumulative(2.0 * res.friction_rear_n * v, t)
-    alg = np.zeros((n, kern.N_ALG))
-    alg[:, kern.A_VREF] = v
-    alg[:, kern.A_AREF] = res.a_mps2
-    alg[:, kern.A_FX_F] = res.tire_force_front_n
-    alg[:, kern.A_FX_R] = res.tire_force_rear_n
-    alg[:, kern.A_T_F] = tf
-    alg[:, kern.A_T_R] = tr
-    alg[:, kern.A_P_F] = 2.0 * (tf * w + cf * tf**2)
-    alg[:, kern.A_P_R] = 2.0 * (tr * w + cr * tr**2)
-    alg[:, kern.A_FB_F] = -res.friction_front_n
-    alg[:, kern.A_FB_R] = -res.friction_rear_n
-    alg[:, kern.A_N_F] = res.normal_load_front_n
-    alg[:, kern.A_N_R] = res.normal_load_rear_n
+    f_dr = params.driving_resistance_n(v)
     front, rear = params.motors.front, params.motors.rear
-    alg[:, kern.A_TL_F] = np.minimum(front.max_torque_nm,
-                                     front.max_power_w / np.maximum(w, 1e-9))
-    alg[:, kern.A_TL_R] = np.minimum(rear.max_torque_nm,
-                                     rear.max_power_w / np.maximum(w, 1e-9))
-    return SimResult(k=math.nan, trajectory=None, time_s=t, states=y, outputs=alg,
-                     wheel_inertia_kgm2=(veh.wheel_inertia_front_kgm2,
-                                         veh.wheel_inertia_rear_kgm2),
-                     mass_kg=veh.mass_kg, balance_residual=res.balance_defect_j / max(
-                         0.5 * _meq(params) * params.scenario.v0_mps**2, 1e-12))
+    signals = {
+        "v_mps": v, "omega_front_rad_s": w, "omega_rear_rad_s": w,
+        "position_m": _cumulative(v, t), "energy_j": _cumulative(-res.power_w, t),
+        "copper_loss_j": _cumulative(2.0 * (cf * tf**2 + cr * tr**2), t),
+        "resistance_loss_j": _cumulative(f_dr * v, t),
+        "brake_torque_front": res.friction_front_n * veh.wheel_radius_m,
+        "brake_torque_rear": res.friction_rear_n * veh.wheel_radius_m,
+        "friction_loss_front_j": _cumulative(2.0 * res.friction_front_n * v, t),
+        "friction_loss_rear_j": _cumulative(2.0 * res.friction_rear_n * v, t),
+        "v_ref_mps": v, "a_ref_mps2": res.a_mps2,
+        "f_front_n": res.tire_force_front_n, "f_rear_n": res.tire_force_rear_n,
+        "t_front_nm": tf, "t_rear_nm": tr,
+        "p_front_w": 2.0 * (tf * w + cf * tf**2), "p_rear_w": 2.0 * (tr * w + cr * tr**2),
+        "f_friction_front_n": -res.friction_front_n,
+        "f_friction_rear_n": -res.friction_rear_n,
+        "n_front_n": res.normal_load_front_n, "n_rear_n": res.normal_load_rear_n,
+        "t_limit_front_nm": np.minimum(front.max_torque_nm,
+                                       front.max_power_w / np.maximum(w, 1e-9)),
+        "t_limit_rear_nm": np.minimum(rear.max_torque_nm,
+                                      rear.max_power_w / np.maximum(w, 1e-9)),
+    }
+    scale = max(0.5 * veh.equivalent_mass_kg * params.scenario.v0_mps**2, 1e-12)
+    return sim_result_from_signals(params, t, signals,
+                                   balance_residual=res.balance_defect_j / scale)
 
 
 # ------------------------------------------------------------------ helpers
@@ -769,9 +747,9 @@ def torque_split_coefficients(params: Parameters):
     cf = params.motors.front.loss_coefficient
     cr = params.motors.rear.loss_coefficient
     ce = cf * cr / (cf + cr)
-    meq = _meq(params)
+    meq = params.vehicle.equivalent_mass_kg
     b = params.resistance.viscous_n_s_per_m
-    f0 = params.resistance.rolling_coefficient * veh.mass_kg * GRAVITY_MPS2
+    f0 = params.rolling_force_n
     q = ce * r * r
     return PinCoefficients(k=math.nan, a20=0.5 * q * meq**2, a11=meq + q * meq * b,
                            a10=q * meq * f0, a2=b + 0.5 * q * b * b, a1=f0 + q * f0 * b,

@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .units import kmh_to_mps
+from .units import GRAVITY_MPS2, kmh_to_mps
 
 
 def _unit(unit: str, label: str | None = None) -> dict[str, Any]:
@@ -74,6 +74,47 @@ class Vehicle(_Frozen):
                 f"vehicle.lr_m: lf + lr = {self.lf_m + self.lr_m:.4f} m must equal the wheelbase "
                 f"{self.wheelbase_m:.4f} m (within 1 mm)")
         return self
+
+    # derived quantities: each is defined here once and read by the closed forms, the
+    # kernel's packer, the optimum, the studies and the figures
+
+    @property
+    def weight_n(self) -> float:
+        """Weight M g [N]."""
+        return self.mass_kg * GRAVITY_MPS2
+
+    @property
+    def equivalent_mass_kg(self) -> float:
+        """Mass of the body plus the four wheels' inertia seen at the road,
+        M + 2 (Jωf + Jωr)/r² [kg] (eq. 9)."""
+        return self.mass_kg + 2.0 * (self.wheel_inertia_front_kgm2
+                                     + self.wheel_inertia_rear_kgm2) / self.wheel_radius_m**2
+
+    @property
+    def static_wheel_loads_n(self) -> tuple[float, float]:
+        """Normal load of one front and one rear wheel at rest, M g lr/(2 l), M g lf/(2 l)
+        [N]."""
+        half = 0.5 * self.mass_kg * GRAVITY_MPS2
+        return half * self.lr_m / self.wheelbase_m, half * self.lf_m / self.wheelbase_m
+
+    @property
+    def load_transfer_kg(self) -> float:
+        """Load moved from each rear to each front wheel per unit deceleration,
+        M hg/(2 l) [N per m/s², i.e. kg]; 0 without :attr:`load_transfer`."""
+        if not self.load_transfer:
+            return 0.0
+        return self.mass_kg * self.cg_height_m / (2.0 * self.wheelbase_m)
+
+
+def wheel_loads_n(mass_kg, lf_m, lr_m, cg_height_m, a_mps2):
+    """Normal loads of one front and one rear wheel under acceleration ``a_mps2`` [N]:
+    Nf = M (g lr − a hg)/(2 l), Nr = M (g lf + a hg)/(2 l), l = lf + lr.
+
+    Works on numbers, arrays and CasADi expressions alike (the optimum's constraints).
+    """
+    wheelbase = lf_m + lr_m
+    return (mass_kg * (GRAVITY_MPS2 * lr_m - a_mps2 * cg_height_m) / (2.0 * wheelbase),
+            mass_kg * (GRAVITY_MPS2 * lf_m + a_mps2 * cg_height_m) / (2.0 * wheelbase))
 
 
 def _kt_from_rated_speed(rated_speed_rpm: float, dc_link_v: float = 320.0) -> float:
@@ -406,6 +447,16 @@ class Parameters(_Frozen):
                 node = node[group]
             node[name] = value
         return Parameters.model_validate(data)
+
+    @property
+    def rolling_force_n(self) -> float:
+        """The speed-independent part of the driving resistance, μ0 M g [N] (eq. 13)."""
+        return self.resistance.rolling_coefficient * self.vehicle.mass_kg * GRAVITY_MPS2
+
+    def driving_resistance_n(self, v_mps):
+        """Driving resistance FDR(V) = μ0 M g + b V [N] (eq. 13), for V > 0 (a number or
+        an array)."""
+        return self.rolling_force_n + self.resistance.viscous_n_s_per_m * v_mps
 
     @property
     def k_opt(self) -> float:

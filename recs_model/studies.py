@@ -34,7 +34,7 @@ from . import catalogue
 from .cases import plan_case
 from .params import Parameters
 from .sweep import SweepResult, make_axis, run_sweep
-from .units import GRAVITY_MPS2, KMH_PER_MPS
+from .units import KMH_PER_MPS
 
 
 @dataclass(frozen=True)
@@ -391,14 +391,9 @@ def physical_bound_j(params: Parameters) -> tuple[float, float]:
     braking distance: no trajectory that stops within X avoids it. Their difference is
     the most any braking of the car within X can regenerate.
     """
-    veh = params.vehicle
     v0 = params.scenario.v0_mps
-    omega = v0 / veh.wheel_radius_m
-    kinetic = (0.5 * veh.mass_kg * v0 ** 2
-               + 2.0 * (veh.wheel_inertia_front_kgm2 + veh.wheel_inertia_rear_kgm2)
-               * omega ** 2 / 2.0)
-    rolling = (params.resistance.rolling_coefficient * veh.mass_kg * GRAVITY_MPS2
-               * params.scenario.distance_m)
+    kinetic = 0.5 * params.vehicle.equivalent_mass_kg * v0 ** 2
+    rolling = params.rolling_force_n * params.scenario.distance_m
     return kinetic, rolling
 
 

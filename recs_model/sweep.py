@@ -43,15 +43,8 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from . import catalogue
-from .cases import (
-    PlannedCase,
-    gain_over_baseline,
-    plan_case,
-    reference_energy_j,
-    tracking_failure_at,
-)
-from .engine import _kernel as kern
-from .engine.runner import _pack, _run_checked, step_counts
+from .cases import PlannedCase, plan_case, summary_row, tracking_failure_at
+from .engine.runner import RunSummary, pack_runs, run_summaries, step_counts
 from .params import Parameters, describe_validation_error
 
 DEFAULT_MAX_POINTS = 10_000
@@ -63,11 +56,6 @@ CHUNK_SAMPLES = 400_000
 take many steps each, so a chunk of them holds fewer runs."""
 MAX_AXES = 2
 
-# what run_chunk returns per run after the final state: the peaks of the catalogue's
-# peak columns (|T| of one motor, |T ω| of one motor), over every recorded sample
-PEAK_NAMES = ("peak_torque_front_nm", "peak_torque_rear_nm", "peak_power_front_w",
-              "peak_power_rear_w")
-N_SUMMARY = kern.N_STATES + len(PEAK_NAMES)
 
 
 class SweepCancelled(Exception):  # noqa: N818 (it is not an error: the user asked)
@@ -303,47 +291,6 @@ def grid_parameters(axes: Iterable[Axis | str], params: Parameters | None = None
 # the chunk function (runs where the kernel runs: here, or on a dask worker)
 
 
-def run_chunk(packed, workspace: dict | None = None) -> np.ndarray:
-    """Integrate packed runs (``simulation._pack``) and summarise each.
-
-    Parameters
-    ----------
-    packed : tuple of ndarray
-        The kernel's inputs for n runs.
-    workspace : dict, optional
-        Record buffers kept between calls (see ``simulation._run``).
-
-    Returns
-    -------
-    ndarray, shape (n, N_STATES + 4)
-        The final state of every run (``_kernel.STATE_NAMES``), then the largest |T| of
-        one front and one rear motor [N m] and the largest |T ω| of one front and one
-        rear motor [W] over every recorded sample (the catalogue's peak columns).
-    """
-    ws = {} if workspace is None else workspace
-    final, series, refinements, _ = _run_checked(packed, record=True, workspace=ws)
-    out = np.empty((len(final), N_SUMMARY))
-    out[:, :kern.N_STATES] = final
-    # the first pass recorded run after run into the workspace (``simulation._run``'s
-    # layout: rows_needed samples each): the peaks of all runs in one reduction
-    rows = packed.rows()
-    starts = np.concatenate(([0], np.cumsum(rows)[:-1]))
-    total = int(rows.sum())
-    y = ws["y"][:total * kern.N_STATES].reshape(total, kern.N_STATES)
-    alg = ws["alg"][:total * kern.N_ALG].reshape(total, kern.N_ALG)
-    torque = alg[:, [kern.A_T_F, kern.A_T_R]]
-    power = np.abs(torque * y[:, [kern.S_WF, kern.S_WR]])
-    out[:, kern.N_STATES:kern.N_STATES + 2] = np.maximum.reduceat(np.abs(torque), starts)
-    out[:, kern.N_STATES + 2:] = np.maximum.reduceat(power, starts)
-    for i in np.flatnonzero(refinements):  # integrated again, into buffers of their own
-        _t, yi, ai = series[i]
-        tf, tr = ai[:, kern.A_T_F], ai[:, kern.A_T_R]
-        out[i, kern.N_STATES:] = (np.abs(tf).max(), np.abs(tr).max(),
-                                  np.abs(tf * yi[:, kern.S_WF]).max(),
-                                  np.abs(tr * yi[:, kern.S_WR]).max())
-    return out
-
-
 # --------------------------------------------------------------------------------------
 # planning and rows
 
@@ -411,51 +358,7 @@ def _pack_chunk(chunk: _Chunk, params: list[Parameters]):
     for pos, j in chunk.runs:
         pc = chunk.plans[pos][j]
         runs.append((params[chunk.points[pos]], pc.trajectory, pc.k))
-    return _pack(runs) if runs else None
-
-
-def _kws(joules: float) -> float:
-    return joules / 1000.0
-
-
-def _row_values(params: Parameters, pc: PlannedCase, summary: np.ndarray | None,
-                reason: str, gains: tuple[float | None, float | None]) -> dict[str, Any]:
-    """One row's catalogue values (names of :data:`catalogue.SWEEP_COLUMN_NAMES`), from
-    the plan and the run's summary (None where the case was not simulated or failed)."""
-    traj = pc.trajectory
-    row: dict[str, Any] = {
-        "case": pc.name, "k": pc.k,
-        "t1_s": None if traj is None else traj.t1_s,
-        "distance_m": None if traj is None else traj.distance(),
-        "feasible": not reason, "reason": reason,
-    }
-    names = catalogue.SWEEP_COLUMN_NAMES
-    if reason or summary is None:
-        for name in names:
-            row.setdefault(name, None)
-        return row
-    s = summary
-    front, rear = params.motors.front, params.motors.rear
-    peak = dict(zip(PEAK_NAMES, (float(v) for v in s[kern.N_STATES:]), strict=True))
-    row.update({
-        "energy_kws": _kws(reference_energy_j(params, pc.k, traj)),
-        "sim_energy_kws": _kws(float(s[kern.S_EREG])),
-        "sim_distance_m": float(s[kern.S_X]),
-        "gain_kws": gains[0], "gain_percent": gains[1],
-        "copper_loss_kws": _kws(float(s[kern.S_ECU])),
-        "slip_loss_kws": _kws(float(s[kern.S_ESLIP])),
-        "resistance_loss_kws": _kws(float(s[kern.S_ERES])),
-        "friction_energy_kws": _kws(float(s[kern.S_EFF]) + float(s[kern.S_EFR])),
-        "inverter_loss_kws": _kws(float(s[kern.S_EINV])),
-        "iron_loss_kws": _kws(float(s[kern.S_EFE])),
-        "mechanical_loss_kws": _kws(float(s[kern.S_EMECH])),
-        **peak,
-        "torque_use_front": peak["peak_torque_front_nm"] / front.max_torque_nm,
-        "torque_use_rear": peak["peak_torque_rear_nm"] / rear.max_torque_nm,
-        "power_use_front": peak["peak_power_front_w"] / front.max_power_w,
-        "power_use_rear": peak["peak_power_rear_w"] / rear.max_power_w,
-    })
-    return {name: row.get(name) for name in names}
+    return pack_runs(runs) if runs else None
 
 
 def _chunk_rows(chunk: _Chunk, summaries: np.ndarray | None, params: list[Parameters],
@@ -463,9 +366,9 @@ def _chunk_rows(chunk: _Chunk, summaries: np.ndarray | None, params: list[Parame
                 ) -> dict[int, list[dict]]:
     """Rows of every point of a chunk: the tracking check, then the gains over the
     baseline of the same point, as :func:`~recs_model.cases.compare_cases` does."""
-    by_point: dict[int, dict[int, np.ndarray]] = {}
+    by_point: dict[int, dict[int, RunSummary]] = {}
     for r, (pos, j) in enumerate(chunk.runs):
-        by_point.setdefault(pos, {})[j] = summaries[r]
+        by_point.setdefault(pos, {})[j] = RunSummary.from_row(summaries[r])
     out = {}
     for pos, (i, plans) in enumerate(zip(chunk.points, chunk.plans, strict=True)):
         p = params[i]
@@ -475,21 +378,19 @@ def _chunk_rows(chunk: _Chunk, summaries: np.ndarray | None, params: list[Parame
             s = runs.get(j)
             reason = pc.reason
             if not reason and s is not None:
-                reason = tracking_failure_at(pc, float(s[kern.S_X]), float(s[kern.S_V]))
+                reason = tracking_failure_at(pc, s.distance_m, s.v_end_mps)
             reasons.append(reason)
         base = None
         for j, pc in enumerate(plans):
             if pc.name == catalogue.BASELINE_CASE and not reasons[j]:
-                base = float(runs[j][kern.S_EREG])
+                base = runs[j].energy_j
         point = dict(zip((a.path for a in axes), coords[i], strict=True))
         rows = []
         for j, pc in enumerate(plans):
             if pc.name not in report:
                 continue
-            s = runs.get(j)
-            gains = ((None, None) if reasons[j] or s is None
-                     else gain_over_baseline(float(s[kern.S_EREG]), base))
-            rows.append({**point, **_row_values(p, pc, s, reasons[j], gains)})
+            s = None if reasons[j] else runs.get(j)
+            rows.append({**point, **summary_row(p, pc, s, reasons[j], base)})
         out[i] = rows
     return out
 
@@ -681,7 +582,7 @@ def run_sweep(axes: Iterable[Axis | str], params: Parameters | None = None, *,
             if cancelled():
                 raise SweepCancelled(state["done"], total)
             t = time.perf_counter()
-            summaries = None if chunk.packed is None else run_chunk(chunk.packed, workspace)
+            summaries = None if chunk.packed is None else run_summaries(chunk.packed, workspace)
             timings["kernel_s"] += time.perf_counter() - t
             finish(chunk, summaries)
             if cancelled() and state["done"] < total:
@@ -719,7 +620,7 @@ def _run_on_cluster(address: str, chunks: Iterator[_Chunk], finish, cancelled, s
             if chunk.packed is None:
                 empty.append(chunk)
                 continue
-            future = client.submit(run_chunk, chunk.packed, pure=False)
+            future = client.submit(run_summaries, chunk.packed, pure=False)
             by_key[future.key] = chunk
             futures.append(future)
         for chunk in empty:

@@ -27,15 +27,15 @@ import pytest
 
 from recs_model import Parameters, catalogue, plan_cases, simulate, simulate_many
 from recs_model.cycles import DriveCycle, cycle_names, evaluate_cycle, load_cycle
-from recs_model.cycles.closed_loop import (
+from recs_model.cycles.closed_loop import simulate_cycle, tracking_rms
+from recs_model.engine import layout
+from recs_model.engine import runner as simulation_module
+from recs_model.engine.runner import (
     record_stride,
     reference_steps,
-    simulate_cycle,
     simulate_tabulated,
-    tracking_rms,
+    step_counts,
 )
-from recs_model.engine import runner as simulation_module
-from recs_model.engine.runner import step_counts
 from recs_model.units import GRAVITY_MPS2
 
 REPO = Path(__file__).resolve().parents[1]
@@ -86,11 +86,9 @@ def test_tabulated_runs_in_the_same_batch_leave_the_analytic_ones_alone():
     cases = _cases()
     cycle = load_cycle("nedc")
     alone = [simulate(PARAMS, pc.trajectory, pc.k) for pc in cases.values()]
-    packed = simulation_module._pack([(PARAMS, pc.trajectory, pc.k) for pc in cases.values()])
-    from recs_model.cycles.closed_loop import _pack_tabulated
-
-    tab = _pack_tabulated([(PARAMS, cycle.time_s[:200], cycle.speed_mps[:200], 0.5, 20)])
-    both = simulation_module._Packed(*(
+    packed = layout.pack([(PARAMS, pc.trajectory, pc.k) for pc in cases.values()])
+    tab = layout.pack_tabulated([(PARAMS, cycle.time_s[:200], cycle.speed_mps[:200], 0.5, 20)])
+    both = layout.Packed(*(
         np.concatenate([a, b]) if name not in ("ref_t", "ref_v", "ref_n") else b
         for name, a, b in zip(packed._fields, packed, tab, strict=True)))
     _, series, _, _ = simulation_module._run_checked(both, record=True)

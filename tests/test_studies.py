@@ -14,7 +14,6 @@ from scipy.optimize import minimize_scalar
 
 from recs_model import Parameters, catalogue, compare_cases
 from recs_model.cases import plan_case
-from recs_model.engine import _kernel as kern
 from recs_model.engine.runner import simulate_final_states
 from recs_model.studies import STUDIES, physical_bound_j, run_study, trajectory2_t1_range
 from recs_model.units import GRAVITY_MPS2
@@ -43,7 +42,7 @@ def _energy_of_e(params: Parameters, t1: float) -> float:
     p = params.updated({T1: float(t1)})
     pc = plan_case(p, catalogue.case_spec("E"))
     assert pc.feasible, pc.reason
-    return float(simulate_final_states([(p, pc.trajectory, pc.k)])[0, kern.S_EREG])
+    return float(simulate_final_states([(p, pc.trajectory, pc.k)])["energy_j"][0])
 
 
 def test_the_best_t1_is_the_optimum_of_minimize_scalar_within_a_grid_step(t1_result):

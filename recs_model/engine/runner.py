@@ -1,4 +1,5 @@
-"""Closed-loop braking simulation of Fig. 6, with wheel dynamics and Magic Formula tires.
+"""The engine's one door: closed-loop runs of Fig. 6, batched over threads, each checked
+by its energy balance.
 
 The speed controller is feedforward (M a*, plus FDR(V*)) and a PI on the speed error,
 its gains placing both closed-loop poles of V/Fall = 1/(M s) at −p (eq. 27). The force
@@ -9,223 +10,72 @@ M V' = 2 (Ff + Fr) − FDR(V) (eqs. 2–3, 13).
 
 Two integrators of the same equations are provided: :func:`simulate`, the compiled
 fixed-step ROS2 path used everywhere, and :func:`simulate_reference`, scipy's Radau at
-tight tolerance, the accuracy oracle.
+tight tolerance, the accuracy oracle. Everything outside :mod:`recs_model.engine` runs the
+kernel through the functions here: analytic references (:func:`simulate_many`,
+:func:`simulate_final_states`), tabulated ones (:func:`simulate_tabulated`), and the
+sweeps' packed batches (:func:`pack_runs`, :func:`run_summaries`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import itertools
-import math
 import os
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
-from .. import catalogue
 from ..params import Parameters
 from ..physics.trajectories import Trajectory
-from ..units import GRAVITY_MPS2
 from . import _kernel as kern
 from . import record_buffers
+from .layout import (
+    Packed,
+    initial_state,
+    pack,
+    pack_tabulated,
+    parameter_vector,
+    record_stride,
+    reference_steps,
+    step_counts,
+    subset,
+)
+from .result import (
+    PEAK_NAMES,
+    FinalStates,
+    RunSummary,
+    SimResult,
+    balance_residual,
+    sim_result,
+    sim_result_from_signals,
+)
 
-
-def parameter_vector(params: Parameters, k: float) -> np.ndarray:
-    """Pack the parameters and distribution ratio ``k`` in the kernel's layout."""
-    veh = params.vehicle
-    g_load = veh.mass_kg * GRAVITY_MPS2
-    kp, ki = params.controller.pi_gains(veh.mass_kg)
-    tire = params.tire
-    p = np.empty(kern.N_PARAMS)
-    p[kern.P_M] = veh.mass_kg
-    p[kern.P_R] = veh.wheel_radius_m
-    p[kern.P_JF] = veh.wheel_inertia_front_kgm2
-    p[kern.P_JR] = veh.wheel_inertia_rear_kgm2
-    p[kern.P_NF] = 0.5 * g_load * veh.lr_m / veh.wheelbase_m
-    p[kern.P_NR] = 0.5 * g_load * veh.lf_m / veh.wheelbase_m
-    p[kern.P_CF] = params.motors.front.loss_coefficient
-    p[kern.P_CR] = params.motors.rear.loss_coefficient
-    p[kern.P_F0] = params.resistance.rolling_coefficient * g_load
-    p[kern.P_B] = params.resistance.viscous_n_s_per_m
-    p[kern.P_MFB] = tire.b_stiffness
-    p[kern.P_MFC] = tire.c_shape
-    p[kern.P_MFD] = tire.d_peak
-    p[kern.P_MFE] = tire.e_curvature
-    p[kern.P_KP] = kp
-    p[kern.P_KI] = ki
-    p[kern.P_SLIP] = params.controller.nominal_slip
-    p[kern.P_FF] = 1.0 if params.controller.resistance_feedforward else 0.0
-    p[kern.P_K] = k
-    p[kern.P_VFLOOR] = params.simulation.slip_speed_floor_mps
-    p[kern.P_VSMOOTH] = params.simulation.rolling_smoothing_mps
-    p[kern.P_DN] = (veh.mass_kg * veh.cg_height_m / (2.0 * veh.wheelbase_m)
-                    if veh.load_transfer else 0.0)
-    p[kern.P_ETA] = params.controller.grip_utilisation
-    p[kern.P_TAUB] = params.controller.brake_time_constant_s
-    front, rear = params.motors.front, params.motors.rear
-    p[kern.P_TMAXF], p[kern.P_TMAXR] = front.max_torque_nm, rear.max_torque_nm
-    p[kern.P_PMAXF], p[kern.P_PMAXR] = front.max_power_w, rear.max_power_w
-    p[kern.P_KTF] = front.torque_constant_nm_per_a
-    p[kern.P_KTR] = rear.torque_constant_nm_per_a
-    loss = params.losses
-    p[kern.P_INVV] = (loss.inverter_drop_v + loss.switching_coefficient * loss.dc_link_v
-                      if loss.inverter else 0.0)
-    p[kern.P_INVR] = loss.inverter_resistance_ohm if loss.inverter else 0.0
-    p[kern.P_FEH] = loss.iron_hysteresis_w_s if loss.iron else 0.0
-    p[kern.P_FEE] = loss.iron_eddy_w_s2 if loss.iron else 0.0
-    p[kern.P_DRAG] = loss.drag_torque_nm if loss.mechanical else 0.0
-    return p
-
-
-def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
-    """Cruising at V0 with freely rolling wheels, controller integrator at zero."""
-    y0 = np.zeros(kern.N_STATES)
-    y0[kern.S_V] = traj.v0_mps
-    y0[kern.S_WF] = y0[kern.S_WR] = traj.v0_mps / params.vehicle.wheel_radius_m
-    return y0
-
-
-def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
-    """Steps on [0, t1] (at most ``dt_s``) and after it (at most ``hold_dt_s``).
-
-    The braking gets at least ``min_braking_steps`` steps, so that a short stop from a
-    low speed is resolved as finely as the paper's.
-    """
-    dt = params.simulation.dt_s
-    n1 = max(params.simulation.min_braking_steps, math.ceil(traj.t1_s / dt - 1e-9))
-    n2 = math.ceil(params.simulation.hold_s / params.simulation.hold_dt_s - 1e-9)
-    return n1, n2
-
-
-@dataclass(frozen=True)
-class SimResult:
-    """Time series of one closed-loop run (SI units; forces and torques per wheel).
-
-    Signals are read by name, ``sim["v_mps"]``; :attr:`signals` lists them and
-    :data:`recs_model.catalogue.SIGNALS` describes each (unit, label, source). An
-    unknown name raises a KeyError that lists the known ones.
-
-    Attributes
-    ----------
-    k : float
-        Distribution ratio used.
-    trajectory : Trajectory or None
-        The reference followed (None for a tabulated one,
-        :mod:`recs_model.cycle_loop`: the signal ``v_ref_mps`` has it).
-    time_s : ndarray
-        Sample times [s] (every integrator step, or every ``stride``-th).
-    states : ndarray, shape (n, N_STATES)
-        The kernel's state vector (``_kernel.STATE_NAMES``) at each sample.
-    outputs : ndarray, shape (n, N_ALG)
-        The kernel's algebraic outputs (``_kernel.OUTPUT_NAMES``) at each sample.
-    refinements : int
-        Times the run was integrated again with finer steps because its energy balance
-        did not close (0 in the paper's range; see :data:`BALANCE_RTOL`).
-    balance_residual : float
-        Energy-balance residual of the run, relative to the energy that flows.
-    stride : int
-        Integrator steps per recorded sample (1: every step, the split first steps too;
-        the final sample is always recorded, and the energies are the run's whatever the
-        stride).
-    """
-
-    k: float
-    trajectory: Trajectory | None
-    time_s: np.ndarray
-    states: np.ndarray
-    outputs: np.ndarray
-    wheel_inertia_kgm2: tuple[float, float] = field(default=(0.0, 0.0))
-    mass_kg: float = 0.0
-    refinements: int = 0
-    balance_residual: float = math.nan
-    stride: int = 1
-
-    @property
-    def steps(self) -> int:
-        """Recorded samples less the final one (the integrator steps taken, with
-        ``stride`` 1)."""
-        return len(self.time_s) - 1
-
-    @property
-    def signals(self) -> tuple[str, ...]:
-        """Names of every recorded signal, in catalogue (CSV) order."""
-        return catalogue.signal_names()
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        sig = catalogue.signal(name)
-        if sig.state is not None:
-            return self.states[:, kern.STATE_NAMES.index(sig.state)]
-        if sig.output is not None:
-            return self.outputs[:, kern.OUTPUT_NAMES.index(sig.output)]
-        if sig.derive is not None:
-            return np.asarray(sig.derive(self.__getitem__))
-        return self.time_s
-
-    def final(self, name: str) -> float:
-        """The last sample of signal ``name`` (cumulative energies: the run's total)."""
-        return float(self[name][-1])
-
-    def to_pandas(self):
-        """Every signal as a pandas DataFrame indexed by ``time_s`` (needs pandas)."""
-        import pandas as pd
-
-        return pd.DataFrame({name: self[name] for name in self.signals}).set_index("time_s")
-
-    @property
-    def energy_j(self) -> float:
-        """Regenerated energy W over the whole run [J] (eq. 15)."""
-        return self.final("energy_j")
-
-    @property
-    def distance_m(self) -> float:
-        """Distance travelled until the end of the run [m]."""
-        return self.final("position_m")
-
-    @property
-    def copper_loss_j(self) -> float:
-        """Copper loss of the four motors [J]."""
-        return self.final("copper_loss_j")
-
-    @property
-    def slip_loss_j(self) -> float:
-        """Energy dissipated in tire slip [J]."""
-        return self.final("slip_loss_j")
-
-    @property
-    def resistance_loss_j(self) -> float:
-        """Energy dissipated by the driving resistance [J]."""
-        return self.final("resistance_loss_j")
-
-    @property
-    def friction_loss_j(self) -> float:
-        """Energy dissipated in the friction brakes, both axles [J]."""
-        return self.final("friction_loss_j")
-
-    @property
-    def other_losses_j(self) -> float:
-        """Inverter, iron and mechanical losses (zero unless switched on) [J]."""
-        return (self.final("inverter_loss_j") + self.final("iron_loss_j")
-                + self.final("mechanical_loss_j"))
-
-    def kinetic_energy_j(self) -> np.ndarray:
-        """Kinetic energy of body and four wheels at each sample [J]."""
-        jf, jr = self.wheel_inertia_kgm2
-        return (0.5 * self.mass_kg * self["v_mps"]**2
-                + jf * self["omega_front_rad_s"]**2 + jr * self["omega_rear_rad_s"]**2)
-
-
-def _result(params, traj, k, t, y, alg, refinements=0, residual=math.nan,
-            stride=1) -> SimResult:
-    veh = params.vehicle
-    return SimResult(k=k, trajectory=traj, time_s=t, states=y, outputs=alg,
-                     wheel_inertia_kgm2=(veh.wheel_inertia_front_kgm2,
-                                         veh.wheel_inertia_rear_kgm2),
-                     mass_kg=veh.mass_kg, refinements=refinements,
-                     balance_residual=residual, stride=stride)
+__all__ = [
+    "BALANCE_RTOL",
+    "MAX_REFINEMENTS",
+    "PEAK_NAMES",
+    "REFINE_FACTOR",
+    "FinalStates",
+    "Packed",
+    "RunSummary",
+    "SimResult",
+    "background",
+    "lower_thread_priority",
+    "pack_runs",
+    "record_stride",
+    "reference_steps",
+    "run_summaries",
+    "sim_result_from_signals",
+    "simulate",
+    "simulate_final_states",
+    "simulate_many",
+    "simulate_reference",
+    "simulate_tabulated",
+    "step_counts",
+    "thread_count",
+]
 
 
 def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
@@ -245,60 +95,6 @@ def simulate(params: Parameters, traj: Trajectory, k: float) -> SimResult:
         Every step of the run.
     """
     return simulate_many([(params, traj, k)])[0]
-
-
-class _Packed(NamedTuple):
-    """Runs in the kernel's layout (the arguments of ``_kernel.integrate_batch``).
-
-    ``ref_t``, ``ref_v``, ``ref_n`` are flat over all tabulated runs (sample times [s],
-    speeds [m/s], steps of the interval starting at the sample); run i's samples start
-    at ``ref_start[i]``, ``ref_count[i]`` of them (0: the analytic trajectory ``tr[i]``).
-    """
-
-    p: np.ndarray
-    tr: np.ndarray
-    y0: np.ndarray
-    n1: np.ndarray
-    n2: np.ndarray
-    hold: np.ndarray
-    ref_t: np.ndarray
-    ref_v: np.ndarray
-    ref_n: np.ndarray
-    ref_start: np.ndarray
-    ref_count: np.ndarray
-    stride: np.ndarray
-
-    def rows(self) -> np.ndarray:
-        """Recorded samples of each run."""
-        out = np.empty(len(self.p), dtype=np.int64)
-        for i, (n1, n2, count, stride) in enumerate(zip(self.n1, self.n2, self.ref_count,
-                                                        self.stride, strict=True)):
-            if count == 0:
-                out[i] = kern.rows_needed(n1, n2, int(stride))
-            else:
-                a = self.ref_start[i]
-                out[i] = kern.rows_needed_tabulated(self.ref_n[a:a + count - 1], n2,
-                                                    int(stride))
-        return out
-
-
-def _pack(runs):
-    n_runs = len(runs)
-    p = np.empty((n_runs, kern.N_PARAMS))
-    tr = np.empty((n_runs, len(kern.TRAJECTORY_NAMES)))
-    y0 = np.empty((n_runs, kern.N_STATES))
-    n1 = np.empty(n_runs, dtype=np.int64)
-    n2 = np.empty(n_runs, dtype=np.int64)
-    hold = np.empty(n_runs)
-    for i, (params, traj, k) in enumerate(runs):
-        p[i] = parameter_vector(params, k)
-        tr[i] = traj.as_array()
-        y0[i] = initial_state(params, traj)
-        n1[i], n2[i] = step_counts(params, traj)
-        hold[i] = params.simulation.hold_s
-    zeros = np.zeros(n_runs, dtype=np.int64)
-    return _Packed(p, tr, y0, n1, n2, hold, np.empty(0), np.empty(0),
-                   np.empty(0, dtype=np.int64), zeros, zeros.copy(), np.ones(n_runs, np.int64))
 
 
 _N_THREADS = max(1, min(os.cpu_count() or 1, 8))
@@ -395,7 +191,7 @@ def _buffers(total: int, workspace: dict | None):
             workspace["alg"][:total * kern.N_ALG])
 
 
-def _run(packed: _Packed, record: bool, workspace: dict | None = None):
+def _run(packed: Packed, record: bool, workspace: dict | None = None):
     """Run packed runs, shared out over the pool's threads (the kernel drops the GIL).
 
     With ``workspace`` (a dict, kept by the caller between calls) the record buffers are
@@ -443,35 +239,6 @@ REFINE_FACTOR = 4
 MAX_REFINEMENTS = 2
 
 
-def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.ndarray:
-    """Energy-balance residual of runs, relative to the energy that flows [–].
-
-    (KE0 − KE_end) − (W + every loss of ``_kernel.LOSS_STATES``): zero for the exact solution
-    of the model, so it measures the integration error of each run (a posteriori). The
-    scale is the larger of KE0 and |W| + losses (the motors can pump in more than KE0).
-    """
-    def kinetic(y):
-        return (0.5 * p[:, kern.P_M] * y[:, kern.S_V] ** 2
-                + p[:, kern.P_JF] * y[:, kern.S_WF] ** 2 + p[:, kern.P_JR] * y[:, kern.S_WR] ** 2)
-
-    ke0 = kinetic(y0)
-    losses = final[:, list(kern.LOSS_STATES)].sum(axis=1)
-    budget = final[:, kern.S_EREG] + losses
-    flow = np.abs(final[:, kern.S_EREG]) + losses
-    return (ke0 - kinetic(final) - budget) / np.maximum(np.maximum(ke0, flow), 1e-12)
-
-
-def _subset(packed: _Packed, idx, factor: int) -> _Packed:
-    """Runs ``idx`` of ``packed`` with ``factor`` times more steps (and a record stride
-    ``factor`` times larger, so that they record the same times)."""
-    pk = packed
-    stride = pk.stride[idx]
-    return pk._replace(p=pk.p[idx], tr=pk.tr[idx], y0=pk.y0[idx], n1=pk.n1[idx] * factor,
-                       n2=pk.n2[idx] * factor, hold=pk.hold[idx], ref_n=pk.ref_n * factor,
-                       ref_start=pk.ref_start[idx], ref_count=pk.ref_count[idx],
-                       stride=np.where(stride > 1, stride * factor, 1))
-
-
 def _run_checked(packed, record: bool, workspace: dict | None = None):
     """:func:`_run`, then every run whose energy balance does not close to
     :data:`BALANCE_RTOL` again with :data:`REFINE_FACTOR` times more steps (twice at most).
@@ -497,7 +264,7 @@ def _run_checked(packed, record: bool, workspace: dict | None = None):
         bad = np.flatnonzero(np.abs(residual) > BALANCE_RTOL)
         if bad.size == 0:
             break
-        sub = _subset(packed, bad, REFINE_FACTOR ** round_)
+        sub = subset(packed, bad, REFINE_FACTOR ** round_)
         offsets, t, y, alg, sub_final = _run(sub, record)
         sub_residual = balance_residual(sub.p, sub.y0, sub_final)
         for j, i in enumerate(bad):
@@ -510,20 +277,20 @@ def _run_checked(packed, record: bool, workspace: dict | None = None):
 
 def simulate_many(runs: list[tuple[Parameters, Trajectory, float]]) -> list[SimResult]:
     """Simulate several runs ``(params, trajectory, k)`` in parallel, fully recorded."""
-    _, series, refinements, residual = _run_checked(_pack(runs), record=True)
-    return [_result(params, traj, k, t, y, alg, int(ref), float(res))
+    _, series, refinements, residual = _run_checked(pack(runs), record=True)
+    return [sim_result(params, traj, k, t, y, alg, int(ref), float(res))
             for (params, traj, k), (t, y, alg), ref, res
             in zip(runs, series, refinements, residual, strict=True)]
 
 
-def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> np.ndarray:
-    """Final states (n_runs, N_STATES) of many runs at once, computed in parallel.
+def simulate_final_states(runs: list[tuple[Parameters, Trajectory, float]]) -> FinalStates:
+    """Final states of many runs at once, computed in parallel.
 
-    Each run is ``(params, trajectory, k)``; column ``_kernel.S_EREG`` is the
-    regenerated energy [J] and ``_kernel.S_X`` the distance [m]. Nothing but the end
-    state is kept, which makes this the entry point for parameter sweeps.
+    Each run is ``(params, trajectory, k)``; the end states are read by signal name,
+    ``final["energy_j"]`` (the regenerated energy [J] of every run), ``final["position_m"]``
+    (the distance [m]). Nothing but the end state is kept.
     """
-    return _run_checked(_pack(runs), record=False)[0]
+    return FinalStates(_run_checked(pack(runs), record=False)[0])
 
 
 def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: float = 1e-9,
@@ -563,4 +330,101 @@ def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: flo
             states.append(yi.copy())
             outputs.append(alg.copy())
         y = sol.y[:, -1].copy()
-    return _result(params, traj, k, np.array(times), np.array(states), np.array(outputs))
+    return sim_result(params, traj, k, np.array(times), np.array(states), np.array(outputs))
+
+
+def pack_runs(runs: list[tuple[Parameters, Trajectory, float]]) -> Packed:
+    """Analytic runs ``(params, trajectory, k)`` in the kernel's layout, for
+    :func:`run_summaries` (a sweep packs its chunks ahead of running them, and may ship
+    them to another process: the result is plain arrays)."""
+    return pack(runs)
+
+
+def thread_count() -> int:
+    """Threads the interactive runs are shared out over."""
+    return _N_THREADS
+
+
+def _check_reference(time_s, v_ref_mps) -> tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(time_s, dtype=float)
+    v = np.asarray(v_ref_mps, dtype=float)
+    if t.ndim != 1 or t.shape != v.shape or len(t) < 2:
+        raise ValueError("reference: time and speed must be 1-D, of equal length and at "
+                         "least two samples")
+    if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0.0)):
+        raise ValueError("reference: time must be finite and strictly increasing")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("reference: speeds must be finite")
+    return t, v
+
+
+def simulate_tabulated(runs) -> list[SimResult]:
+    """Closed-loop runs on tabulated references, in parallel, energy balance checked.
+
+    Parameters
+    ----------
+    runs : list of (Parameters, time_s, v_ref_mps, k, record_step_s)
+        Per run: the parameters, the reference's sample times [s] and speeds [m/s]
+        (linear between them), the distribution ratio k and the time between recorded
+        samples [s] (None: every step).
+
+    Returns
+    -------
+    list of SimResult
+        ``trajectory`` is None; a run whose energy balance does not close to
+        :data:`BALANCE_RTOL` is integrated again with finer steps
+        (``refinements``), as every run here.
+    """
+    checked = []
+    for params, t, v, k, every in runs:
+        t, v = _check_reference(t, v)
+        checked.append((params, t, v, k, record_stride(params, every)))
+    packed = pack_tabulated(checked)
+    _, series, refinements, residual = _run_checked(packed, record=True)
+    # a refined run took REFINE_FACTOR ** refinements times more steps between its records
+    return [sim_result(params, None, k, t, y, alg, int(ref), float(res),
+                    stride=int(stride) * (REFINE_FACTOR ** int(ref) if stride > 1 else 1))
+            for (params, _t, _v, k, _e), stride, (t, y, alg), ref, res
+            in zip(checked, packed.stride, series, refinements, residual, strict=True)]
+
+
+def run_summaries(packed: Packed, workspace: dict | None = None) -> np.ndarray:
+    """Integrate packed runs (:func:`pack_runs`) and summarise each (a sweep's chunk: it
+    runs where the kernel runs, here or on a dask worker).
+
+    Parameters
+    ----------
+    packed : tuple of ndarray
+        The kernel's inputs for n runs.
+    workspace : dict, optional
+        Record buffers kept between calls (see :func:`_run`).
+
+    Returns
+    -------
+    ndarray, shape (n, N_STATES + 4)
+        Per run, what :meth:`RunSummary.from_row` reads: the final state, then the largest
+        |T| of one front and one rear motor [N m] and the largest |T ω| of one front and
+        one rear motor [W] over every recorded sample (the catalogue's peak columns).
+    """
+    ws = {} if workspace is None else workspace
+    final, series, refinements, _ = _run_checked(packed, record=True, workspace=ws)
+    out = np.empty((len(final), kern.N_STATES + len(PEAK_NAMES)))
+    out[:, :kern.N_STATES] = final
+    # the first pass recorded run after run into the workspace (:func:`_run`'s
+    # layout: rows_needed samples each): the peaks of all runs in one reduction
+    rows = packed.rows()
+    starts = np.concatenate(([0], np.cumsum(rows)[:-1]))
+    total = int(rows.sum())
+    y = ws["y"][:total * kern.N_STATES].reshape(total, kern.N_STATES)
+    alg = ws["alg"][:total * kern.N_ALG].reshape(total, kern.N_ALG)
+    torque = alg[:, [kern.A_T_F, kern.A_T_R]]
+    power = np.abs(torque * y[:, [kern.S_WF, kern.S_WR]])
+    out[:, kern.N_STATES:kern.N_STATES + 2] = np.maximum.reduceat(np.abs(torque), starts)
+    out[:, kern.N_STATES + 2:] = np.maximum.reduceat(power, starts)
+    for i in np.flatnonzero(refinements):  # integrated again, into buffers of their own
+        _t, yi, ai = series[i]
+        tf, tr = ai[:, kern.A_T_F], ai[:, kern.A_T_R]
+        out[i, kern.N_STATES:] = (np.abs(tf).max(), np.abs(tr).max(),
+                                  np.abs(tf * yi[:, kern.S_WF]).max(),
+                                  np.abs(tr * yi[:, kern.S_WR]).max())
+    return out

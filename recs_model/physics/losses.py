@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import Parameters
-from ..units import GRAVITY_MPS2
 
 
 @dataclass(frozen=True)
@@ -67,19 +66,12 @@ def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
     veh = params.vehicle
     v = np.asarray(v_mps, dtype=float)
     a = np.asarray(a_mps2, dtype=float)
-    f_dr = driving_resistance_n(params, v)
+    f_dr = params.driving_resistance_n(v)
     f_all = veh.mass_kg * a + f_dr
     r = veh.wheel_radius_m
     tf = veh.wheel_inertia_front_kgm2 / r * a + 0.5 * r * (1.0 - k) * f_all
     tr = veh.wheel_inertia_rear_kgm2 / r * a + 0.5 * r * k * f_all
     return tf, tr
-
-
-def driving_resistance_n(params: Parameters, v_mps):
-    """Driving resistance FDR(V) = μ0 M g + b V [N] (eq. 13), for V > 0."""
-    res = params.resistance
-    return (res.rolling_coefficient * params.vehicle.mass_kg * GRAVITY_MPS2
-            + res.viscous_n_s_per_m * np.asarray(v_mps, dtype=float))
 
 
 def copper_loss_w(params: Parameters, k: float, v_mps, a_mps2):
@@ -92,12 +84,9 @@ def copper_loss_w(params: Parameters, k: float, v_mps, a_mps2):
 
 def output_power_w(params: Parameters, v_mps, a_mps2):
     """Mechanical output of the four motors Pout [W] (eq. 9)."""
-    veh = params.vehicle
     v = np.asarray(v_mps, dtype=float)
     a = np.asarray(a_mps2, dtype=float)
-    m_eq = veh.mass_kg + 2.0 * (veh.wheel_inertia_front_kgm2
-                                + veh.wheel_inertia_rear_kgm2) / veh.wheel_radius_m**2
-    return m_eq * v * a + driving_resistance_n(params, v) * v
+    return params.vehicle.equivalent_mass_kg * v * a + params.driving_resistance_n(v) * v
 
 
 def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
@@ -108,12 +97,12 @@ def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
     cf = params.motors.front.loss_coefficient
     cr = params.motors.rear.loss_coefficient
     b = params.resistance.viscous_n_s_per_m
-    f0 = params.resistance.rolling_coefficient * m * GRAVITY_MPS2
+    f0 = params.rolling_force_n
     pf = veh.wheel_inertia_front_kgm2 / r + 0.5 * r * (1.0 - k) * m
     pr = veh.wheel_inertia_rear_kgm2 / r + 0.5 * r * k * m
     qf = 0.5 * r * (1.0 - k)
     qr = 0.5 * r * k
-    m_eq = m + 2.0 * (veh.wheel_inertia_front_kgm2 + veh.wheel_inertia_rear_kgm2) / r**2
+    m_eq = veh.equivalent_mass_kg
     spp = cf * pf * pf + cr * pr * pr
     spq = cf * pf * qf + cr * pr * qr
     sqq = cf * qf * qf + cr * qr * qr

@@ -24,7 +24,7 @@ import plotly.graph_objects as go
 import plotly.io as pio
 
 from .. import catalogue
-from ..units import GRAVITY_MPS2, KMH_PER_MPS
+from ..units import KMH_PER_MPS
 
 if TYPE_CHECKING:  # figures read results, they never compute them
     from ..cases import CaseTable
@@ -248,8 +248,7 @@ def _grip_limit(axle: str) -> Callable[[CaseTable], list[tuple[str, float]]]:
     """The tire's peak force on one wheel of ``axle``, −D·N with the static load [N]."""
     def limits(table: CaseTable) -> list[tuple[str, float]]:
         veh, tire = table.params.vehicle, table.params.tire
-        share = veh.lr_m if axle == "front" else veh.lf_m
-        load = 0.5 * veh.mass_kg * GRAVITY_MPS2 * share / veh.wheelbase_m
+        load = veh.static_wheel_loads_n[0 if axle == "front" else 1]
         return [(f"tire peak −D·N ({axle}, static load)", -tire.d_peak * load)]
     return limits
 
