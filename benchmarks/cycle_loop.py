@@ -34,7 +34,7 @@ _COLD = """
 import time
 t = time.perf_counter()
 from recs_model import Parameters, plan_cases, simulate
-from recs_model.cycle_loop import simulate_cycle
+from recs_model.cycles.closed_loop import simulate_cycle
 from recs_model.cycles import load_cycle
 t_import = time.perf_counter()
 c_import = time.process_time()

@@ -338,12 +338,6 @@ class CaseTable:
 
         return pd.DataFrame(self.rows(csv=True)).set_index("case")
 
-    def plot(self, which: str = "dashboard"):
-        """A plotly figure of the comparison (see :mod:`recs_model.figures`)."""
-        from .report import figures
-
-        return figures.figure(which, self)
-
 
 def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     """Where the limits shaped the run: a motor at its envelope, friction braking, a wheel

@@ -554,7 +554,7 @@ CYCLE_COLUMNS: tuple[Column, ...] = (
 in kWh). ``phases_*`` are None for the strategies that drive the cycle as it is;
 ``range_km`` is None without a usable battery energy. The ``closed_loop_*``,
 ``slip_loss_kwh``, ``friction_kwh`` and ``tracking_*`` columns are those of the
-strategy driven by the closed loop of Fig. 6 (:mod:`recs_model.cycle_loop`: net energy
+strategy driven by the closed loop of Fig. 6 (:mod:`recs_model.cycles.closed_loop`: net energy
 per km of the cycle, its excess over the loss model as driven, tire slip and
 friction-brake losses, RMS of V − V* up to the cycle's end), None unless
 ``evaluate_cycle(..., closed_loop=True)`` (``recs cycle --closed-loop``)."""

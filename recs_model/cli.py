@@ -444,7 +444,9 @@ def _write_grid_out(args, files: dict, figure_name: str, result) -> None:
     path said on stderr (stdout stays the chosen format)."""
     paths = _write_named(files, args.out)
     if args.images is not None:
-        paths.extend(_write_images({figure_name: result.plot()}, args.out, args.images))
+        from .report import figure
+
+        paths.extend(_write_images({figure_name: figure(result)}, args.out, args.images))
     for path in paths:
         print(f"wrote {path}", file=sys.stderr)
 

@@ -674,7 +674,7 @@ def _cumulative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def as_sim_result(params: Parameters, res: OptimumResult):
-    """The optimum as a :class:`~recs_model.simulation.SimResult` on its grid nodes, so
+    """The optimum as a :class:`~recs_model.engine.runner.SimResult` on its grid nodes, so
     that every consumer of runs (signals, CSV, plots, the 3D lanes) takes it as it is.
 
     No slip (ω = V/r), the reference is the optimum itself, the energies are the

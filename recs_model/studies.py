@@ -13,7 +13,7 @@
   trajectory avoids; and each case's share of it, with where the rest goes.
 
 :func:`run_study` returns a :class:`StudyResult` (rows, marks, a figure); the figures
-are in :mod:`recs_model.study_figures`.
+are in :mod:`recs_model.report.study_figures`.
 
 Examples
 --------
@@ -34,6 +34,7 @@ from . import catalogue
 from .cases import plan_case
 from .params import Parameters
 from .sweep import SweepResult, make_axis, run_sweep
+from .tables import table_csv_text
 from .units import KMH_PER_MPS
 
 
@@ -71,8 +72,6 @@ class StudyResult:
 
     def to_csv_text(self) -> str:
         """The rows as CSV (header :attr:`columns`)."""
-        from .report.export import table_csv_text
-
         return table_csv_text(self.columns, self.rows)
 
     def to_dict(self) -> dict:
@@ -80,12 +79,6 @@ class StudyResult:
         axes = [] if self.sweep is None else [a.to_dict() for a in self.sweep.axes]
         return {"study": self.name, "title": self.title, "marks": self.marks, "axes": axes,
                 "columns": list(self.columns), "rows": [dict(r) for r in self.rows]}
-
-    def plot(self):
-        """The study's figure (:func:`recs_model.study_figures.study_figure`)."""
-        from .report.study_figures import study_figure
-
-        return study_figure(self)
 
 
 def _from_sweep(name: str, title: str, params: Parameters, sweep: SweepResult, marks: dict,

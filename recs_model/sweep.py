@@ -46,6 +46,7 @@ from . import catalogue
 from .cases import PlannedCase, plan_case, summary_row, tracking_failure_at
 from .engine.runner import RunSummary, pack_runs, run_summaries, step_counts
 from .params import Parameters, describe_validation_error
+from .tables import table_csv_text
 
 DEFAULT_MAX_POINTS = 10_000
 """Largest grid :func:`run_sweep` accepts unless told otherwise (points, not runs)."""
@@ -440,8 +441,6 @@ class SweepResult:
 
     def to_csv_text(self) -> str:
         """The rows as CSV (header :attr:`columns`)."""
-        from .report.export import table_csv_text
-
         return table_csv_text(self.columns, self.rows)
 
     def to_dict(self) -> dict:
@@ -486,12 +485,6 @@ class SweepResult:
         import pandas as pd
 
         return pd.DataFrame(list(self.rows), columns=list(self.columns))
-
-    def plot(self, column: str = "sim_energy_kws"):
-        """The sweep's figure (:func:`recs_model.study_figures.sweep_figure`)."""
-        from .report.study_figures import sweep_figure
-
-        return sweep_figure(self, column)
 
 
 # --------------------------------------------------------------------------------------

@@ -659,8 +659,8 @@ def test_a_pause_inside_the_worker_ends_when_a_newer_value_arrives():
 
 
 def test_no_figure_or_export_writes_into_the_shared_plot_template():
-    # every figure dict holds one resolved plotly_white template (recs_model.figures
-    # ._template); a figure, export or study that wrote into it would restyle all others
+    # every figure dict holds one resolved plotly_white template (recs_model.report.figures
+    # .plot_template); a figure, export or study that wrote into it would restyle all others
     import plotly.io as pio
 
     from recs_model.report import export, study_figures
@@ -674,5 +674,5 @@ def test_no_figure_or_export_writes_into_the_shared_plot_template():
     export.export_zip_bytes(table)
     export.plots_html_text(table)
     study_figures.study_figure(k_study(Parameters(), points=5)).to_json()
-    assert rf._template() == {"layout": pio.templates["plotly_white"].layout.to_plotly_json()}
-    assert rf._template() is rf._template()
+    assert rf.plot_template() == {"layout": pio.templates["plotly_white"].layout.to_plotly_json()}
+    assert rf.plot_template() is rf.plot_template()

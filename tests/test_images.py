@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from recs_model import report
 from recs_model.report.images import DEFAULT_CHROMIUM, _page_generator, write_images
 from recs_model.studies import run_study
 
@@ -78,7 +79,8 @@ def test_images_need_an_output_folder():
 @pytest.mark.slow
 @needs_chromium
 def test_writes_valid_png_svg_and_pdf(tmp_path):
-    figures = {"k": run_study("k", points=9).plot(), "bound": run_study("bound").plot()}
+    figures = {"k": report.figure(run_study("k", points=9)),
+               "bound": report.figure(run_study("bound"))}
     for fmt in ("png", "svg", "pdf"):
         paths = write_images(figures, tmp_path / fmt, fmt)
         assert [p.name for p in paths] == [f"k.{fmt}", f"bound.{fmt}"]

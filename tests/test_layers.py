@@ -1,8 +1,11 @@
-"""Layers that point down: the model never imports the app, and its modules form no circle.
+"""Layers that point down: the model never imports the app, its modules form no circle,
+results never import their presentation, and the engine has one door.
 
-The imports are read from the source (every ``import`` and ``from … import``, also those
-inside functions, which still make a dependency; only ``if TYPE_CHECKING:`` blocks are
-left out, as they never run).
+The imports are read from the source: every ``import`` and ``from … import``, also those
+inside functions and under ``if TYPE_CHECKING:`` (both still make a dependency of the
+design, whether or not they run at import). ``from pkg import name`` depends on the module
+``pkg.name`` where that is a module, else on ``pkg`` itself, so a package's ``__init__``
+re-exporting its modules makes no circle with them.
 """
 
 from __future__ import annotations
@@ -16,53 +19,76 @@ REPO = Path(__file__).resolve().parents[1]
 MODEL = REPO / "recs_model"
 
 
-def _is_type_checking(node: ast.If) -> bool:
-    test = node.test
-    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+def module_name(path: Path) -> str:
+    """Dotted name of a source file of the repository (a package: its ``__init__``)."""
+    parts = list(path.relative_to(REPO).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
 
 
-def imported_modules(path: Path, package: str) -> set[str]:
-    """Absolute names of every module ``path`` (in ``package``) imports, run-time only."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    found: set[str] = set()
+def _package_of(path: Path) -> str:
+    name = module_name(path)
+    return name if path.name == "__init__.py" else name.rpartition(".")[0]
 
-    def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
-            for child in node.orelse:
-                visit(child)
-            return
+
+def imports(path: Path, package: str | None = None) -> list[tuple[str, str | None]]:
+    """Every import of ``path`` as (absolute module, name imported from it or None)."""
+    package = _package_of(path) if package is None else package
+    found: list[tuple[str, str | None]] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
+            found.extend((alias.name, None) for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
-            if node.level:  # relative: from . import x / from .mod import y
-                base = package if node.level == 1 else package.rsplit(".", node.level - 1)[0]
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[: len(parts) - node.level + 1])
                 module = f"{base}.{node.module}" if node.module else base
-                found.add(module)
-                if not node.module:  # from . import a, b: each is a module
-                    found.update(f"{base}.{alias.name}" for alias in node.names)
             else:
-                found.add(node.module or "")
-                found.update(f"{node.module}.{alias.name}" for alias in node.names)
-        for child in ast.iter_child_nodes(node):
-            visit(child)
-
-    visit(tree)
+                module = node.module or ""
+            found.extend((module, alias.name) for alias in node.names)
     return found
 
 
+def imported_modules(path: Path, package: str | None = None,
+                     known: set[str] | None = None) -> set[str]:
+    """Absolute names of the modules ``path`` depends on (see the module docstring).
+
+    ``known``: the modules that exist (to tell ``from pkg import module`` from
+    ``from pkg import name``); default every module name seen, each as imported.
+    """
+    out: set[str] = set()
+    for module, name in imports(path, package):
+        sub = f"{module}.{name}" if name else None
+        if sub is not None and (known is None or sub in known):
+            out.add(sub)
+            if known is None:
+                out.add(module)
+        else:
+            out.add(module)
+    return out
+
+
+def _modules(root: Path) -> dict[str, Path]:
+    return {module_name(p): p for p in root.rglob("*.py")}
+
+
 def model_graph() -> dict[str, set[str]]:
-    """recs_model module -> the recs_model modules it imports."""
-    modules = {f"recs_model.{p.stem}": p for p in MODEL.glob("*.py") if p.stem != "__init__"}
-    graph = {}
-    for name, path in modules.items():
-        graph[name] = {m for m in imported_modules(path, "recs_model") if m in modules}
-    return graph
+    """recs_model module (packages too) -> the recs_model modules it imports."""
+    modules = _modules(MODEL)
+    known = set(modules)
+    return {name: {m for m in imported_modules(path, known=known) if m in known} - {name}
+            for name, path in modules.items()}
+
+
+def _private(dotted: str) -> bool:
+    return any(part.startswith("_") and not part.startswith("__")
+               for part in dotted.split("."))
 
 
 def test_the_model_never_imports_the_app():
-    for path in MODEL.glob("*.py"):
-        for module in imported_modules(path, "recs_model"):
+    for path in MODEL.rglob("*.py"):
+        for module in imported_modules(path):
             top = module.split(".")[0]
             assert top not in ("app", "viser", "benchmarks", "assets"), (path.name, module)
 
@@ -70,6 +96,7 @@ def test_the_model_never_imports_the_app():
 def test_no_import_circle_inside_the_model():
     graph = model_graph()
     assert "recs_model.cases" in graph["recs_model.calibrate"]  # the parser sees imports
+    assert "recs_model.engine._kernel" in graph["recs_model.engine.layout"]  # and subpackages
     state: dict[str, str] = {}
 
     def visit(node: str, trail: list[str]) -> None:
@@ -97,7 +124,7 @@ def test_the_circle_check_finds_a_circle(tmp_path):
     assert "pkg.a" in imported_modules(pkg / "b.py", "pkg")
     (pkg / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
                               "    from .a import x\n")
-    assert "pkg.a" not in imported_modules(pkg / "c.py", "pkg")
+    assert "pkg.a" in imported_modules(pkg / "c.py", "pkg")  # counted: still a dependency
 
 
 def test_importing_the_model_loads_neither_viser_nor_plotly():
@@ -123,3 +150,80 @@ def test_tests_do_not_reach_into_benchmarks():
         assert not _edits_sys_path(path), path.name
         assert not any(m.split(".")[0] == "benchmarks"
                        for m in imported_modules(path, "tests")), path.name
+
+
+ENGINE = "recs_model.engine"
+ENGINE_DOORS = {"recs_model.engine", "recs_model.engine.runner"}
+
+
+def _outside(package: str) -> list[Path]:
+    """Every module of the model, the app and the benchmarks not inside ``package``."""
+    prefix = package.replace(".", "/") + "/"
+    roots = [MODEL, REPO / "app", REPO / "benchmarks"]
+    return [p for root in roots for p in root.rglob("*.py")
+            if not p.relative_to(REPO).as_posix().startswith(prefix)]
+
+
+def test_the_engine_has_one_door():
+    # outside recs_model/engine nothing imports the kernel, the layout, the result module
+    # or a private name of the engine: everything goes through engine.runner
+    for path in _outside(ENGINE):
+        for module, name in imports(path):
+            if not module.startswith(ENGINE):
+                continue
+            target = f"{module}.{name}" if name and module == ENGINE else module
+            assert target in ENGINE_DOORS, (path.relative_to(REPO).as_posix(), module, name)
+            assert not (name and _private(name)), (path.relative_to(REPO).as_posix(), name)
+
+
+def test_results_never_import_their_presentation():
+    # only the report package itself and the command line import recs_model.report
+    for path in _outside("recs_model.report"):
+        rel = path.relative_to(REPO).as_posix()
+        if not rel.startswith("recs_model/") or rel == "recs_model/cli.py":
+            continue
+        for module in imported_modules(path):
+            assert not module.startswith("recs_model.report"), (rel, module)
+
+
+def test_no_module_imports_another_modules_private_name():
+    # a private module may be imported inside its own package (the engine's _kernel)
+    for root in (MODEL, REPO / "app"):
+        for path in root.rglob("*.py"):
+            own = _package_of(path)
+            for module, name in imports(path):
+                if module.split(".")[0] not in ("recs_model", "app"):
+                    continue
+                if name is not None and _private(name):
+                    sub = f"{module}.{name}"
+                    assert (sub.replace(".", "/") + ".py" in _REPO_FILES
+                            and module == own), (path.relative_to(REPO).as_posix(), sub)
+                if _private(module):
+                    assert module.rpartition(".")[0] == own, (
+                        path.relative_to(REPO).as_posix(), module)
+
+
+def test_the_app_imports_only_public_names_of_the_model():
+    for path in (REPO / "app").rglob("*.py"):
+        for module, name in imports(path):
+            if module.split(".")[0] != "recs_model":
+                continue
+            rel = path.relative_to(REPO).as_posix()
+            assert not _private(module) and not (name and _private(name)), (rel, module, name)
+            assert not module.startswith(ENGINE), (rel, module)
+
+
+def test_the_rules_can_fail(tmp_path):
+    # each rule above must see what it forbids: a private name, a private module from
+    # outside its package, the kernel from outside the engine
+    src = tmp_path / "m.py"
+    src.write_text("from recs_model.engine import _kernel as kern\n"
+                   "from recs_model.cases import _motor_notes\n")
+    found = imports(src, "recs_model")
+    assert ("recs_model.engine", "_kernel") in found
+    assert any(name and _private(name) for _m, name in found)
+    assert _private("recs_model.engine._kernel") and not _private("recs_model.__init__")
+
+
+_REPO_FILES = {p.relative_to(REPO).as_posix() for p in REPO.rglob("*.py")
+               if ".venv" not in p.parts}

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from recs_model import Parameters, catalogue, compare_cases
+from recs_model import Parameters, catalogue, compare_cases, report
 from recs_model.cases import plan_case
 from recs_model.engine.runner import simulate_final_states
 from recs_model.studies import STUDIES, physical_bound_j, run_study, trajectory2_t1_range
@@ -200,7 +200,7 @@ def test_every_study_has_rows_and_a_plot():
     for name in STUDIES:
         result = run_study(name, **({} if name == "bound" else {"points": 5}))
         assert result.rows and set(result.columns) >= {"case"}
-        fig = result.plot()
+        fig = report.figure(result)
         assert fig.data, name
         json.dumps(result.to_dict())
 

@@ -2,7 +2,7 @@
 
 :mod:`recs_model.cycles` evaluates a cycle on the loss model of eq. (14), no slip and a
 perfect tracking of the speed trace. Here the same compiled closed loop as the paper's
-braking runs (:mod:`recs_model.simulation`: feedforward + PI speed controller, the split
+braking runs (:mod:`recs_model.engine.runner`: feedforward + PI speed controller, the split
 by k, motor envelope, grip reallocation, friction blending, Magic Formula tires) follows
 the trace instead, so that the tire slip loss and the cost of tracking it show over a
 whole cycle.
@@ -37,7 +37,7 @@ from ..engine.runner import SimResult, simulate_tabulated
 from ..params import Parameters
 
 if TYPE_CHECKING:
-    from .energy import DriveCycle
+    from .trace import DriveCycle
 
 DEFAULT_RECORD_STEP_S = 0.1
 """Time between recorded samples of a closed-loop cycle run [s] (rounded to a whole number

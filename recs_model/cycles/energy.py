@@ -35,7 +35,7 @@ is in closed form too; its real roots (at most four) are those of a quartic in e
 polished by Newton steps, and the pieces between them are integrated exactly.
 
 With ``closed_loop=True`` every strategy is also driven by the closed loop of Fig. 6
-(:mod:`recs_model.cycle_loop`): the controller and the tires follow the speed the
+(:mod:`recs_model.cycles.closed_loop`): the controller and the tires follow the speed the
 strategy drives, so the tire slip loss, the tracking error and any friction braking show;
 the loss model's energies above are unchanged.
 
@@ -291,7 +291,7 @@ def optimal_phase(coeffs: PinCoefficients, v_start_mps: float, v_end_mps: float,
     With e = e^{−αT}, the three conditions give in closed form
     cu − cd = (Vb − Va)/(1 − e), cu + cd = (D − T (Va + Vb)/2) / ((1 + e) T/2
     (tanh(αT/2)/(αT/2) − 1)), β = (Va + Vb − (cu + cd)(1 + e))/2. For Vb = 0 this is
-    trajectory 2 (:func:`recs_model.trajectories.optimal_fixed_distance`).
+    trajectory 2 (:func:`recs_model.physics.trajectories.optimal_fixed_distance`).
 
     Parameters
     ----------
@@ -337,7 +337,7 @@ def envelope_ratios(params: Parameters, k: float, v_mps, a_mps2) -> dict[str, np
     """Use of each motor limit, value / limit (> 1 outside the envelope), no slip.
 
     Per motor: |T| / ``max_torque_nm``, |T ω| / ``max_power_w`` and ω / max speed with
-    ω = V / r, torques from :func:`recs_model.losses.motor_torques_nm`.
+    ω = V / r, torques from :func:`recs_model.physics.losses.motor_torques_nm`.
 
     Returns
     -------
@@ -476,7 +476,7 @@ class StrategyResult:
         Phases of an optimising strategy left as the cycle has them.
     closed_loop : ClosedLoop or None
         The strategy driven by the closed loop of Fig. 6
-        (:class:`recs_model.cycle_loop.ClosedLoop`), with ``evaluate_cycle(...,
+        (:class:`recs_model.cycles.closed_loop.ClosedLoop`), with ``evaluate_cycle(...,
         closed_loop=True)``; None otherwise.
     """
 
@@ -662,7 +662,7 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
         (they are integrated exactly per interval and per phase).
     closed_loop : bool
         Also drive every strategy by the closed loop of Fig. 6
-        (:mod:`recs_model.cycle_loop`: controller, tires, motor envelope, friction
+        (:mod:`recs_model.cycles.closed_loop`: controller, tires, motor envelope, friction
         blending): the baseline and kopt following the cycle's samples, the optimal
         strategy its per-sample speed ``v_optimal_mps``. About 0.2 s of CPU per
         strategy on a WLTC, the three in parallel; see :attr:`StrategyResult.closed_loop`.

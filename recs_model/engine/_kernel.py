@@ -2,7 +2,7 @@
 
 Everything here works on flat float arrays so that numba can compile it once and cache
 the machine code on disk (``cache=True``; set ``NUMBA_CACHE_DIR`` where the package folder
-is read-only). :mod:`recs_model.simulation` builds the arrays from
+is read-only). :mod:`recs_model.engine.runner` builds the arrays from
 :class:`~recs_model.params.Parameters` and wraps the results. The layouts of the arrays
 are the name tuples below (:data:`STATE_NAMES`, :data:`OUTPUT_NAMES`, ...).
 
@@ -30,13 +30,13 @@ are solved by the Jacobian's sparsity (:func:`_w_factor`), with a pivoted LU whe
 would be unsafe.
 
 Every function compiles with numba's ``error_model="numpy"``: a float division by zero
-gives inf or nan (which the energy-balance check of :mod:`recs_model.simulation` then
+gives inf or nan (which the energy-balance check of :mod:`recs_model.engine.runner` then
 sees) instead of raising, so that no division carries a branch for the exception. The
 results are the same to the bit, and a step is a fifth faster.
 
 The reference is either a trajectory of the paper (:func:`reference`, on [0, t1], then
 standstill) or tabulated: linear between given samples, a drive cycle
-(:mod:`recs_model.cycle_loop`); each interval is then a linear trajectory of the same
+(:mod:`recs_model.cycles.closed_loop`); each interval is then a linear trajectory of the same
 form, so :func:`evaluate` is the same for both (see :func:`integrate_batch`).
 """
 

@@ -5,7 +5,7 @@ mapped memory costs its page faults and the kernel's zeroing, ~0.5 ms a recomput
 a sixth of ``compare_cases``; and the dashboard's server maps every block over 128 KiB
 on its own (:mod:`app.memory`) so that its RSS stays flat over many sessions. Instead,
 this module keeps the last few buffers it handed out and lends one again as soon as no
-array refers to it any more: every series of a :class:`~recs_model.simulation.SimResult`
+array refers to it any more: every series of a :class:`~recs_model.engine.runner.SimResult`
 is a view of its buffer, and a view holds a reference to the array it views, so a buffer
 with no reference but this module's is one whose results are all gone. (CPython's
 reference counts tell; the package runs on CPython only.)

@@ -31,7 +31,7 @@ class SimResult:
         Distribution ratio used.
     trajectory : Trajectory or None
         The reference followed (None for a tabulated one,
-        :mod:`recs_model.cycle_loop`: the signal ``v_ref_mps`` has it).
+        :mod:`recs_model.cycles.closed_loop`: the signal ``v_ref_mps`` has it).
     time_s : ndarray
         Sample times [s] (every integrator step, or every ``stride``-th).
     states : ndarray, shape (n, N_STATES)

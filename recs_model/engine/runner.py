@@ -178,7 +178,7 @@ def _pool() -> ThreadPoolExecutor:
 def _buffers(total: int, workspace: dict | None):
     """Flat record buffers for ``total`` samples; taken from ``workspace`` (grown there
     when too small) so that a caller running many batches touches fresh memory once,
-    else views of one buffer that :mod:`~recs_model.record_buffers` lends again once its
+    else views of one buffer that :mod:`~recs_model.engine.record_buffers` lends again once its
     results are gone."""
     if workspace is None:
         buf = record_buffers.take(total * (1 + kern.N_STATES + kern.N_ALG))

@@ -1,6 +1,6 @@
 """Plotly figures of a drive-cycle result (:class:`~recs_model.cycles.CycleResult`).
 
-Plain plotly dicts like :mod:`recs_model.figures` (no physics here): the speed of the
+Plain plotly dicts like :mod:`recs_model.report.figures` (no physics here): the speed of the
 cycle against the optimal one, the inverter power and the cumulative energy of every
 strategy, and the net energy of every phase. Display units km/h, kW, Wh. Each plot is an
 entry of :data:`CYCLE_PLOTS`; :func:`cycle_figure` puts them all in one figure for

@@ -14,33 +14,10 @@ import numpy as np
 
 from ..cases import CaseResult, CaseTable
 from ..params import Parameters
-
-
-def _fmt(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return format(float(value), ".10g")
-
-
-def table_csv_text(names, rows) -> str:
-    """CSV of ``rows`` (dicts) with the columns ``names`` in order (numbers with 10
-    significant digits, None as an empty cell, booleans as true/false)."""
-    names = list(names)
-    lines = [",".join(names)]
-    for values in rows:
-        lines.append(",".join(_csv_cell(values.get(name)) for name in names))
-    return "\n".join(lines) + "\n"
-
-
-def _csv_cell(value) -> str:
-    text = _fmt(value)
-    if any(ch in text for ch in ',"\n'):  # a reason is prose and may hold a comma
-        return '"' + text.replace('"', '""') + '"'
-    return text
+from ..tables import csv_value
+from .cycle_figures import cycle_figure
+from .figures import OFFLINE_CONFIG, dashboard_figure
+from .study_figures import study_figure, sweep_figure
 
 
 def case_csv_text(case: CaseResult) -> str:
@@ -74,7 +51,7 @@ def summary_csv_text(table: CaseTable) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow([col.name for col in columns])
     for values in table.rows(csv=True):
-        writer.writerow([_fmt(values[col.name]) for col in columns])
+        writer.writerow([csv_value(values[col.name]) for col in columns])
     return buf.getvalue()
 
 
@@ -91,16 +68,12 @@ def parameters_json_text(params: Parameters) -> str:
 
 def plots_html_text(table: CaseTable) -> str:
     """All plots in one self-contained HTML page (plotly.js embedded, works offline)."""
-    from .figures import dashboard_figure
-
     return offline_html(dashboard_figure(table), "recs-plots")
 
 
 def offline_html(fig, div_id: str) -> str:
     """A figure as a self-contained page: plotly.js embedded, no cloud button, and a
     fixed div id, so that equal inputs give byte-equal files (plotly picks a random one)."""
-    from .figures import OFFLINE_CONFIG
-
     return fig.to_html(include_plotlyjs=True, full_html=True, div_id=div_id,
                        config=OFFLINE_CONFIG)
 
@@ -142,7 +115,7 @@ def cycle_summary_csv_text(result) -> str:
     columns = result.columns(csv=True)
     lines = [",".join(col.name for col in columns)]
     for values in result.rows(csv=True):
-        lines.append(",".join(_fmt(values[col.name]) for col in columns))
+        lines.append(",".join(csv_value(values[col.name]) for col in columns))
     return "\n".join(lines) + "\n"
 
 
@@ -159,8 +132,6 @@ def cycle_samples_csv_text(result) -> str:
 
 def cycle_html_text(result) -> str:
     """The drive-cycle plots in one self-contained HTML page (plotly.js embedded)."""
-    from .cycle_figures import cycle_figure
-
     return offline_html(cycle_figure(result), "recs-cycle-plots")
 
 
@@ -198,7 +169,7 @@ def sweep_export_files(result) -> dict[str, str]:
     (the maps, plotly.js embedded) and ``parameters.json`` (what every point starts
     from) of a :class:`~recs_model.sweep.SweepResult`."""
     return {"sweep.csv": result.to_csv_text(),
-            "sweep.html": offline_html(result.plot(), "recs-sweep-plots"),
+            "sweep.html": offline_html(sweep_figure(result), "recs-sweep-plots"),
             "parameters.json": parameters_json_text(result.params)}
 
 
@@ -206,5 +177,6 @@ def study_export_files(result) -> dict[str, str]:
     """``recs study NAME --out``: ``study_NAME.csv``, ``study_NAME.html`` and
     ``parameters.json`` of a :class:`~recs_model.studies.StudyResult`."""
     return {f"study_{result.name}.csv": result.to_csv_text(),
-            f"study_{result.name}.html": offline_html(result.plot(), f"recs-study-{result.name}"),
+            f"study_{result.name}.html": offline_html(study_figure(result),
+                                                      f"recs-study-{result.name}"),
             "parameters.json": parameters_json_text(result.params)}

@@ -45,7 +45,7 @@ def case_colors() -> dict[str, str]:
     return {spec.name: spec.color for spec in catalogue.CASES}
 
 
-def _template() -> dict:
+def plot_template() -> dict:
     """The layout part of plotly's ``plotly_white`` template, resolved once and shared.
 
     Read-only: every figure dict holds this same object (a deep copy cost ~0.4 ms a
@@ -76,7 +76,7 @@ def decimate_indices(n: int, max_points: int) -> np.ndarray:
 def _layout(title: str, x_title: str, y_title: str, height: int = 320) -> dict:
     return {"title": {"text": title}, "height": height,
             "margin": {"l": 60, "r": 20, "t": 40, "b": 40},
-            "legend": {"orientation": "h", "y": -0.25}, "template": _template(),
+            "legend": {"orientation": "h", "y": -0.25}, "template": plot_template(),
             "xaxis": {"title": {"text": x_title}}, "yaxis": {"title": {"text": y_title}}}
 
 

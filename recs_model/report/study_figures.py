@@ -1,7 +1,7 @@
 """Plotly figures of sweeps and studies (:mod:`recs_model.sweep`, :mod:`recs_model.studies`).
 
 Pure functions of the results, no physics: each ``*_spec`` returns a plain plotly dict
-(like :mod:`recs_model.figures`), :func:`sweep_figure` and :func:`study_figure` wrap them.
+(like :mod:`recs_model.report.figures`), :func:`sweep_figure` and :func:`study_figure` wrap them.
 Energies in kWs, gains in %, the cases in their catalogue colours. In a heat map a cell
 without a value (an infeasible point) is left empty and marked with a grey ×.
 """
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import plotly.graph_objects as go
 
 from .. import catalogue
-from .figures import _template, case_colors, to_figure
+from .figures import case_colors, plot_template, to_figure
 
 if TYPE_CHECKING:  # figures read results, they never compute them
     from ..studies import StudyResult
@@ -28,7 +28,7 @@ MARK_COLOR = "#222222"
 def _layout(title: str, x_title: str, y_title: str, height: int = 420,
             width: int = 900) -> dict:
     return {"title": {"text": title}, "height": height, "width": width,
-            "template": _template(), "margin": {"l": 70, "r": 30, "t": 60, "b": 60},
+            "template": plot_template(), "margin": {"l": 70, "r": 30, "t": 60, "b": 60},
             "legend": {"orientation": "h", "y": -0.2},
             "xaxis": {"title": {"text": x_title}}, "yaxis": {"title": {"text": y_title}}}
 
