@@ -66,8 +66,9 @@ KWH_PER_100MI_BELOW = 40.0
 """A vehicle's figures all below this are kWh/100 mi, if HWFET > UDDS (:func:`fe_reading`).
 
 40 MPGe would be 84 kWh/100 km, 40 kWh/100 mi is 24.9 kWh/100 km. The MPGe-reported
-electric vehicles of the list all measure 82–191 (11–26 kWh/100 km) on these unadjusted
-tests, the kWh/100 mi-reported ones 17–38.
+electric vehicles of the list measure 82–191 (11–26 kWh/100 km) on these unadjusted
+tests (but for the flagged EQS 450+ highway figure, 38.1), the kWh/100 mi-reported ones
+17–38.
 """
 CONSUMPTION_RATIO_BAND = (0.5, 2.0)
 """Plausible HWFET/UDDS ratio of a vehicle's energy per distance (:func:`consistency_flag`).
@@ -75,10 +76,10 @@ CONSUMPTION_RATIO_BAND = (0.5, 2.0)
 Why: the work at the wheels per distance, from the vehicle's own target coefficients and
 test weight over the two schedules, has a HWFET/UDDS ratio between 0.71 (no regeneration:
 only the positive work counts) and 1.70 (full regeneration: only the road-load work) for
-every selected vehicle; drive losses and the auxiliary load (per distance 2.5 times
-larger on the slow UDDS) pull the battery figure into that bracket, not out of it. Seen:
-0.89–1.36 for 90 of the 91 vehicles. The band is the bracket widened by a factor
-1.2–1.4, so a ratio outside it is a data error, not a car.
+every selected vehicle. A real car regenerates part of its braking energy and lies
+between; drive losses and the auxiliary load (per distance 2.5 times larger on the slow
+UDDS) move it by tens of percent. Seen: 0.89–1.36 for 90 of the 91 vehicles. The band is
+the bracket widened by a factor 1.2–1.4, so a ratio outside it is a data error, not a car.
 """
 
 DRIVES = {"A": "AWD", "4": "4WD", "P": "4WD", "F": "FWD", "R": "RWD"}
@@ -179,9 +180,11 @@ def fe_reading(udds_values: Sequence[float], hwfet_values: Sequence[float]) -> s
     -------
     str
         :data:`KWH_PER_100MI` if every figure is below :data:`KWH_PER_100MI_BELOW` (40)
-        *and* the mean HWFET figure is above the mean UDDS one (in energy per distance
-        an electric car uses more on the highway: in MPGe the same cars read city >
-        highway); :data:`MPGE` otherwise, as the tag says.
+        *and* the mean HWFET figure is above the mean UDDS one; :data:`MPGE` otherwise,
+        as the tag says. The magnitude decides (see :data:`KWH_PER_100MI_BELOW`); the
+        order is a second condition, that of an energy per distance for most electric
+        cars (64 of the 90 consistent ones here use more per km on the highway), so
+        that a pair unlike kWh/100 mi in either respect is not converted silently.
     """
     values = [*udds_values, *hwfet_values]
     if not udds_values or not hwfet_values:
