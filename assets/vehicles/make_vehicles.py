@@ -66,7 +66,7 @@ KWH_PER_100MI_BELOW = 40.0
 """A vehicle's figures all below this are kWh/100 mi, if HWFET > UDDS (:func:`fe_reading`).
 
 40 MPGe would be 84 kWh/100 km, 40 kWh/100 mi is 24.9 kWh/100 km. The MPGe-reported
-electric vehicles of the list measure 82–191 (11–26 kWh/100 km) on these unadjusted
+electric vehicles of the list measure 82–191 (11–25 kWh/100 km) on these unadjusted
 tests (but for the flagged EQS 450+ highway figure, 38.1), the kWh/100 mi-reported ones
 17–38.
 """
