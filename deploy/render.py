@@ -9,6 +9,9 @@
         a conf whose pid, logs and temp files all live under /tmp/recs-nginx, to be run
         as `nginx -p /tmp/recs-nginx -c /tmp/recs-nginx/nginx.conf -g 'daemon off;'`
         (what tests/test_proxy.py does).
+    python3 deploy/render.py --max-conns-per-address 20 --upgrade-rate 5r/s
+        per-address limits for visitors who share one address (a school behind NAT);
+        0 turns a limit off (deploy/README.md, "Hardening").
 
 Only the standard library; no envsubst (the template's own `$` variables are nginx's).
 """
@@ -29,6 +32,16 @@ COMPOSE_REPLICAS = ("recs-1:8080", "recs-2:8080", "recs-3:8080")
 COMPOSE_LISTEN = "8080"
 TEMP_PATHS = ("client_body", "proxy", "fastcgi", "uwsgi", "scgi")
 _ADDRESS = re.compile(r"^(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]+):\d{1,5}$")
+_RATE = re.compile(r"^([1-9]\d{0,5})r/([sm])$")
+
+MAX_CONNS_PER_ADDRESS = 4
+"""Requests in progress per client address (open websockets, one per tab, and page loads
+in flight); 0: no limit."""
+UPGRADE_RATE = "1r/s"
+"""Websocket handshakes per client address (nginx rate: ``Nr/s`` or ``Nr/m``); a page
+that lost its replica retries once a second. "0": no limit."""
+UPGRADE_BURST = 5
+"""Handshakes beyond the rate let through at once (``burst=N nodelay``)."""
 
 
 NGINX_PATHS = ("/usr/sbin/nginx", "/usr/local/sbin/nginx")
@@ -45,7 +58,8 @@ def find_nginx() -> str | None:
 
 
 def render(upstreams: list[str], listen: str = COMPOSE_LISTEN, prefix: str | None = None,
-           user: str | None = None) -> str:
+           user: str | None = None, max_conns: int = MAX_CONNS_PER_ADDRESS,
+           upgrade_rate: str = UPGRADE_RATE, upgrade_burst: int = UPGRADE_BURST) -> str:
     """The nginx configuration text.
 
     Parameters
@@ -61,6 +75,13 @@ def render(upstreams: list[str], listen: str = COMPOSE_LISTEN, prefix: str | Non
         ``user`` directive: the account nginx's workers run as when the master runs as
         root (Debian's default is www-data; a test run as root under a private prefix
         keeps its own user so the workers can use the prefix).
+    max_conns : int
+        ``limit_conn`` per client address (:data:`MAX_CONNS_PER_ADDRESS`); 0: none.
+    upgrade_rate : str
+        ``limit_req`` rate of websocket handshakes per client address, ``Nr/s`` or
+        ``Nr/m`` (:data:`UPGRADE_RATE`); ``"0"``: none.
+    upgrade_burst : int
+        Its ``burst`` (:data:`UPGRADE_BURST`), let through without delay.
     """
     if not upstreams:
         raise ValueError("at least one upstream replica is needed")
@@ -69,6 +90,12 @@ def render(upstreams: list[str], listen: str = COMPOSE_LISTEN, prefix: str | Non
             raise ValueError(f"upstream {address!r} is not HOST:PORT")
     if not re.fullmatch(r"(\S+:)?\d{1,5}", listen):
         raise ValueError(f"listen {listen!r} is not PORT or HOST:PORT")
+    if not 0 <= max_conns <= 100_000:
+        raise ValueError(f"max_conns {max_conns!r} is not 0..100000")
+    if upgrade_rate != "0" and not _RATE.match(upgrade_rate):
+        raise ValueError(f"upgrade rate {upgrade_rate!r} is not Nr/s, Nr/m or 0")
+    if not 0 <= upgrade_burst <= 100_000:
+        raise ValueError(f"upgrade burst {upgrade_burst!r} is not 0..100000")
     main = []
     if user:
         main.append(f"user {user};")
@@ -83,17 +110,42 @@ def render(upstreams: list[str], listen: str = COMPOSE_LISTEN, prefix: str | Non
         main.append("error_log /var/log/nginx/error.log warn;")
         access_log = "/var/log/nginx/access.log"
         http = []
-    servers = [f"        server {address} max_fails=1 fail_timeout=10s;"
-               for address in upstreams]
+    servers = [f"        server {address} max_fails=0;" for address in upstreams]
+    limits = _limits(max_conns, upgrade_rate, upgrade_burst)
     text = TEMPLATE.read_text()
     for key, value in {"@MAIN@": "\n".join(main), "@HTTP@": "\n".join(http),
                        "@SERVERS@": "\n".join(servers), "@LISTEN@": listen,
-                       "@ACCESS_LOG@": access_log}.items():
+                       "@ACCESS_LOG@": access_log, **limits}.items():
         assert key in text, key
         text = text.replace(key, value)
     leftover = re.findall(r"@[A-Z_]+@", text)
     assert not leftover, leftover
     return re.sub(r"\n{3,}", "\n\n", text)
+
+
+def _limits(max_conns: int, rate: str, burst: int) -> dict[str, str]:
+    """The template's lines and words for the per-address limits."""
+    indent = " " * 12
+    if max_conns:
+        conn = f"{indent}limit_conn recs_per_address {max_conns};"
+        conn_text = f"{max_conns} open connections at once"
+    else:
+        conn = f"{indent}# limit_conn: off (render.py --max-conns-per-address 0)"
+        conn_text = "any number of open connections"
+    if rate != "0":
+        zone = (f"    limit_req_zone $recs_upgrade_key zone=recs_upgrades:10m "
+                f"rate={rate};")
+        req = f"{indent}limit_req zone=recs_upgrades burst={burst} nodelay;"
+        count, unit = _RATE.match(rate).groups()
+        per = {"s": "a second", "m": "a minute"}[unit]
+        new = "new websocket" if count == "1" else "new websockets"
+        upgrade_text = f"{count} {new} {per} (a burst of {burst} more)"
+    else:
+        zone = "    # limit_req_zone: off (render.py --upgrade-rate 0)"
+        req = f"{indent}# limit_req: off (render.py --upgrade-rate 0)"
+        upgrade_text = "any number of new websockets"
+    return {"@LIMIT_CONN@": conn, "@LIMIT_REQ_ZONE@": zone, "@LIMIT_REQ@": req,
+            "@MAX_CONNS_TEXT@": conn_text, "@UPGRADE_TEXT@": upgrade_text}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,12 +155,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--listen", default=COMPOSE_LISTEN, help="PORT or HOST:PORT")
     parser.add_argument("--prefix", help="directory of the pid file, logs and temp paths")
     parser.add_argument("--user", help="user directive (workers' account when run as root)")
+    parser.add_argument("--max-conns-per-address", type=int, default=MAX_CONNS_PER_ADDRESS,
+                        metavar="N", help="open connections (websockets, page loads) per "
+                        f"client address; 0: no limit (default {MAX_CONNS_PER_ADDRESS})")
+    parser.add_argument("--upgrade-rate", default=UPGRADE_RATE, metavar="RATE",
+                        help="websocket handshakes per client address, Nr/s or Nr/m; "
+                        f"0: no limit (default {UPGRADE_RATE})")
+    parser.add_argument("--upgrade-burst", type=int, default=UPGRADE_BURST, metavar="N",
+                        help="handshakes beyond the rate let through at once "
+                        f"(default {UPGRADE_BURST})")
     parser.add_argument("--out", type=Path, default=COMPOSE_CONF,
                         help="where to write (default deploy/nginx.conf); - for stdout")
     args = parser.parse_args(argv)
     try:
         text = render(args.upstream or list(COMPOSE_REPLICAS), args.listen,
-                      args.prefix, args.user)
+                      args.prefix, args.user, args.max_conns_per_address,
+                      args.upgrade_rate, args.upgrade_burst)
     except ValueError as err:
         parser.error(str(err))
     if str(args.out) == "-":
