@@ -18,6 +18,12 @@ tests/test_proxy.py runs it. Then, one client on 127.0.0.1:
 4. **slow header**: a request header sent one byte a second: when nginx cut it off, and
    whether a normal page load meanwhile worked.
 
+``--memory N`` instead measures what a full replica costs (the figure behind
+deploy/compose.yaml's ``mem_limit``): one replica with ``RECS_MAX_SESSIONS=N``, N
+headless sessions (:mod:`app.viser_client`) opened straight to it, each waiting for its
+dashboard and then for one recompute (V0 changed), the replica's RSS and peak RSS
+(``VmHWM``) while they are held and after they closed.
+
 Traffic goes to 127.0.0.1 only; every loop is bounded in count and time. It prints the
 figures and exits 0 (it measures, it does not judge).
 """
@@ -25,6 +31,7 @@ figures and exits 0 (it measures, it does not judge).
 from __future__ import annotations
 
 import argparse
+import asyncio
 import contextlib
 import http.client
 import os
@@ -53,12 +60,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_replica(log_dir: Path) -> tuple[subprocess.Popen, int, Path]:
+def start_replica(log_dir: Path, env: dict[str, str] | None = None
+                  ) -> tuple[subprocess.Popen, int, Path]:
     port = free_port()
     log = log_dir / f"replica-{port}.log"
     with log.open("w") as out:
         proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)], cwd=REPO,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"}, stdout=out,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
+                                stdout=out,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     return proc, port, log
 
@@ -192,6 +201,59 @@ def probe_slow_header(port: int, limit: float) -> None:
           f"slow header: still open after {limit:.0f} s", f"; a page load meanwhile: {page}")
 
 
+def status_kib(pid: int, field: str) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    raise RuntimeError(f"no {field}")
+
+
+def table_shown(client) -> str | None:
+    return next((c for _, c in client.texts() if "recs-table" in c), None)
+
+
+async def hold_sessions(port: int, count: int, pid: int) -> None:
+    from app.viser_client import ViserClient
+
+    async def one(i: int):
+        client = ViserClient(f"ws://127.0.0.1:{port}")
+        await client.__aenter__()
+        if not await client.wait_for(lambda: table_shown(client) is not None, 120):
+            raise RuntimeError(f"session {i}: no dashboard ({client.closed_reason})")
+        before = table_shown(client)
+        await client.set_value(client.find("V0 ["), 40 + i % 20)  # default 30
+        if not await client.wait_for(lambda: table_shown(client) != before, 120):
+            raise RuntimeError(f"session {i}: no recompute")
+        return client
+
+    base = status_kib(pid, "VmRSS")
+    clients = []
+    for start in range(0, count, 5):  # five at a time, as people arrive
+        clients += await asyncio.gather(*(one(i) for i in range(start, min(count, start + 5))))
+    held = status_kib(pid, "VmRSS")
+    for client in clients:
+        await client.__aexit__(None, None, None)
+    await asyncio.sleep(5)
+    print(f"memory: idle replica RSS {base / 1024:.0f} MiB; with {count} sessions "
+          f"{held / 1024:.0f} MiB ({(held - base) / 1024 / count:.1f} MiB a session); "
+          f"peak (VmHWM) {status_kib(pid, 'VmHWM') / 1024:.0f} MiB; 5 s after they "
+          f"closed {status_kib(pid, 'VmRSS') / 1024:.0f} MiB")
+
+
+def measure_memory(count: int) -> None:
+    prefix = Path(tempfile.mkdtemp(prefix="recs-memory-"))
+    proc, port, log = start_replica(prefix, {"RECS_MAX_SESSIONS": str(count)})
+    try:
+        wait_ready(proc, log)
+        print(f"replica ready: RSS {status_kib(proc.pid, 'VmRSS') / 1024:.0f} MiB")
+        asyncio.run(hold_sessions(port, count, proc.pid))
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(30)
+        shutil.rmtree(prefix, ignore_errors=True)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--render", type=Path, default=REPO / "deploy",
@@ -205,7 +267,12 @@ def main() -> int:
                         help="give up the slow header after this many seconds")
     parser.add_argument("--skip", action="append", default=[],
                         choices=["posts", "sessions", "flood", "slow"])
+    parser.add_argument("--memory", type=int, metavar="N",
+                        help="instead: RSS of one replica holding N sessions")
     args = parser.parse_args()
+    if args.memory:
+        measure_memory(args.memory)
+        return 0
     nginx = shutil.which("nginx") or "/usr/sbin/nginx"
     prefix = Path(tempfile.mkdtemp(prefix="recs-hostile-"))
     replicas = [start_replica(prefix) for _ in range(2)]

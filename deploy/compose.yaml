@@ -16,6 +16,14 @@ x-replica: &replica
     - "8080"                    # reachable by the proxy only, not published
   stop_signal: SIGTERM
   stop_grace_period: 15s
+  # A replica holding its 30 sessions measured 515 MiB, peak 547 MiB (`python
+  # benchmarks/hostile_proxy.py --memory 30`: each session's dashboard and one recompute;
+  # 222 MiB idle, ~10 MiB a session). 1 GiB leaves ~1.9x that for Explore sweeps' results
+  # and fragmentation over weeks; past it the kernel kills the replica (no swap:
+  # memswap_limit = mem_limit), `restart` brings it back, and only its sessions reconnect,
+  # rather than one replica swapping the host into a crawl.
+  mem_limit: 1g
+  memswap_limit: 1g
   # the image's HEALTHCHECK (`recs health --port 8080`) gates the proxy's start
 
 services:
