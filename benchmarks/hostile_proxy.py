@@ -10,6 +10,9 @@ tests/test_proxy.py runs it. Then, one client on 127.0.0.1:
 1. **POSTs**: ``--posts`` POSTs to ``/``, then at once ``--loads`` page loads (``GET /``),
    ``/healthz`` and a websocket handshake each: how many failed, and what the POSTs got.
    With ``--post-seconds S``: one POST a second for S s with a page load every 0.5 s.
+   Then (11 s apart, so that an old configuration's 10 s fail_timeout has passed) a
+   single HEAD, and a single GET with 140 headers, each followed by ``--loads`` page
+   loads.
 2. **sessions**: websockets opened from the one address and kept open (up to
    ``--sessions``): how many were accepted, what the rest got, whether the accepted ones
    still answer a ping.
@@ -140,6 +143,30 @@ def probe_posts(port: int, posts: int, loads: int, post_seconds: float) -> None:
             total += 1
             time.sleep(0.5)
         print(f"one POST a second for {post_seconds:.0f} s: page loads failed {failed}/{total}")
+
+
+def raw_status(port: int, data: bytes, timeout: float = 30) -> bytes:
+    with socket.create_connection(("127.0.0.1", port), timeout=timeout) as sock:
+        sock.sendall(data)
+        answer = b""
+        with contextlib.suppress(OSError):
+            while b"\r\n" not in answer:
+                chunk = sock.recv(4096)
+                if not chunk:
+                    break
+                answer += chunk
+    return answer.split(b"\r\n", 1)[0]
+
+
+def probe_single(port: int, loads: int) -> None:
+    many = (b"GET / HTTP/1.1\r\nHost: x\r\n" +
+            b"".join(b"X-%d: a\r\n" % i for i in range(140)) + b"Connection: close\r\n\r\n")
+    for name, send in (("one HEAD", lambda: request(port, "HEAD")),
+                       ("one GET with 140 headers", lambda: raw_status(port, many).decode())):
+        time.sleep(11)
+        got = send()
+        bad = sum(request(port) != 200 for _ in range(loads))
+        print(f"{name}: answered {got!r}; right after: page loads failed {bad}/{loads}")
 
 
 def probe_sessions(port: int, sessions: int) -> None:
@@ -300,6 +327,7 @@ def main() -> int:
               f"{[p for _, p, _ in replicas]}")
         if "posts" not in args.skip:
             probe_posts(port, args.posts, args.loads, args.post_seconds)
+            probe_single(port, args.loads)
             time.sleep(11)  # let an old config's fail_timeout (10 s) pass before the next
         if "sessions" not in args.skip:
             probe_sessions(port, args.sessions)
