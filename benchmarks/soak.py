@@ -253,7 +253,10 @@ class Deployment:
         self.port = free_port()
         conf = self.prefix / "nginx.conf"
         render = [sys.executable, str(RENDER), "--listen", f"127.0.0.1:{self.port}",
-                  "--prefix", str(self.prefix), "--out", str(conf)]
+                  "--prefix", str(self.prefix), "--out", str(conf),
+                  # every simulated visitor comes from 127.0.0.1: the per-address limits
+                  # (deploy/README.md, Hardening) would refuse all but four of them
+                  "--max-conns-per-address", "0", "--upgrade-rate", "0"]
         for server in self.servers:
             render += ["--upstream", f"127.0.0.1:{server.port}"]
         if os.geteuid() == 0:  # nginx as root: workers keep our account, so they may use prefix

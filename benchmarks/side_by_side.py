@@ -1,0 +1,66 @@
+"""``compare_cases`` timed in two checkouts side by side, alternating, several rounds.
+
+A restructuring must leave the live recompute's speed where it was; on a shared, noisy
+machine only timings taken in turn are comparable::
+
+    git worktree add /tmp/recs-before <old commit>
+    python benchmarks/side_by_side.py /tmp/recs-before .        # three rounds
+
+Each round runs, in each checkout in turn and in a fresh interpreter with that
+checkout's code, the median of ``--repeat`` warm calls of ``compare_cases(Parameters())``
+(after warm-up calls; the numba cache of each checkout is its own). Prints the medians
+per round and the ratio of the second checkout's to the first's. ``--quick`` is the smoke
+test of the benchmarks (one round, few calls).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+_TIMED = """
+import statistics, sys, time
+from recs_model import Parameters, compare_cases
+params = Parameters()
+for _ in range(5):
+    compare_cases(params)
+times = []
+for _ in range({repeat}):
+    t = time.perf_counter()
+    compare_cases(params)
+    times.append(time.perf_counter() - t)
+print(statistics.median(times))
+"""
+
+
+def median_ms(repo: Path, repeat: int) -> float:
+    """Median warm ``compare_cases`` [ms] with the code of ``repo``."""
+    out = subprocess.run([sys.executable, "-c", _TIMED.format(repeat=repeat)], cwd=repo,
+                         check=True, capture_output=True, text=True).stdout
+    return 1e3 * float(out.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("before", type=Path)
+    ap.add_argument("after", type=Path)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=200)
+    ap.add_argument("--quick", action="store_true", help="one round of 10 calls")
+    args = ap.parse_args(argv)
+    rounds, repeat = (1, 10) if args.quick else (args.rounds, args.repeat)
+    ratios = []
+    for i in range(rounds):
+        a = median_ms(args.before, repeat)
+        b = median_ms(args.after, repeat)
+        ratios.append(b / a)
+        print(f"round {i + 1}: before {a:.2f} ms, after {b:.2f} ms, ratio {b / a:.3f}")
+    print(f"median ratio after/before: {statistics.median(ratios):.3f} over {rounds} rounds")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
