@@ -537,18 +537,63 @@ def load_parameters(path) -> Parameters:
     return parameters_from_json(text, source=str(p))
 
 
-def parameters_from_json(text: str | bytes, source: str = "config") -> Parameters:
-    """Parse and validate parameters from JSON text (see :func:`load_parameters`)."""
+MAX_JSON_DEPTH = 16
+"""Deepest nesting of objects and arrays accepted in a JSON config (the parameters nest
+three levels; a hostile file nested thousands deep would exhaust the parser's stack)."""
+
+
+def json_depth(text: str | bytes) -> int:
+    """The deepest nesting of ``{`` and ``[`` in JSON text, strings skipped (a linear scan,
+    before any parsing: what :data:`MAX_JSON_DEPTH` is checked on)."""
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    depth = deepest = 0
+    in_string = escaped = False
+    for byte in data:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif byte == 0x5C:  # backslash
+                escaped = True
+            elif byte == 0x22:  # quote
+                in_string = False
+        elif byte == 0x22:
+            in_string = True
+        elif byte in (0x7B, 0x5B):  # { [
+            depth += 1
+            deepest = max(deepest, depth)
+        elif byte in (0x7D, 0x5D):  # } ]
+            depth -= 1
+    return deepest
+
+
+def load_json_object(text: str | bytes, source: str = "config") -> dict:
+    """JSON text that must hold one object, nested at most :data:`MAX_JSON_DEPTH` deep.
+
+    Raises
+    ------
+    ValueError
+        One line naming ``source``: too deep, not valid JSON, or not an object.
+    """
     import json
 
-    from pydantic import ValidationError
-
+    depth = json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise ValueError(f"{source}: nested {depth} levels deep, more than the "
+                         f"{MAX_JSON_DEPTH} a config may have")
     try:
         data = json.loads(text)
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise ValueError(f"{source}: not valid JSON ({err})") from None
     if not isinstance(data, dict):
         raise ValueError(f"{source}: the top level must be a JSON object of parameter groups")
+    return data
+
+
+def parameters_from_json(text: str | bytes, source: str = "config") -> Parameters:
+    """Parse and validate parameters from JSON text (see :func:`load_parameters`)."""
+    from pydantic import ValidationError
+
+    data = load_json_object(text, source)
     try:
         return Parameters.model_validate(data)
     except ValidationError as err:

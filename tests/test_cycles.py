@@ -474,3 +474,20 @@ def test_cli_unknown_cycle_and_bad_arguments_are_exit_2():
                  ("cycle", "udds", "--battery-kwh", "-3")):
         proc = run(*args, check=False)
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, args
+
+
+def test_a_trace_longer_than_the_limit_is_refused_before_its_cost_is_paid():
+    # two rows 10^6 s apart: 33 bytes that would take gigabytes to evaluate
+    import time
+
+    from recs_model.cycles import MAX_TRACE_DURATION_S
+
+    text = "time_s,speed_kmh\n0,0\n1000000,50\n"
+    t = time.perf_counter()
+    with pytest.raises(ValueError) as err:
+        parse_trace(text, source="long.csv")
+    assert time.perf_counter() - t < 5.0  # refused at parsing, never evaluated
+    message = str(err.value)
+    assert "\n" not in message and "long.csv" in message and "10800 s limit" in message
+    inside = f"time_s,speed_kmh\n0,0\n{MAX_TRACE_DURATION_S:g},0\n"
+    assert parse_trace(inside).duration_s == MAX_TRACE_DURATION_S

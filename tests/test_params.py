@@ -129,3 +129,18 @@ def test_model_copy_with_update_is_validated():
     # a group copied with an unchecked update is checked once it joins a Parameters
     with pytest.raises(ValidationError, match="v0_kmh"):
         Parameters(scenario=base.scenario.model_copy(update={"v0_kmh": -5.0}))
+
+
+def test_a_config_nested_too_deep_is_one_message_not_a_recursion_error():
+    from recs_model.params import MAX_JSON_DEPTH, json_depth, parameters_from_json
+
+    deep = "[" * 30_000 + "]" * 30_000
+    with pytest.raises(ValueError) as err:
+        parameters_from_json(deep, source="deep.json")
+    assert "deep.json" in str(err.value) and "30000 levels" in str(err.value)
+    # brackets inside strings do not count; the real configs are well inside the limit
+    assert json_depth('{"a": "[[[[{{{{", "b": {"c": [1, 2]}}') == 3
+    assert json_depth('{"a": "\\"[[", "b": 1}') == 1
+    assert json_depth(Parameters().model_dump_json()) <= 3 < MAX_JSON_DEPTH
+    ok = '{"scenario": {"v0_kmh": 40}}'
+    assert parameters_from_json(ok).scenario.v0_kmh == 40

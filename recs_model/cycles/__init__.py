@@ -14,6 +14,7 @@ from .energy import (
 )
 from .trace import (
     MAX_TRACE_BYTES,
+    MAX_TRACE_DURATION_S,
     MAX_TRACE_ROWS,
     DriveCycle,
     cycle_names,
@@ -24,6 +25,7 @@ from .trace import (
 
 __all__ = [
     "MAX_TRACE_BYTES",
+    "MAX_TRACE_DURATION_S",
     "MAX_TRACE_ROWS",
     "CycleResult",
     "DriveCycle",

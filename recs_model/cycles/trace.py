@@ -21,6 +21,10 @@ MAX_TRACE_BYTES = 2_000_000
 MAX_TRACE_ROWS = 100_000
 """Most data rows accepted in a trace."""
 
+MAX_TRACE_DURATION_S = 10_800.0
+"""Longest trace accepted [s] (3 h; the shipped cycles last 600–1800 s). The cost of a
+cycle grows with its duration, not its size: two rows 10⁶ s apart would take gigabytes."""
+
 _CYCLES: dict[str, tuple[str, str]] = {
     "wltc_class3b": ("WLTC class 3b", "wltc_class3b.csv"),
     "udds": ("EPA UDDS", "udds.csv"),
@@ -177,6 +181,10 @@ def parse_trace(text: str, source: str = "trace", name: str | None = None) -> Dr
         if v < 0.0:
             raise ValueError(f"{where}: {speeds[0]} {v:g} is negative")
         times[n], speed[n], previous = t, v * scale, t
+    if times[-1] - times[0] > MAX_TRACE_DURATION_S:
+        raise ValueError(f"{source}: row {len(rows)} (line {rows[-1][0]}): the trace lasts "
+                         f"{times[-1] - times[0]:.6g} s, longer than the "
+                         f"{MAX_TRACE_DURATION_S:g} s limit")
     if name is None:
         name = Path(source).stem or "trace"
     return DriveCycle(name=name, time_s=times, speed_mps=speed, source=source)
