@@ -1,8 +1,8 @@
 """Compiled right-hand side and fixed-step integrator of the closed loop (Fig. 6).
 
 Everything here works on flat float arrays so that numba can compile it once and cache
-the machine code on disk (``cache=True``; set ``NUMBA_CACHE_DIR`` where the package folder
-is read-only). :mod:`recs_model.simulation` builds the arrays from
+the machine code on disk (``cache=True``), in the user's cache folder, never in the package
+(:mod:`recs_model.cache`). :mod:`recs_model.simulation` builds the arrays from
 :class:`~recs_model.params.Parameters` and wraps the results. The layouts of the arrays
 are the name tuples below (:data:`STATE_NAMES`, :data:`OUTPUT_NAMES`, ...).
 
@@ -46,6 +46,10 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .cache import configure_numba_cache
+
+configure_numba_cache()  # before the first @njit(cache=True): the user's cache, not the package
 
 # Layouts of the flat arrays, by name. The index constants are unpacked from the name
 # tuples, so a slot added to one without the other fails at import, not in a result.
