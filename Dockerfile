@@ -7,7 +7,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
-    NUMBA_CACHE_DIR=/var/cache/recs/numba
+    RECS_CACHE_DIR=/var/cache/recs
 
 WORKDIR /opt/recs
 COPY pyproject.toml README.md requirements.lock ./
