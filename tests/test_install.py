@@ -62,7 +62,7 @@ PROBE = """
 import json, sys, time
 started = time.perf_counter()
 import recs_model
-from recs_model import CaseTable, Parameters, compare_cases  # noqa: F401
+from recs_model import CaseTable, Parameters, compare_cases
 compare_cases(Parameters())
 seconds = time.perf_counter() - started
 from numba.core.registry import CPUDispatcher
