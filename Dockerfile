@@ -17,11 +17,12 @@ COPY assets ./assets
 
 # Install with every dependency pinned by requirements.lock (python3 deploy/lock.py
 # refreshes it), then compile the numba kernels once at build time into a cache the
-# unprivileged user may also write to (a different CPU at run time recompiles there).
+# unprivileged user may also write to (a different CPU at run time recompiles there);
+# python -P: of the installed package, not of the sources in WORKDIR (another cache).
 RUN pip install --no-cache-dir -c requirements.lock . \
     && useradd --system --uid 10001 --no-create-home --shell /usr/sbin/nologin recs \
     && mkdir -p /var/cache/recs/numba \
-    && python -c "from recs_model import Parameters, compare_cases; compare_cases(Parameters())" \
+    && python -P -c "from recs_model import Parameters, compare_cases; compare_cases(Parameters())" \
     && chown -R recs /var/cache/recs
 
 USER 10001

@@ -185,6 +185,9 @@ def test_cmd_serves_healthcheck_passes_and_sigterm_stops_cleanly(image):
         pytest.skip("port 8080 is taken on this machine; the image's CMD needs it")
     cmd = _exec_form(_one("CMD"))
     health = _exec_form(_one("HEALTHCHECK").split("CMD", 1)[1].strip())
+    cache = Path(env["RECS_CACHE_DIR"])  # the Dockerfile's, remapped into tmp
+    warmed = {p: p.stat().st_mtime_ns for p in cache.rglob("*.nb[ic]")}
+    assert warmed, f"the build compiled nothing into {cache}"
     server = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
     try:
@@ -209,3 +212,5 @@ def test_cmd_serves_healthcheck_passes_and_sigterm_stops_cleanly(image):
         log = server.stdout.read()
     assert "Traceback" not in log, log
     assert "http://" in log  # the ready line with the URL
+    # the start loaded the build's compiled code: it compiled nothing, wrote nothing there
+    assert {p: p.stat().st_mtime_ns for p in cache.rglob("*.nb[ic]")} == warmed
