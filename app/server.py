@@ -20,9 +20,9 @@ import sys
 import threading
 import time
 
-from . import viser_compat
 from .config import Config, ConfigError, load_config
 from .memory import tune_malloc
+from .page import viser_compat
 
 logger = logging.getLogger("recs.serve")
 
@@ -179,9 +179,9 @@ class Sessions:
         release_memory_soon()
 
     def reject_update(self, client_id: int, label: str, updates: dict, error: Exception) -> None:
-        """A widget update viser could not even cast (see :mod:`app.viser_compat`):
+        """A widget update viser could not even cast (see :mod:`app.page.viser_compat`):
         tell that session, keep its results."""
-        from .viser_compat import describe_rejection
+        from .page.viser_compat import describe_rejection
 
         with self._lock:
             session = self._sessions.get(client_id)

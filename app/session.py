@@ -3,9 +3,9 @@
 Threads
 -------
 viser callbacks (thread pool)
-    Only read the widgets into a :class:`~app.controls.ControlState` and submit it to
+    Only read the widgets into a :class:`~app.panels.controls.ControlState` and submit it to
     the session's :class:`~app.worker.LatestWins` worker; playback buttons talk to the
-    :class:`~app.playback.Player`. They never compute.
+    :class:`~app.scene.playback.Player`. They never compute.
 worker thread (one per session)
     Validates the newest widget state into :class:`~recs_model.Parameters`, runs
     :func:`~recs_model.compare_cases`, and draws the table, the plots and the road.
@@ -40,14 +40,7 @@ from recs_model.report.export import (
 )
 
 from .config import Config
-from .controls import Controls, ControlState, merge
-from .cycle_panel import CyclePanel
-from .explore_panel import ExplorePanel
-from .framing import View
-from .guards import guarded
-from .page_fixes import hide_upload_toast_script, page_fixes_script
-from .playback import SPEEDS, InputHold, Player, focus_script
-from .restore import (
+from .page.restore import (
     RESTORE_LABEL,
     keep_html,
     keeper_script,
@@ -55,10 +48,17 @@ from .restore import (
     restore_script,
     state_json,
 )
-from .road_layout import VIEW_FOV_RAD, checked_layout, road_in_view, shared_framing
-from .scene import CASE_NAMES, Kinematics, RoadScene, close
-from .views import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
-from .viser_compat import resend_value, run_script
+from .page.scripts import hide_upload_toast_script, page_fixes_script
+from .page.viser_compat import resend_value, run_script
+from .panels.base import guarded
+from .panels.controls import Controls, ControlState, merge
+from .panels.cycle import CyclePanel
+from .panels.explore import ExplorePanel
+from .panels.results import SLOT_DEFAULTS, ResultViews, build_figures, status_html, table_html
+from .scene.braking import CASE_NAMES, Kinematics, RoadScene, close
+from .scene.framing import View
+from .scene.playback import SPEEDS, InputHold, Player, focus_script
+from .scene.road_layout import VIEW_FOV_RAD, checked_layout, road_in_view, shared_framing
 from .wording import in_user_words
 from .worker import LatestWins, NumbersFirst
 
@@ -272,7 +272,7 @@ class Session:
                 RESTORE_LABEL, "", hint="Filled by the page itself when the connection "
                 "was lost: the settings of this tab, restored")
             self.restore_box.on_update(self._restore)
-            self.keep = gui.add_html("")  # the state the tab keeps (app.restore)
+            self.keep = gui.add_html("")  # the state the tab keeps (app.page.restore)
             self.time_focus_box = gui.add_text(
                 TIME_FOCUS_LABEL, "0", hint=f"Set by the page itself: 1 while the "
                 f"{TIME_LABEL} box has the focus, and the playback leaves it alone")

@@ -1,6 +1,6 @@
 """A minimal headless viser client over the websocket, for tests and the soak benchmark.
 
-Like :mod:`app.viser_compat` on the server side, it depends on viser's wire format (a
+Like :mod:`app.page.viser_compat` on the server side, it depends on viser's wire format (a
 private detail): both live in the app so that a viser upgrade that changes either
 breaks the suite's tests of them, not users.
 

@@ -46,7 +46,7 @@ from pathlib import Path
 
 from timing_log import recomputes
 
-from app.views import SLOT_DEFAULTS
+from app.panels.results import SLOT_DEFAULTS
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app import views
+from app.panels import results as views
 from recs_model import Parameters, catalogue, compare_cases
 from recs_model.catalogue import Column, Signal
 from recs_model.cli import _table_text

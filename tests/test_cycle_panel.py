@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import pytest
 from conftest import StandInClient
 
-from app import cycle_panel as cp
+from app.panels import cycle as cp
 from recs_model import Parameters, catalogue
 from recs_model.cycles import evaluate_cycle, load_cycle
 from recs_model.report import cycle_figures as cf

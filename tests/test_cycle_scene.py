@@ -12,9 +12,9 @@ import pytest
 from conftest import StandInCamera, StandInClient
 from scipy.integrate import cumulative_trapezoid, quad
 
-from app import cycle_scene as cs
-from app.playback import PlaybackClock
-from app.scene import RoadScene
+from app.scene import cycle as cs
+from app.scene.braking import RoadScene
+from app.scene.playback import PlaybackClock
 from recs_model import Parameters
 from recs_model.cycles import evaluate_cycle, load_cycle, parse_trace
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from conftest import REPO, open_page, start_server
 
-from app import views
+from app.panels import results as views
 from app.viser_client import decode_frame
 from recs_model import catalogue
 from recs_model.report import figures as rf

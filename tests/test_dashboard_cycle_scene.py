@@ -16,7 +16,7 @@ from conftest import open_page
 from test_dashboard import record_messages, set_value, wait_loaded
 from test_dashboard_cycles import TRACE_INPUT, open_cycle_tab, wait_cycle
 
-from app import cycle_scene as cs
+from app.scene import cycle as cs
 from recs_model import Parameters
 from recs_model.cycles import evaluate_cycle, parse_trace
 

@@ -21,7 +21,7 @@ import pytest
 from conftest import open_page
 from test_dashboard import field_input, record_messages, set_value, table_rows, wait_loaded
 
-from app import framing, road_layout
+from app.scene import framing, road_layout
 from app.viser_client import decode_client_frame, scene_nodes
 from recs_model import Parameters, catalogue, compare_cases
 

@@ -22,10 +22,12 @@ import numpy as np
 import pytest
 from conftest import REPO, StandInClient, free_port, start_server
 
-from app import controls, scene, views
 from app.config import Config, ConfigError, load_config
-from app.controls import ControlState, field_spec, matching_preset, merge
-from app.playback import PlaybackClock, Player
+from app.panels import controls
+from app.panels import results as views
+from app.panels.controls import ControlState, field_spec, matching_preset, merge
+from app.scene import braking as scene
+from app.scene.playback import PlaybackClock, Player
 from app.server import PortError, check_port
 from app.worker import LatestWins
 from assets import asset_path
@@ -599,7 +601,7 @@ def test_sigint_stops_the_server_cleanly():
 
 
 def test_a_kept_state_round_trips_and_bad_ones_are_refused():
-    from app.restore import keep_html, keeper_script, parse_state, restore_script, state_json
+    from app.page.restore import keep_html, keeper_script, parse_state, restore_script, state_json
 
     data = Parameters().updated({"scenario.v0_kmh": 45.0}).model_dump(mode="json")
     pinned = Parameters().model_dump(mode="json")

@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from app import explore_panel as ep
 from app.config import ConfigError, SweepSlots, load_config, sweep_slots
+from app.panels import explore as ep
 from recs_model import Parameters
 from recs_model.studies import T1_FIELD
 from recs_model.sweep import run_sweep

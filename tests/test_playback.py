@@ -14,7 +14,7 @@ import pytest
 from conftest import StandInCamera, StandInClient, free_port
 
 from app.config import Config
-from app.playback import INPUT_HOLD_S, InputHold, focus_script
+from app.scene.playback import INPUT_HOLD_S, InputHold, focus_script
 
 
 def test_input_hold_lasts_its_time_after_the_last_touch():

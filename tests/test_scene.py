@@ -1,7 +1,7 @@
 """The 3D scene's camera and labels, without a browser.
 
 The camera is checked with a projection of its own (three.js' ``lookAt`` and
-perspective matrices written out here), not with :mod:`app.framing`'s: the road, its
+perspective matrices written out here), not with :mod:`app.scene.framing`'s: the road, its
 start and stop lines and every lane must land inside the visible part of the canvas,
 for laptop-sized canvases and wide ones, from a 5 m to a 1000 m stop, with six lanes or
 eight. The labels are rebuilt from what the scene sends (world position, anchor, world
@@ -17,8 +17,9 @@ import threading
 import numpy as np
 import pytest
 
-from app import framing, road_layout, scene
-from app.framing import Rect
+from app.scene import braking as scene
+from app.scene import framing, road_layout
+from app.scene.framing import Rect
 from recs_model import Parameters, catalogue, compare_cases
 
 SIX = catalogue.case_names()

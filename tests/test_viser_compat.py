@@ -1,4 +1,4 @@
-"""The fenced uses of viser's private names (app.viser_compat), against the installed viser.
+"""The fenced uses of viser's private names (app.page.viser_compat), against the installed viser.
 
 A viser upgrade that moves one of them must fail here, in CI, not in front of users: the
 names are checked to exist, and each patch is exercised on a real in-process viser
@@ -17,7 +17,7 @@ import pytest
 import viser
 from conftest import free_port
 
-from app import viser_compat
+from app.page import viser_compat
 from app.viser_client import ViserClient
 
 

@@ -14,7 +14,7 @@ defaults. Instead each time-series figure carries the cursor as its first shape,
 at the playback time when the figure is built, and the playback thread moves it ~8 times
 a second with a ~400-byte script that shifts that one SVG path (:func:`cursor_script`,
 ~0.1 ms per plot). viser 1.1 has no public call to run a script:
-:func:`app.viser_compat.run_script` does it; if a future viser lacks it, the cursor
+:func:`app.page.viser_compat.run_script` does it; if a future viser lacks it, the cursor
 simply stays where the last figure put it.
 """
 
@@ -28,8 +28,8 @@ import orjson
 from recs_model import CaseTable
 from recs_model.report import figures as rf
 
-from .viser_compat import run_script
-from .wording import in_user_words
+from ..page.viser_compat import run_script
+from ..wording import in_user_words
 
 DISPLAY_POINTS = 150
 """Samples per trace sent to the browser (the exports keep every step)."""

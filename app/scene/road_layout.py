@@ -1,7 +1,7 @@
 """Where the road's camera and labels go: the view holds the whole road, and no label
 ever covers another one or a vehicle.
 
-Pure geometry on top of :mod:`app.framing` (no viser). The camera looks along the road
+Pure geometry on top of :mod:`app.scene.framing` (no viser). The camera looks along the road
 from behind the start (:data:`VIEW_DIRECTION`): the dashboard's 3D canvas sits between
 two docked panels and is taller than wide at laptop sizes, and a road running up the
 canvas gets 3–5 times the lane width on screen of one running across it. The labels
@@ -11,7 +11,7 @@ appear there:
 - a **readout** per lane (case, speed, regenerated energy so far) below the start of
   the road, under its lane in the lanes' order. Where the lanes are narrower on screen
   than a readout (a long road), the readouts spread out about their middle
-  (:func:`app.framing.spread`), in two staggered rows if one is wider than the view;
+  (:func:`app.scene.framing.spread`), in two staggered rows if one is wider than the view;
   a leader line in the case's colour joins each readout to its lane, and the leaders
   of the second row pass through the gaps of the first;
 - the **stop-line label** above the end of the road;
@@ -28,7 +28,7 @@ pixels; the scene gives each label the world height that projects to that size
 :func:`frame_road` finds the closest camera along :data:`VIEW_DIRECTION` that holds
 the road *and* its labels inside the visible rectangle of the canvas: a few rounds of
 "lay out the labels for this view, then frame the road's box and every label's
-rectangle" (:func:`app.framing.fit_position`, exact for a given layout).
+rectangle" (:func:`app.scene.framing.fit_position`, exact for a given layout).
 """
 
 from __future__ import annotations

@@ -18,11 +18,11 @@ view is moved to the front with its new kilometre text (:func:`mark_slots`): a m
 text changes only then. Lane lines are solid and wheels stand still, as at ×10 and more
 (tens of metres a frame) dashes and spokes would only strobe.
 
-Entering the mode hides the braking scene of :mod:`app.scene` by its root frames
+Entering the mode hides the braking scene of :mod:`app.scene.braking` by its root frames
 (:data:`BRAKING_ROOTS`): its nodes are not touched, so leaving shows it exactly as it
 was, and the camera goes back to where it was.
 
-World frame as in :mod:`app.scene`: X along the road, Y to the left, Z up, metres.
+World frame as in :mod:`app.scene.braking`: X along the road, Y to the left, Z up, metres.
 """
 
 from __future__ import annotations
@@ -42,9 +42,8 @@ from assets import asset_path, vehicle_geometry
 from recs_model.cycles import CycleResult, StrategyResult
 from recs_model.units import KMH_PER_MPS
 
-from .guards import guarded
-from .playback import PlaybackClock, Player
-from .scene import (
+from ..panels.base import guarded
+from .braking import (
     ASPHALT_RGB,
     FLAT_MATERIAL,
     GROUND_RGB,
@@ -56,6 +55,7 @@ from .scene import (
     lane_y_m,
     tint_glb,
 )
+from .playback import PlaybackClock, Player
 
 logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
@@ -63,7 +63,7 @@ timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it o
 ROOT = "/cycle"
 """Every node of the mode hangs from this frame."""
 BRAKING_ROOTS = ROOTS
-"""The root frames of every node :class:`app.scene.RoadScene` makes (its lights aside)."""
+"""The root frames of every node :class:`app.scene.braking.RoadScene` makes (its lights aside)."""
 SPEED_FACTORS = (1.0, 10.0, 30.0, 60.0)
 """Time compressions offered: cycle seconds per wall second."""
 TARGET_WALL_S = 60.0

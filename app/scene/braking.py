@@ -9,7 +9,7 @@ of the simulated ω, taken once per result (:class:`Kinematics`), and a frame is
 interpolation of those arrays at the playback time.
 
 Where the camera goes and where every label goes (so that none covers another or a
-vehicle) is worked out in :mod:`app.road_layout`, for the view the camera was framed
+vehicle) is worked out in :mod:`app.scene.road_layout`, for the view the camera was framed
 with; :meth:`RoadScene.set_layout` puts it into the scene.
 
 World frame: X along the road (driving direction), Y to the left, Z up, metres; the
@@ -240,7 +240,7 @@ def overview_camera(distance_m: float, fov_rad: float, aspect: float,
                     window: Rect | None = None) -> CameraPose:
     """The closest view along :data:`VIEW_DIRECTION` that holds every lane, the road
     from behind the start to past the stop line, and the road's labels
-    (:func:`app.road_layout.frame_road`).
+    (:func:`app.scene.road_layout.frame_road`).
 
     Parameters
     ----------

@@ -46,11 +46,11 @@ from recs_model.report.study_figures import study_spec, sweep_spec
 from recs_model.studies import STUDY_HELP, StudyResult, run_study, study_names
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 
-from .config import Config, sweep_slots
-from .guards import guarded
-from .views import PLOT_CONFIG, FigureJson, status_html
-from .wording import label_of
-from .worker import LatestWins
+from ..config import Config, sweep_slots
+from ..wording import label_of
+from ..worker import LatestWins
+from .base import guarded
+from .results import PLOT_CONFIG, FigureJson, status_html
 
 logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on

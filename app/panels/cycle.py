@@ -47,12 +47,12 @@ from recs_model.report import figures as rf
 from recs_model.report.export import cycle_html_text, cycle_samples_csv_text
 from recs_model.units import KMH_PER_MPS
 
-from .cycle_scene import CycleScene
-from .guards import guarded
-from .page_fixes import hide_upload_toast_script
-from .views import PLOT_CONFIG, FigureJson, status_html
-from .viser_compat import run_script
-from .worker import LatestWins
+from ..page.scripts import hide_upload_toast_script
+from ..page.viser_compat import run_script
+from ..scene.cycle import CycleScene
+from ..worker import LatestWins
+from .base import guarded
+from .results import PLOT_CONFIG, FigureJson, status_html
 
 logger = logging.getLogger(__name__)
 
@@ -243,7 +243,7 @@ class CyclePanel:
         Smallest time between the starts of two computations [s].
     on_enter_3d : callable, optional
         With it, the tab can play the shown cycle in the 3D view
-        (:class:`~app.cycle_scene.CycleScene`, which calls ``on_enter_3d()`` when it takes
+        (:class:`~app.scene.cycle.CycleScene`, which calls ``on_enter_3d()`` when it takes
         the view over); without it, the tab has no 3D mode.
 
     Attributes
