@@ -200,7 +200,7 @@ class Sessions:
 
 def _warm_up() -> None:
     """Compile the simulation, load plotly and build the first results of a session."""
-    from .session import default_start
+    from .publish import default_start
 
     started = time.perf_counter()
     default_start()

@@ -7,6 +7,7 @@ import re
 import threading
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import pytest
 from conftest import StandInClient
@@ -266,11 +267,12 @@ def test_with_a_3d_hook_the_result_goes_to_the_3d_mode(viser_server):
     handle = viser_server.gui.add_panel()
     entered = []
     panel = cp.CyclePanel(client, handle, params_provider=_Params(PARAMS),
-                          max_upload_bytes=4096, on_enter_3d=lambda: entered.append(1))
+                          max_upload_bytes=4096,
+                          stage=SimpleNamespace(take=lambda mode: entered.append(1)))
     try:
         mode = panel.scene3d
         assert mode is not None and mode.play_button.disabled
-        assert not panel.leave_3d() and not panel.reset_view_3d()  # not on
+        assert not mode.leave() and not mode.reset_view()  # not on
         _upload(panel, "launch.csv", GOOD_TRACE)
         _idle(panel)
         assert not mode.play_button.disabled
@@ -283,4 +285,4 @@ def test_with_a_3d_hook_the_result_goes_to_the_3d_mode(viser_server):
 
 
 def test_without_a_3d_hook_there_is_no_3d_mode(panel):
-    assert panel.scene3d is None and not panel.leave_3d()
+    assert panel.scene3d is None

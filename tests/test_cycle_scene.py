@@ -197,6 +197,17 @@ def test_every_braking_scene_node_hangs_from_a_braking_root():
     assert not any(n == cs.ROOT or n.startswith(cs.ROOT + "/") for n in names)
 
 
+class TakingStage:
+    """The part of ``app.scene.stage.Stage`` a 3D mode uses: it takes the view (noted in
+    ``entered``, when)."""
+
+    def __init__(self, entered: list) -> None:
+        self.entered = entered
+
+    def take(self, mode) -> None:
+        self.entered.append(time.monotonic())
+
+
 @pytest.fixture
 def mode(viser_server):
     road = RoadScene(viser_server.scene)
@@ -204,7 +215,7 @@ def mode(viser_server):
     client = StandInClient(viser_server, client_id=97, camera=StandInCamera(
         position=(-10.0, -20.0, 30.0), look_at=(12.0, 0.0, 0.0)))
     entered = []
-    scene = cs.CycleScene(client, on_enter=lambda: entered.append(time.monotonic()))
+    scene = cs.CycleScene(client, stage=TakingStage(entered))
     scene.road, scene.entered = road, entered
     scene.add_controls(viser_server.gui)
     yield scene

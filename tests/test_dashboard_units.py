@@ -23,9 +23,11 @@ import pytest
 from conftest import REPO, StandInClient, free_port, start_server
 
 from app.config import Config, ConfigError, load_config
-from app.panels import controls
+from app.page import scripts
+from app.panels import base, controls
 from app.panels import results as views
 from app.panels.controls import ControlState, field_spec, matching_preset, merge
+from app.panels.files import FilesPanel
 from app.scene import braking as scene
 from app.scene.playback import PlaybackClock, Player
 from app.server import PortError, check_port
@@ -337,7 +339,7 @@ def test_figures_carry_revision_and_cursor():
             assert fig.layout.shapes[0].x0 == 2.5
             assert {t.legendgroup for t in fig.data} == {"A", "F"}
             assert all(len(t.x) <= views.DISPLAY_POINTS for t in fig.data)
-    script = views.cursor_script(1.25)
+    script = scripts.cursor_script(1.25)
     assert "(1.2500)" in script and len(script) < 600
 
 
@@ -349,7 +351,7 @@ def test_table_html_shows_every_case_and_escapes_warnings():
         assert f"data-case='{case.name}'" in text
         assert f"{case.sim.energy_j / 1e3:.2f}" in text
     assert text.count("opacity:0.4") == 4
-    assert "<script" not in views.status_html("<script>alert(1)</script>", "error")
+    assert "<script" not in base.status_html("<script>alert(1)</script>", "error")
 
 
 # -- a session on a real viser server, with a stand-in for the browser --------------------
@@ -362,6 +364,7 @@ def _state(session, **scenario):
 
 
 def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
+    import app.publish as app_publish
     import app.session as app_session
 
     calls = []
@@ -371,7 +374,7 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         time.sleep(0.1)
         return compare_cases(params, **options)
 
-    monkeypatch.setattr(app_session, "compare_cases", slow_compare)
+    monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
     session = app_session.Session(StandInClient(viser_server), Config())
     try:
         for v0 in range(31, 61):  # a slider dragged from 31 to 60 km/h
@@ -385,7 +388,7 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         assert session.worker.wait_idle(5.0)
         assert session.table.params.scenario.distance_m == 27.38
         assert "scenario.distance_m" in session.status.content
-        session._export_zip(None)
+        session.panels[FilesPanel]._export_zip(None)
         assert "recs_v60_x27.38_k0.5.zip" in session.client.downloads  # says the scenario
     finally:
         session.close()
@@ -393,17 +396,18 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
 
 def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_server,
                                                                            monkeypatch):
+    import app.publish as app_publish
     import app.session as app_session
 
     def slow_compare(params, **options):
         time.sleep(0.1)  # the next input arrives while this one computes
         return compare_cases(params, **options)
 
-    monkeypatch.setattr(app_session, "compare_cases", slow_compare)
+    monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
     session = app_session.Session(StandInClient(viser_server), Config())
     sent = []
-    publish_scene = session._publish_scene
-    monkeypatch.setattr(session, "_publish_scene",
+    publish_scene = session.stage.publish
+    monkeypatch.setattr(session.stage, "publish",
                         lambda table, *a: (sent.append(table.params.scenario.distance_m),
                                            publish_scene(table, *a)))
 
@@ -415,23 +419,24 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
 
     try:
         # two valid inputs in a row, the 3D view just sent: only the second one's is
-        session._scene_sent_at = time.monotonic()
+        session.stage.sent_at = time.monotonic()
         second_input_while_first_computes(31.0, 33.0)
         assert sent == [33.0]
-        assert session._scene_table is session.table
-        assert session.scene.duration_s == max(float(c.sim.time_s[-1]) for c in session.table.cases
-                                               if c.sim is not None)
+        assert session.stage.shown_table is session.table
+        assert session.stage.scene.duration_s == max(float(c.sim.time_s[-1])
+                                                     for c in session.table.cases
+                                                     if c.sim is not None)
         # a valid input, then an invalid one while it computes: the skipped 3D view of the
         # valid one is sent once the invalid one is refused (nothing newer is coming)
         sent.clear()
-        session._scene_sent_at = time.monotonic()
+        session.stage.sent_at = time.monotonic()
         second_input_while_first_computes(35.0, 1.5)
         assert sent == [35.0]
-        assert session._scene_table is session.table
+        assert session.stage.shown_table is session.table
         assert session.table.params.scenario.distance_m == 35.0
         # the 3D view may lag a drag by SCENE_MAX_LAG_S at most: an old one is sent anyway
         sent.clear()
-        session._scene_sent_at = time.monotonic() - app_session.SCENE_MAX_LAG_S
+        session.stage.sent_at = time.monotonic() - app_publish.SCENE_MAX_LAG_S
         second_input_while_first_computes(37.0, 39.0)
         assert sent == [37.0, 39.0]
     finally:
@@ -443,17 +448,18 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
     # With other sessions' numbers in flight, a 3D view sent less than
     # SCENE_INTERVAL_BUSY_S ago is not rebuilt for an input that a newer one replaces
     # within that interval; the newer one's is sent, about that interval after the last.
+    import app.publish as app_publish
     import app.session as app_session
 
     session = app_session.Session(StandInClient(viser_server), Config())
     sent = []
-    publish_scene = session._publish_scene
-    monkeypatch.setattr(session, "_publish_scene",
+    publish_scene = session.stage.publish
+    monkeypatch.setattr(session.stage, "publish",
                         lambda table, *a: (sent.append((table.params.scenario.distance_m,
                                                         time.monotonic())),
                                            publish_scene(table, *a)))
     def two_inputs_apart(first_m: float, second_m: float) -> float:
-        started = session._scene_sent_at = time.monotonic()
+        started = session.stage.sent_at = time.monotonic()
         session.worker.submit(_state(session, distance_m=first_m))
         time.sleep(0.3)  # the first one's numbers are sent; its 3D view waits
         session.worker.submit(_state(session, distance_m=second_m))
@@ -464,25 +470,26 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
         two_inputs_apart(31.0, 33.0)  # the process quiet: both 3D views are built
         assert [m for m, _ in sent] == [31.0, 33.0]
         sent.clear()
-        with _other_session_busy(app_session.NUMBERS):
+        with _other_session_busy(app_publish.NUMBERS):
             started = two_inputs_apart(35.0, 37.0)
         assert [m for m, _ in sent] == [37.0]
         # sent once the interval had passed, and the wait for quiet gave up
-        assert sent[0][1] - started >= app_session.SCENE_INTERVAL_BUSY_S - 0.05
-        assert session._scene_table is session.table
+        assert sent[0][1] - started >= app_publish.SCENE_INTERVAL_BUSY_S - 0.05
+        assert session.stage.shown_table is session.table
     finally:
         session.close()
 
 
 def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_server,
                                                                        monkeypatch):
+    import app.publish as app_publish
     import app.session as app_session
 
     def slow_compare(params, **options):
         time.sleep(0.2)
         return compare_cases(params, **options)
 
-    monkeypatch.setattr(app_session, "compare_cases", slow_compare)
+    monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
     session = app_session.Session(StandInClient(viser_server), Config())
     try:
         session.worker.submit(_state(session, v0_kmh=41.0))
@@ -491,7 +498,7 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
         assert session.worker.wait_idle(10.0)
         assert session.table.params.scenario.v0_kmh == 41.0  # the update was drawn ...
         assert "is not a number" in session.status.content  # ... under the refusal
-        session._controls_changed()  # the next input: its own status again
+        session.publisher.submit()  # the next input: its own status again
         assert session.worker.wait_idle(10.0)
         assert "is not a number" not in session.status.content
     finally:
@@ -519,10 +526,10 @@ def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monk
     monkeypatch.setattr(session.controls, "snapshot", slow_snapshot)
     monkeypatch.setattr(session.worker, "submit", lambda s: (submitted.append(s), submit(s)))
     try:
-        first = threading.Thread(target=session._controls_changed)
+        first = threading.Thread(target=session.publisher.submit)
         first.start()
         time.sleep(0.02)
-        second = threading.Thread(target=session._controls_changed)
+        second = threading.Thread(target=session.publisher.submit)
         second.start()
         first.join()
         second.join()
@@ -533,16 +540,17 @@ def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monk
 
 
 def test_session_rate_limit(viser_server, monkeypatch):
+    import app.publish as app_publish
     import app.session as app_session
 
     starts = []
-    real = app_session.compare_cases
+    real = app_publish.compare_cases
 
     def timed(params, **options):
         starts.append((time.monotonic(), params.scenario.v0_kmh))
         return real(params, **options)
 
-    monkeypatch.setattr(app_session, "compare_cases", timed)
+    monkeypatch.setattr(app_publish, "compare_cases", timed)
     session = app_session.Session(StandInClient(viser_server), Config(min_recompute_interval_s=0.3))
     try:
         for v0 in (40.0, 41.0, 42.0, 43.0):
@@ -601,7 +609,8 @@ def test_sigint_stops_the_server_cleanly():
 
 
 def test_a_kept_state_round_trips_and_bad_ones_are_refused():
-    from app.page.restore import keep_html, keeper_script, parse_state, restore_script, state_json
+    from app.page.restore import keep_html, parse_state, state_json
+    from app.page.scripts import keeper_script, restore_script
 
     data = Parameters().updated({"scenario.v0_kmh": 45.0}).model_dump(mode="json")
     pinned = Parameters().model_dump(mode="json")

@@ -14,7 +14,10 @@ import pytest
 from conftest import StandInCamera, StandInClient, free_port
 
 from app.config import Config
-from app.scene.playback import INPUT_HOLD_S, InputHold, focus_script
+from app.page import messages
+from app.page.scripts import focus_script
+from app.page.selectors import TIME_FOCUS_LABEL
+from app.scene.playback import INPUT_HOLD_S, InputHold
 
 
 def test_input_hold_lasts_its_time_after_the_last_touch():
@@ -49,8 +52,8 @@ def session():
 
 def _type_time(session, time_s: float) -> None:
     """What viser does with a value the browser sent: set it, call back with a client."""
-    session.time_slider.value = time_s  # (a server-side write calls back without one)
-    session._scrubbed(SimpleNamespace(client=object()))
+    session.stage.time_slider.value = time_s  # (a server-side write calls back without one)
+    session.stage._scrubbed(SimpleNamespace(client=object()))
 
 
 def _wait(predicate, timeout_s: float = 5.0) -> bool:
@@ -63,67 +66,67 @@ def _wait(predicate, timeout_s: float = 5.0) -> bool:
 
 
 def test_a_time_typed_while_playing_is_a_seek_and_the_playback_goes_on(session):
-    player = session.player
+    player = session.stage.player
     assert player.duration_s > 7.0
     player.seek(0.0)
-    session._play_clicked(SimpleNamespace(client=object()))  # the Play button
-    assert player.playing and session.play_button.label == "Pause"
+    session.stage._play_clicked(SimpleNamespace(client=object()))  # the Play button
+    assert player.playing and session.stage.play_button.label == "Pause"
     assert _wait(lambda: player.time_s > 0.3)
     _type_time(session, 5.0)
     time.sleep(0.5)
     assert player.playing, "typing a time paused the playback"
     assert 5.2 <= player.time_s <= 6.2, player.time_s  # from 5 s on, not from ~0.8 s
-    assert session.play_button.label == "Pause"
+    assert session.stage.play_button.label == "Pause"
     # the box keeps what the user typed while they may still be typing ...
-    assert session.time_slider.value == 5.0
+    assert session.stage.time_slider.value == 5.0
     # ... and follows the playback again once they have stopped
-    assert _wait(lambda: session.time_slider.value > 5.0 + INPUT_HOLD_S - 0.5,
+    assert _wait(lambda: session.stage.time_slider.value > 5.0 + INPUT_HOLD_S - 0.5,
                  timeout_s=INPUT_HOLD_S + 2.0)
-    assert session.time_slider.value == pytest.approx(player.time_s, abs=0.6)
+    assert session.stage.time_slider.value == pytest.approx(player.time_s, abs=0.6)
     player.pause()
 
 
 def test_a_time_typed_while_paused_is_a_seek_and_stays_paused(session):
-    player = session.player
+    player = session.stage.player
     player.pause()
     _type_time(session, 2.5)
     assert _wait(lambda: abs(player.time_s - 2.5) < 1e-9)
     time.sleep(0.3)
     assert not player.playing and player.time_s == pytest.approx(2.5)
     # the frame of that time was drawn: the vehicles stand where the simulation has them
-    kin = session.scene._kinematics["A"]
-    assert _wait(lambda: session.scene.vehicles["A"].position[0]
+    kin = session.stage.scene._kinematics["A"]
+    assert _wait(lambda: session.stage.scene.vehicles["A"].position[0]
                  == pytest.approx(kin.at(2.5)[0], abs=1e-6))
-    assert session.scene.readouts["A"].text.startswith("A\n")
+    assert session.stage.scene.readouts["A"].text.startswith("A\n")
 
 
 def test_scrubbing_past_the_end_plays_on_to_the_end(session):
-    player = session.player
+    player = session.stage.player
     player.seek(0.0)
-    session._play_clicked(SimpleNamespace(client=object()))
+    session.stage._play_clicked(SimpleNamespace(client=object()))
     _type_time(session, 99.0)  # beyond the end: the last frame, and the playback stops
     assert _wait(lambda: not player.playing)
     assert player.time_s == pytest.approx(player.duration_s)
-    assert _wait(lambda: session.play_button.label == "Play")
+    assert _wait(lambda: session.stage.play_button.label == "Play")
 
 
 def test_the_time_box_is_left_alone_while_it_has_the_focus(session):
-    player = session.player
+    player = session.stage.player
     player.pause()
     player.seek(0.0)
-    session.time_slider.value = 0.0
+    session.stage.time_slider.value = 0.0
     time.sleep(INPUT_HOLD_S)  # (no hold left from an earlier test)
-    session._play_clicked(SimpleNamespace(client=object()))
-    assert _wait(lambda: 0.2 < session.time_slider.value < 3.0)
-    session.time_focus_box.value = "1"  # what the page's script types at the focus
-    session._time_box_focus(SimpleNamespace(client=object()))
-    frozen = session.time_slider.value
+    session.stage._play_clicked(SimpleNamespace(client=object()))
+    assert _wait(lambda: 0.2 < session.stage.time_slider.value < 3.0)
+    session.page.boxes[TIME_FOCUS_LABEL].value = "1"  # what the page's script types at the focus
+    session.page.receive(messages.TIME_FOCUS, SimpleNamespace(client=object()))
+    frozen = session.stage.time_slider.value
     time.sleep(1.0)
     assert player.playing and player.time_s > frozen + 0.7
-    assert session.time_slider.value == frozen  # not one write while focused
-    session.time_focus_box.value = "0"
-    session._time_box_focus(SimpleNamespace(client=object()))
-    assert _wait(lambda: session.time_slider.value > frozen + 0.7)
+    assert session.stage.time_slider.value == frozen  # not one write while focused
+    session.page.boxes[TIME_FOCUS_LABEL].value = "0"
+    session.page.receive(messages.TIME_FOCUS, SimpleNamespace(client=object()))
+    assert _wait(lambda: session.stage.time_slider.value > frozen + 0.7)
     player.pause()
 
 

@@ -3,13 +3,14 @@
 viser starts a new session for every websocket, so a laptop that slept, a proxy timeout
 or a replica restart would otherwise greet the user with the paper's defaults. After
 every update the session puts its parameters, shown cases, the optimum toggle and the
-pinned reference's parameters in a hidden element of the page (:func:`keep_html`), and a
-watcher installed once per session (:func:`keeper_script`) copies them, and the name of
-the results panel's open tab, to the tab's ``sessionStorage``; a new session asks the
-page for them (:func:`restore_script`), which types them into the session's "Restore
-state" text box, so they reach the server as an ordinary widget update and are validated
-like an import, and opens the tab that was open. Nothing leaves the browser tab but to
-its own server.
+pinned reference's parameters in a hidden element of the page (:func:`kept_html`), and
+a watcher installed once per session (:func:`~app.page.scripts.keeper_script`) copies
+them, and the name of the results panel's open tab, to the tab's ``sessionStorage``; a
+new session asks the page for them (:func:`~app.page.scripts.restore_script`), which
+types them into the session's "Restore state" text box (the channel of
+:mod:`app.page.messages`), so they reach the server as an ordinary widget update and
+are validated like an import (:class:`app.panels.files.FilesPanel`), and opens the tab
+that was open. Nothing leaves the browser tab but to its own server.
 
 Why an element and not a script per update: viser's page applies a batch of widget
 updates at once, but a batch with a script in it waits for a 3D frame and then keeps the
@@ -23,9 +24,9 @@ import html
 import json
 from typing import Any, NamedTuple
 
-STORAGE_KEY = "recs-state"
-TAB_KEY = "recs-tab"
-RESTORE_LABEL = "Restore state"
+from recs_model import CaseTable, catalogue
+
+from .selectors import KEEP_CLASS
 
 
 class KeptState(NamedTuple):
@@ -51,56 +52,21 @@ def state_json(params_data: dict[str, Any], visible: tuple[str, ...], optimum: b
                       separators=(",", ":"))
 
 
-KEEP_CLASS = "recs-keep"
-
-
 def keep_html(state: str) -> str:
-    """A hidden element holding ``state``, which :func:`keeper_script` keeps."""
+    """A hidden element holding ``state``, which :func:`~app.page.scripts.keeper_script`
+    keeps."""
     return f"<div class='{KEEP_CLASS}' hidden data-state='{html.escape(state, quote=True)}'></div>"
 
 
-def keeper_script() -> str:
-    """JavaScript, run once per page, that copies the state of the :func:`keep_html`
-    element to ``sessionStorage`` whenever it changes, and the name of a tab whenever
-    one is clicked (a tab opened by the page itself, as a new session opens its first,
-    must not overwrite the one a restore is about to open).
-    """
-    return (
-        "(function(){if(window.__recsKeeper)return;var last=null;"
-        "function keep(){var el=document.querySelector('." + KEEP_CLASS + "');"
-        "var s=el&&el.getAttribute('data-state');if(s&&s!==last){last=s;"
-        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}}"
-        "document.addEventListener('click',function(e){var tab=e.target.closest&&"
-        "e.target.closest('[role=tab]');if(tab)sessionStorage.setItem("
-        + json.dumps(TAB_KEY) + ",tab.textContent);},true);"
-        "window.__recsKeeper=new MutationObserver(keep);"
-        "window.__recsKeeper.observe(document.body,{childList:true,subtree:true,"
-        "attributes:true,attributeFilter:['data-state']});keep();})();")
-
-
-def restore_script() -> str:
-    """JavaScript that types a kept state into the "Restore state" box (once it exists)
-    and opens the tab that was open (once it exists)."""
-    return (
-        "(function(){var s=sessionStorage.getItem(" + json.dumps(STORAGE_KEY) + ");"
-        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),m=0,"
-        "user=false;document.addEventListener('pointerdown',function(e){"
-        "if(e.target.closest&&e.target.closest('[role=tab]'))user=true;},true);"
-        # the panel's tabs arrive one by one and the first is selected as each arrives:
-        # open the kept one until it stays open for a while (or the user picks a tab)
-        "if(t)(function open(){if(user)return;var tab=[...document.querySelectorAll("
-        "'[role=tab]')].find(function(e){return e.textContent===t;});"
-        "if(tab&&tab.getAttribute('aria-selected')!=='true')tab.click();"
-        "if(m++<60)setTimeout(open,tab?250:100);})();"
-        "var n=0;(function put(){"
-        "var lab=[...document.querySelectorAll('label')].find(function(l){"
-        "return l.textContent.trim()===" + json.dumps(RESTORE_LABEL) + ";});"
-        # the label's own row is its nearest ancestor holding an input
-        "var el=lab;while(el&&!el.querySelector('input'))el=el.parentElement;"
-        "el=el&&el.querySelector('input');"
-        "if(!el){if(n++<150)setTimeout(put,100);return;}"
-        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
-        "set.call(el,s);el.dispatchEvent(new Event('input',{bubbles:true}));})();})();")
+def kept_html(table: CaseTable, visible: tuple[str, ...], pinned: CaseTable | None) -> str:
+    """The :func:`keep_html` element of what the session shows: ``table``'s parameters,
+    the ``visible`` cases (the optimum asked for if one of them is an optimum) and the
+    ``pinned`` reference's parameters."""
+    return keep_html(state_json(
+        table.params.model_dump(mode="json"), visible,
+        any(catalogue.case_spec(name).optimum for name in visible),
+        None if pinned is None else pinned.params.model_dump(mode="json"),
+        pinned is not None and any(c.spec.optimum for c in pinned.cases)))
 
 
 def parse_state(text: str) -> KeptState:

@@ -1,8 +1,13 @@
-"""Scripts that correct three things viser's page does on its own.
+"""Every JavaScript snippet the dashboard runs in the page, built from :mod:`.selectors`.
 
-Keys meant for the controls
----------------------------
+The server sends each with :func:`app.page.viser_compat.run_script`. Every selector,
+label and text of viser's, Mantine's or plotly's DOM they use is a constant of
+:mod:`app.page.selectors` (checked against the real page by
+``tests/test_page_contract.py``); the snippets that send a message to the server type
+it into a hidden text box (the channel of :mod:`app.page.messages`).
 
+Keys meant for the controls (:func:`key_guard_script`)
+------------------------------------------------------
 viser 1.1 moves the 3D camera with the arrow keys (and W A S D Q E) from a ``keydown``
 listener on ``document``. It ignores keys typed into text fields, but not keys sent to
 the other controls: an arrow key that steps a slider by one notch also turns the camera
@@ -15,38 +20,73 @@ them (React listens on the page's root element, below ``document.body``) and bef
 they reach viser's listener on ``document``. Keys pressed with nothing focused, or with
 the 3D canvas focused, still move the camera as viser intends.
 
-Tooltips over the controls
---------------------------
+Tooltips over the controls (:data:`TOOLTIP_CSS`)
+------------------------------------------------
 viser shows a control's help (``hint``) as a tooltip above it after half a second of
 hover, and keeps it up while the pointer stays, also while the user types into the
 control's number box: the help then covers the controls above the one in use, for as
 long as it is used. :data:`TOOLTIP_CSS` hides tooltips while a text field has the focus.
 (Mantine's tooltips already let clicks through and close when a control is pressed.)
 
-A success toast for a refused file
-----------------------------------
+A success toast for a refused file (:func:`hide_upload_toast_script`)
+---------------------------------------------------------------------
 viser's upload button announces "File uploaded successfully." as soon as the bytes have
 arrived, before the server has read them. When the file is then refused, the page would
 show a green success beside the red reason. :func:`hide_upload_toast_script` hides that
 toast of the refused file (the status line says what happened).
+
+The kept state (:func:`keeper_script`, :func:`restore_script`)
+--------------------------------------------------------------
+See :mod:`app.page.restore`: the page copies the state of a hidden element to the tab's
+``sessionStorage``, and a new session's page hands it back through the channel.
+
+The time box's focus (:func:`focus_script`)
+-------------------------------------------
+See the function: the page tells the server, through the channel, while the playback's
+time box has the focus.
+
+The plots' time cursor (:func:`cursor_script`)
+----------------------------------------------
+See :mod:`app.panels.results`: the playback moves each time plot's cursor by shifting
+one SVG path.
 """
 
 from __future__ import annotations
 
 import json
 
-CAMERA_KEYS = ("ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight",
-               "KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE")
-"""Key codes viser's camera controls react to."""
+from .selectors import (
+    CAMERA_KEYS,
+    CANVAS,
+    INPUT,
+    KEEP_CLASS,
+    LABEL,
+    NOTIFICATION,
+    PLOT,
+    PLOT_FULL_LAYOUT,
+    PLOT_SHAPE_PATH,
+    RESTORE_LABEL,
+    TAB,
+    TAB_SELECTED,
+    TOOLTIP,
+    UPLOAD_TOAST_TEXT,
+)
 
+STORAGE_KEY = "recs-state"
+"""The tab's ``sessionStorage`` key of its kept state."""
+TAB_KEY = "recs-tab"
+"""The tab's ``sessionStorage`` key of the results panel's open tab."""
+BLUR_DELAY_MS = 150
+"""How long the page waits to tell that the time box lost the focus [ms] (see
+:func:`focus_script`)."""
 
-TOOLTIP_CSS = ("body:has(input:focus) .mantine-Tooltip-tooltip,"
-               "body:has(textarea:focus) .mantine-Tooltip-tooltip{visibility:hidden}")
+TOOLTIP_CSS = (f"body:has(input:focus) {TOOLTIP},"
+               f"body:has(textarea:focus) {TOOLTIP}{{visibility:hidden}}")
 """Tooltips are hidden while a control is typed into."""
 
 
 def page_fixes_script() -> str:
-    """JavaScript (idempotent) that installs every fix of this module but the toast's."""
+    """JavaScript (idempotent) that installs the key guard and the tooltip CSS."""
     return key_guard_script() + (
         "(function(){if(document.getElementById('recs-page-css'))return;"
         "var s=document.createElement('style');s.id='recs-page-css';"
@@ -60,14 +100,10 @@ def key_guard_script() -> str:
         "(function(){if(window.__recsKeyGuard)return;window.__recsKeyGuard=true;"
         f"var keys={{{codes}}};"
         "function guard(e){var t=e.target;if(!keys[e.code]||!t||t===document.body||"
-        "t===document.documentElement||(t.closest&&t.closest('canvas')))return;"
+        f"t===document.documentElement||(t.closest&&t.closest('{CANVAS}')))return;"
         "e.stopPropagation();}"
         "document.body.addEventListener('keydown',guard);"
         "document.body.addEventListener('keyup',guard);})();")
-
-
-UPLOAD_TOAST_TEXT = "File uploaded successfully."
-"""What viser 1.1's upload button says once a file's bytes have arrived."""
 
 
 def hide_upload_toast_script(filename: str) -> str:
@@ -75,8 +111,107 @@ def hide_upload_toast_script(filename: str) -> str:
     that was refused). It looks for the toast for up to 3 s, as it may not be up yet."""
     return (
         "(function(name){var n=0;(function hide(){var done=false;"
-        "document.querySelectorAll('.mantine-Notification-root').forEach(function(el){"
+        f"document.querySelectorAll('{NOTIFICATION}').forEach(function(el){{"
         "var text=el.textContent||'';if(text.indexOf(" + json.dumps(UPLOAD_TOAST_TEXT) + ")>=0"
         "&&text.indexOf(name)>=0){el.style.display='none';el.setAttribute('data-recs-refused','');"
         "done=true;}});if(!done&&n++<30)setTimeout(hide,100);})();})"
         f"({json.dumps(filename)});")
+
+
+def keeper_script() -> str:
+    """JavaScript, run once per page, that copies the state of the
+    :func:`~app.page.restore.keep_html` element to ``sessionStorage`` whenever it
+    changes, and the name of a tab whenever one is clicked (a tab opened by the page
+    itself, as a new session opens its first, must not overwrite the one a restore is
+    about to open).
+    """
+    return (
+        "(function(){if(window.__recsKeeper)return;var last=null;"
+        "function keep(){var el=document.querySelector('." + KEEP_CLASS + "');"
+        "var s=el&&el.getAttribute('data-state');if(s&&s!==last){last=s;"
+        "sessionStorage.setItem(" + json.dumps(STORAGE_KEY) + ",s);}}"
+        "document.addEventListener('click',function(e){var tab=e.target.closest&&"
+        f"e.target.closest('{TAB}');if(tab)sessionStorage.setItem("
+        + json.dumps(TAB_KEY) + ",tab.textContent);},true);"
+        "window.__recsKeeper=new MutationObserver(keep);"
+        "window.__recsKeeper.observe(document.body,{childList:true,subtree:true,"
+        "attributes:true,attributeFilter:['data-state']});keep();})();")
+
+
+def restore_script() -> str:
+    """JavaScript that types a kept state into the text box :data:`RESTORE_LABEL` (once
+    it exists) and opens the tab that was open (once it exists)."""
+    return (
+        "(function(){var s=sessionStorage.getItem(" + json.dumps(STORAGE_KEY) + ");"
+        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),m=0,"
+        "user=false;document.addEventListener('pointerdown',function(e){"
+        f"if(e.target.closest&&e.target.closest('{TAB}'))user=true;}},true);"
+        # the panel's tabs arrive one by one and the first is selected as each arrives:
+        # open the kept one until it stays open for a while (or the user picks a tab)
+        "if(t)(function open(){if(user)return;var tab=[...document.querySelectorAll("
+        f"'{TAB}')].find(function(e){{return e.textContent===t;}});"
+        f"if(tab&&tab.getAttribute('{TAB_SELECTED}')!=='true')tab.click();"
+        "if(m++<60)setTimeout(open,tab?250:100);})();"
+        "var n=0;(function put(){"
+        f"var lab=[...document.querySelectorAll('{LABEL}')].find(function(l){{"
+        "return l.textContent.trim()===" + json.dumps(RESTORE_LABEL) + ";});"
+        # the label's own row is its nearest ancestor holding an input
+        f"var el=lab;while(el&&!el.querySelector('{INPUT}'))el=el.parentElement;"
+        f"el=el&&el.querySelector('{INPUT}');"
+        "if(!el){if(n++<150)setTimeout(put,100);return;}"
+        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
+        "set.call(el,s);el.dispatchEvent(new Event('input',{bubbles:true}));})();})();")
+
+
+def focus_script(box_label: str, flag_label: str) -> str:
+    """JavaScript that types "1" into the text box ``flag_label`` while the input of the
+    widget ``box_label`` has the focus, and "0" when it loses it.
+
+    While playing, every write of the time into the slider re-renders its number box: a
+    selection is lost, a digit lands after the old text. The server cannot know that the
+    user is about to type until a value arrives, so the page tells it at the focus,
+    before the first keystroke; the update reaches the server as an ordinary widget
+    update. One listener per page, on the document, so that it outlives re-rendered
+    widgets and a reconnect's new session.
+
+    The loss of the focus is told :data:`BLUR_DELAY_MS` later (if the box has not got it
+    back): viser's page sends its widget updates through one 50 ms throttle that keeps
+    only the latest, so a "0" right behind the last typed digit (typing, then Tab) would
+    replace the digit's update.
+    """
+    box, flag = json.dumps(box_label), json.dumps(flag_label)
+    return (
+        "(function(){if(window.__recsFocusHold)return;window.__recsFocusHold=1;"
+        "function labelOf(el){for(var a=el;a;a=a.parentElement){"
+        f"var l=a.querySelector('{LABEL}');if(l)return l.textContent.trim();}}return null;}}"
+        "function isBox(t){return !!t&&t.tagName==='INPUT'&&labelOf(t)===" + box + ";}"
+        f"function input(label){{var l=[...document.querySelectorAll('{LABEL}')].find("
+        "function(x){return x.textContent.trim()===label;});"
+        f"while(l&&!l.querySelector('{INPUT}'))l=l.parentElement;"
+        f"return l&&l.querySelector('{INPUT}');}}"
+        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
+        "function tell(v){var f=input(" + flag + ");if(!f||f.value===v)return;"
+        "set.call(f,v);f.dispatchEvent(new Event('input',{bubbles:true}));}"
+        "document.addEventListener('focusin',function(e){if(isBox(e.target))tell('1');});"
+        "document.addEventListener('focusout',function(e){if(isBox(e.target))"
+        "setTimeout(function(){if(!isBox(document.activeElement))tell('0');},"
+        f"{BLUR_DELAY_MS});}});}})();")
+
+
+def cursor_script(time_s: float) -> str:
+    """JavaScript that moves the time cursor of every RECS time plot to ``time_s``.
+
+    It shifts the cursor's SVG path sideways by the pixel distance between ``time_s``
+    and the time the figure drew it at (``shapes[0].x0``), using plotly's axis
+    conversion ``l2p``. That costs ~0.1 ms per plot, where ``Plotly.relayout`` of the
+    shape costs 10–40 ms (it re-runs the figure's defaults), too much at 8 Hz. A
+    figure update redraws the path at the new figure's own cursor time.
+    """
+    return (
+        f"(function(t){{var els=document.querySelectorAll('{PLOT}');"
+        "for(var i=0;i<els.length;i++){var el=els[i],m=el.layout&&el.layout.meta,"
+        f"fl=el.{PLOT_FULL_LAYOUT};if(!m||m.cursor!==true||!fl||!fl.xaxis)continue;"
+        f"var p=el.querySelector('{PLOT_SHAPE_PATH}');if(!p)continue;"
+        "var xa=fl.xaxis,dx=xa.l2p(t)-xa.l2p(el.layout.shapes[0].x0);"
+        "if(isFinite(dx))p.setAttribute('transform','translate('+dx.toFixed(1)+',0)');}})"
+        f"({float(time_s):.4f});")

@@ -32,6 +32,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from recs_model import Parameters
 from recs_model.cycles import (
@@ -51,8 +52,11 @@ from ..page.scripts import hide_upload_toast_script
 from ..page.viser_compat import run_script
 from ..scene.cycle import CycleScene
 from ..worker import LatestWins
-from .base import guarded
-from .results import PLOT_CONFIG, FigureJson, status_html
+from .base import Host, StatusLine, guarded, send_download
+from .results import PLOT_CONFIG, FigureJson
+
+if TYPE_CHECKING:
+    from ..scene.stage import Stage
 
 logger = logging.getLogger(__name__)
 
@@ -241,22 +245,22 @@ class CyclePanel:
         Largest trace file accepted by the upload button [bytes].
     min_interval_s : float, optional
         Smallest time between the starts of two computations [s].
-    on_enter_3d : callable, optional
-        With it, the tab can play the shown cycle in the 3D view
-        (:class:`~app.scene.cycle.CycleScene`, which calls ``on_enter_3d()`` when it takes
-        the view over); without it, the tab has no 3D mode.
+    stage : app.scene.stage.Stage, optional
+        The session's 3D view: with it, the tab can play the shown cycle there
+        (:class:`~app.scene.cycle.CycleScene`, which takes the view from the stage);
+        without it, the tab has no 3D mode.
 
     Attributes
     ----------
     tab : viser.GuiTabHandle
         The tab, labelled :data:`TAB_LABEL`.
     scene3d : CycleScene or None
-        The 3D mode (None without ``on_enter_3d``).
+        The 3D mode (None without ``stage``).
     """
 
     def __init__(self, client, panel, params_provider: Callable[[], Parameters | None], *,
                  max_upload_bytes: int, min_interval_s: float = 0.0,
-                 on_enter_3d: Callable[[], None] | None = None) -> None:
+                 stage: Stage | None = None) -> None:
         self.client = client
         self._gui = gui = client.gui
         self._params_provider = params_provider
@@ -270,8 +274,7 @@ class CyclePanel:
         self._rev = 0
         self._plots: dict = {}
         self._options: dict[str, DriveCycle] = dict(shipped_cycles())
-        self.scene3d = (CycleScene(client, on_enter=on_enter_3d)
-                        if on_enter_3d is not None else None)
+        self.scene3d = CycleScene(client, stage=stage) if stage is not None else None
         labels = tuple(self._options)
         self.tab = panel.add_tab(TAB_LABEL)
         with self.tab:
@@ -297,8 +300,14 @@ class CyclePanel:
             self.export_html.on_click(self._export_html)
             if self.scene3d is not None:
                 self.scene3d.add_controls(gui)
-            self.status = gui.add_html("")
+            self.status = StatusLine(gui, STATUS_CLASS)
             self.table = gui.add_html(hint_html())
+
+    @classmethod
+    def build(cls, host: Host) -> CyclePanel:
+        """The tab in a session, with the 3D mode on the session's stage."""
+        return cls(host.client, host.tabs, params_provider=host.params,
+                   max_upload_bytes=host.config.max_upload_bytes, stage=host.stage)
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -338,14 +347,6 @@ class CyclePanel:
             cycle = self._wanted
         if cycle is not None:
             self.request(cycle)
-
-    def leave_3d(self) -> bool:
-        """Give the 3D view back to the braking scene if the cycle holds it (True then)."""
-        return self.scene3d is not None and self.scene3d.leave()
-
-    def reset_view_3d(self) -> bool:
-        """Aim the camera at the cycle's cars if they hold the 3D view (True then)."""
-        return self.scene3d is not None and self.scene3d.reset_view()
 
     def close(self) -> None:
         """Stop the worker and the 3D mode (the session is closing); later requests are
@@ -408,18 +409,15 @@ class CyclePanel:
             self._show_status(message, "error")
             run_script(self._gui, hide_upload_toast_script(filename or ""))
 
-    def _send(self, filename: str, content: bytes) -> None:
-        self.client.send_file_download(filename, content, save_immediately=True)
-
     @_guarded
     def _export_csv(self, _event) -> None:
         if (result := self.result) is not None:
-            self._send("cycle.csv", cycle_samples_csv_text(result).encode("utf-8"))
+            send_download(self.client, "cycle.csv", cycle_samples_csv_text(result).encode("utf-8"))
 
     @_guarded
     def _export_html(self, _event) -> None:
         if (result := self.result) is not None:
-            self._send("cycle.html", cycle_html_text(result).encode("utf-8"))
+            send_download(self.client, "cycle.html", cycle_html_text(result).encode("utf-8"))
 
     # -- worker thread -------------------------------------------------------------------
     def _process(self, cycle: DriveCycle) -> None:
@@ -469,6 +467,4 @@ class CyclePanel:
             self.scene3d.set_result(result)
 
     def _show_status(self, message: str, kind: str) -> None:
-        content = status_html(message, kind, css_class=STATUS_CLASS)
-        if content != self.status.content:
-            self.status.content = content
+        self.status.show(message, kind)

@@ -49,8 +49,8 @@ from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 from ..config import Config, sweep_slots
 from ..wording import label_of
 from ..worker import LatestWins
-from .base import guarded
-from .results import PLOT_CONFIG, FigureJson, status_html
+from .base import Host, StatusLine, guarded, send_download, status_html
+from .results import PLOT_CONFIG, FigureJson
 
 logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
@@ -311,7 +311,7 @@ class ExplorePanel:
             self.run = gui.add_button("Run", hint="Run it for the parameters of the controls")
             self.run.on_click(self._run_clicked)
             self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
-            self.status = gui.add_html(status_html(HINT, "ok", css_class=STATUS_CLASS))
+            self.status = StatusLine(gui, STATUS_CLASS, status_html(HINT, "ok", STATUS_CLASS))
             self.result_html = gui.add_html("")
             self.use_best = gui.add_button("Use best", disabled=True,
                                            hint="Load the best grid point's values into "
@@ -326,6 +326,12 @@ class ExplorePanel:
                                               "CLI's --out")
             self.export_html.on_click(self._export_html)
         self._show_axes()
+
+    @classmethod
+    def build(cls, host: Host) -> ExplorePanel:
+        """The tab in a session: "Use best" loads into the session's controls."""
+        return cls(host.client, host.tabs, params_provider=host.params, config=host.config,
+                   apply_params=host.apply)
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -445,16 +451,13 @@ class ExplorePanel:
         self._show_status(f"Loaded the best point into the controls: {_fmt_point(changes)}.",
                           "ok")
 
-    def _send(self, filename: str, content: bytes) -> None:
-        self.client.send_file_download(filename, content, save_immediately=True)
-
     def _export(self, suffix: str) -> None:
         result = self.result
         if result is None:
             return
         for name, text in export_files(result).items():
             if name.endswith(suffix):
-                self._send(name, text.encode("utf-8"))
+                send_download(self.client, name, text.encode("utf-8"))
 
     @_guarded
     def _export_csv(self, _event) -> None:
@@ -578,6 +581,4 @@ class ExplorePanel:
         self.progress.visible = True
 
     def _show_status(self, message: str, kind: str) -> None:
-        content = status_html(message, kind, css_class=STATUS_CLASS)
-        if content != self.status.content:
-            self.status.content = content
+        self.status.show(message, kind)

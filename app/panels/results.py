@@ -12,8 +12,9 @@ the figures to move it is far too heavy: the six figures are ~60 kB of JSON and 
 ``Plotly.relayout`` of just the shape costs 10–40 ms per plot, as it re-runs the figure's
 defaults. Instead each time-series figure carries the cursor as its first shape, placed
 at the playback time when the figure is built, and the playback thread moves it ~8 times
-a second with a ~400-byte script that shifts that one SVG path (:func:`cursor_script`,
-~0.1 ms per plot). viser 1.1 has no public call to run a script:
+a second with a ~400-byte script that shifts that one SVG path
+(:func:`app.page.scripts.cursor_script`, ~0.1 ms per plot). viser 1.1 has no public call
+to run a script:
 :func:`app.page.viser_compat.run_script` does it; if a future viser lacks it, the cursor
 simply stays where the last figure put it.
 """
@@ -28,6 +29,7 @@ import orjson
 from recs_model import CaseTable
 from recs_model.report import figures as rf
 
+from ..page.scripts import cursor_script
 from ..page.viser_compat import run_script
 from ..wording import in_user_words
 
@@ -112,25 +114,6 @@ class FigureJson:
     def to_figure(self):
         """A ``go.Figure`` of the same spec (for inspection and tests)."""
         return rf.to_figure({k: v for k, v in self.spec.items() if k != "config"})
-
-
-def cursor_script(time_s: float) -> str:
-    """JavaScript that moves the time cursor of every RECS time plot to ``time_s``.
-
-    It shifts the cursor's SVG path sideways by the pixel distance between ``time_s``
-    and the time the figure drew it at (``shapes[0].x0``), using plotly's axis
-    conversion ``l2p``. That costs ~0.1 ms per plot, where ``Plotly.relayout`` of the
-    shape costs 10–40 ms (it re-runs the figure's defaults), too much at 8 Hz. A
-    figure update redraws the path at the new figure's own cursor time.
-    """
-    return (
-        "(function(t){var els=document.querySelectorAll('.js-plotly-plot');"
-        "for(var i=0;i<els.length;i++){var el=els[i],m=el.layout&&el.layout.meta,"
-        "fl=el._fullLayout;if(!m||m.cursor!==true||!fl||!fl.xaxis)continue;"
-        "var p=el.querySelector('.shapelayer path');if(!p)continue;"
-        "var xa=fl.xaxis,dx=xa.l2p(t)-xa.l2p(el.layout.shapes[0].x0);"
-        "if(isFinite(dx))p.setAttribute('transform','translate('+dx.toFixed(1)+',0)');}})"
-        f"({float(time_s):.4f});")
 
 
 def case_caption(table: CaseTable) -> str:
@@ -221,23 +204,6 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
         "<table style='border-collapse:collapse;width:100%'>"
         f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
         f"{warnings}</div></div>")
-
-
-def status_html(message: str, kind: str = "ok", css_class: str = "recs-status") -> str:
-    """A one-line status box: ``kind`` is ``"ok"``, ``"warn"``, ``"busy"`` or ``"error"``.
-
-    ``css_class`` names the box (``{css_class} {css_class}-{kind}``), so that a panel
-    with a status line of its own can be told apart from the session's.
-    """
-    colors = {"ok": ("#e9f6ec", "#1e6b34", "#b9dfc3"),
-              "warn": ("#fff6e0", "#7a4d00", "#f0d18a"),
-              "busy": ("#eef2fb", "#294a8f", "#c6d3f0"),
-              "error": ("#fdecea", "#9b1c1c", "#f2b8b5")}
-    background, text, border = colors[kind]
-    return (f"<div class='{css_class} {css_class}-{kind}' role='status' "
-            f"style='margin:2px 8px 6px 8px;padding:6px 8px;border-radius:6px;"
-            f"font-size:12px;line-height:1.35;background:{background};color:{text};"
-            f"border:1px solid {border}'>{html.escape(message)}</div>")
 
 
 SLOT_DEFAULTS = ("energy_bar", "velocity", "power")

@@ -32,8 +32,9 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
@@ -56,6 +57,9 @@ from .braking import (
     tint_glb,
 )
 from .playback import PlaybackClock, Player
+
+if TYPE_CHECKING:
+    from .stage import Stage
 
 logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
@@ -273,9 +277,11 @@ class CycleScene:
     ----------
     client : viser.ClientHandle
         The session's browser (its ``scene``, ``camera``, ``gui`` and ``atomic``).
-    on_enter : callable, optional
-        Called (no arguments) when the mode takes the 3D view, before anything is
-        hidden: the session pauses its braking playback there.
+    stage : app.scene.stage.Stage, optional
+        The owner of the session's 3D view: the mode takes the view from it
+        (:meth:`~app.scene.stage.Stage.take`, before anything is hidden; the braking
+        playback pauses there), and it makes the mode leave when the braking scene
+        wants the view back.
     fps : float
         Frames per second while playing.
 
@@ -287,10 +293,9 @@ class CycleScene:
     interleave (``_draw_lock``).
     """
 
-    def __init__(self, client, *, on_enter: Callable[[], None] | None = None,
-                 fps: float = FPS) -> None:
+    def __init__(self, client, *, stage: Stage | None = None, fps: float = FPS) -> None:
         self.client = client
-        self._on_enter = on_enter
+        self._stage = stage
         self._fps = float(fps)
         self._lock = threading.Lock()  # state below
         self._draw_lock = threading.Lock()  # a frame, or a hand-over of the view
@@ -471,8 +476,8 @@ class CycleScene:
                 return False
             was_active = self._active
         if not was_active:
-            if self._on_enter is not None:
-                self._on_enter()
+            if self._stage is not None:
+                self._stage.take(self)
             with self._draw_lock:
                 self._saved_camera = self._camera_pose()
                 with self.client.atomic():  # the braking scene and the cars swap at once

@@ -4,13 +4,12 @@
 duration) so it can be tested without threads. :class:`Player` owns one session's frame
 thread: it calls a render function ~25 times a second while playing and sleeps on a
 condition while paused, so an idle session costs nothing. :class:`InputHold` and
-:func:`focus_script` keep the playback from writing into a time box the user is typing
-in.
+:func:`app.page.scripts.focus_script` keep the playback from writing into a time box the
+user is typing in.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import time
@@ -20,9 +19,6 @@ logger = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 """Playback speeds offered in the dashboard (simulated seconds per wall second)."""
-BLUR_DELAY_MS = 150
-"""How long the page waits to tell that the time box lost the focus [ms] (see
-:func:`focus_script`)."""
 INPUT_HOLD_S = 1.5
 """How long after the user's last keystroke or drag on the time slider the playback
 leaves its value alone [s]."""
@@ -70,41 +66,6 @@ class InputHold:
     def active(self) -> bool:
         """Whether the last edit is less than ``hold_s`` ago."""
         return self._clock() < self._until
-
-
-def focus_script(box_label: str, flag_label: str) -> str:
-    """JavaScript that types "1" into the text box ``flag_label`` while the input of the
-    widget ``box_label`` has the focus, and "0" when it loses it.
-
-    While playing, every write of the time into the slider re-renders its number box: a
-    selection is lost, a digit lands after the old text. The server cannot know that the
-    user is about to type until a value arrives, so the page tells it at the focus,
-    before the first keystroke; the update reaches the server as an ordinary widget
-    update. One listener per page, on the document, so that it outlives re-rendered
-    widgets and a reconnect's new session.
-
-    The loss of the focus is told :data:`BLUR_DELAY_MS` later (if the box has not got it
-    back): viser's page sends its widget updates through one 50 ms throttle that keeps
-    only the latest, so a "0" right behind the last typed digit (typing, then Tab) would
-    replace the digit's update.
-    """
-    box, flag = json.dumps(box_label), json.dumps(flag_label)
-    return (
-        "(function(){if(window.__recsFocusHold)return;window.__recsFocusHold=1;"
-        "function labelOf(el){for(var a=el;a;a=a.parentElement){"
-        "var l=a.querySelector('label');if(l)return l.textContent.trim();}return null;}"
-        "function isBox(t){return !!t&&t.tagName==='INPUT'&&labelOf(t)===" + box + ";}"
-        "function input(label){var l=[...document.querySelectorAll('label')].find("
-        "function(x){return x.textContent.trim()===label;});"
-        "while(l&&!l.querySelector('input'))l=l.parentElement;"
-        "return l&&l.querySelector('input');}"
-        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
-        "function tell(v){var f=input(" + flag + ");if(!f||f.value===v)return;"
-        "set.call(f,v);f.dispatchEvent(new Event('input',{bubbles:true}));}"
-        "document.addEventListener('focusin',function(e){if(isBox(e.target))tell('1');});"
-        "document.addEventListener('focusout',function(e){if(isBox(e.target))"
-        "setTimeout(function(){if(!isBox(document.activeElement))tell('0');},"
-        f"{BLUR_DELAY_MS});}});}})();")
 
 
 class PlaybackClock:

@@ -1,0 +1,92 @@
+"""The one channel of messages from the page to the server: hidden text boxes.
+
+viser 1.1 gives a page's script no way to call the server. A script can type into a
+text box as a user would, though (the input's native ``value`` setter, then an
+``input`` event): viser's page then sends the box's new text as an ordinary widget
+update (through its 50 ms throttle, which keeps only the latest), and the box's
+``on_update`` callback runs on viser's thread pool with ``event.client`` set. A text the
+server writes into a box itself calls back with ``event.client`` None: that is no
+message, and is dropped here.
+
+Every box of the channel is a :class:`Box` below, in the collapsed "Session" folder that
+:meth:`PageChannel.add_folder` builds; a handler subscribes to one with
+:meth:`PageChannel.on` and gets the box's text. The messages:
+
+``"Restore state"`` (:data:`RESTORE`)
+    Typed once by :func:`~app.page.scripts.restore_script` when a new session of a tab
+    starts and the tab kept a state: the JSON of :func:`app.page.restore.state_json`,
+    ``{"params": {…}, "visible": ["A", …], "optimum": bool, "pinned": {…} | null,
+    "pinned_optimum": bool}``. The handler empties the box once it has read it.
+``"Time box in use"`` (:data:`TIME_FOCUS`)
+    Typed by :func:`~app.page.scripts.focus_script`: ``"1"`` when the playback's time
+    box gets the focus, ``"0"`` when it has lost it (told
+    :data:`~app.page.scripts.BLUR_DELAY_MS` later).
+
+The other way, from the server to the page, the folder holds the hidden element
+(:attr:`PageChannel.keep`) whose state :func:`~app.page.scripts.keeper_script` copies
+to the tab's ``sessionStorage`` (:mod:`app.page.restore`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .selectors import RESTORE_LABEL, TIME_FOCUS_LABEL, TIME_LABEL
+
+
+@dataclass(frozen=True)
+class Box:
+    """A text box of the channel: its label (what the page's script looks it up by),
+    its text before any message, and its hint."""
+
+    label: str
+    initial: str
+    hint: str
+
+
+RESTORE = Box(RESTORE_LABEL, "", "Filled by the page itself when the connection was lost: "
+              "the settings of this tab, restored")
+TIME_FOCUS = Box(TIME_FOCUS_LABEL, "0", f"Set by the page itself: 1 while the {TIME_LABEL} "
+                 "box has the focus, and the playback leaves it alone")
+BOXES = (RESTORE, TIME_FOCUS)
+"""Every box, in the order of the folder (the kept-state element stands after the first)."""
+
+
+class PageChannel:
+    """The channel of one session: subscribe first (:meth:`on`), then build the folder
+    (:meth:`add_folder`) where it belongs on the page."""
+
+    def __init__(self) -> None:
+        self._handlers: dict[str, list[Callable[[str], None]]] = {box.label: [] for box in BOXES}
+        self.boxes: dict[str, object] = {}
+        """The text box of each :class:`Box`, by label."""
+        self.keep = None
+        """The hidden element with the state the tab keeps (see :mod:`app.page.restore`)."""
+
+    def on(self, box: Box, handler: Callable[[str], None]) -> None:
+        """Call ``handler(text)`` (on viser's thread pool) with every message in ``box``."""
+        self._handlers[box.label].append(handler)
+
+    def add_folder(self, gui) -> None:
+        """The collapsed "Session" folder with every box and the kept-state element, in
+        the current GUI container."""
+        with gui.add_folder("Session", expand_by_default=False):
+            for box in BOXES:
+                handle = self.boxes[box.label] = gui.add_text(box.label, box.initial,
+                                                              hint=box.hint)
+                handle.on_update(lambda event, box=box: self.receive(box, event))
+                if box is RESTORE:
+                    self.keep = gui.add_html("")
+
+    def receive(self, box: Box, event) -> None:
+        """viser's callback of ``box``: a message if the page sent it, to every handler."""
+        if event.client is None:
+            return
+        text = self.boxes[box.label].value
+        for handler in self._handlers[box.label]:
+            handler(text)
+
+    def clear(self, box: Box) -> None:
+        """Empty ``box`` (a message read)."""
+        self.boxes[box.label].value = ""

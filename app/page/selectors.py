@@ -1,0 +1,65 @@
+"""Every piece of the page's DOM that the dashboard's scripts rely on, by whose DOM it is.
+
+viser 1.1 builds its page with React and Mantine, and the plots are plotly.js; none of
+them promises the class names, roles, texts or private fields below. Each is a named
+constant here, and :mod:`app.page.scripts` builds every JavaScript snippet from them, so
+that ``tests/test_page_contract.py`` can load the real dashboard in a real browser and
+check that each one still matches: an upgrade of viser, Mantine or plotly that changes
+one fails that test, not a user's page.
+
+Labels of the dashboard's own widgets that a script looks up are here too: a script
+finds a widget through viser's DOM by its label's text (:data:`LABEL`, :data:`INPUT`).
+"""
+
+from __future__ import annotations
+
+# -- viser's DOM -----------------------------------------------------------------------
+
+LABEL = "label"
+"""viser: every labelled widget shows its label as a ``<label>`` whose text (trimmed) is
+the widget's label."""
+INPUT = "input"
+"""viser: a widget's value box; the label's row is its nearest ancestor holding one."""
+CANVAS = "canvas"
+"""viser: the 3D view is a ``<canvas>`` (keys sent to it move the camera)."""
+UPLOAD_TOAST_TEXT = "File uploaded successfully."
+"""viser: what its upload button's toast says once a file's bytes have arrived (the
+toast also names the file)."""
+CAMERA_KEYS = ("ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight",
+               "KeyW", "KeyA", "KeyS", "KeyD", "KeyQ", "KeyE")
+"""viser: the key codes its camera controls react to (a ``keydown`` listener on
+``document``)."""
+
+# -- Mantine's DOM (viser's UI kit) -------------------------------------------------------
+
+TAB = "[role=tab]"
+"""Mantine: a tab of a ``Tabs`` (the results panel's Results, Drive cycle, Explore); its
+text is the tab's label."""
+TAB_SELECTED = "aria-selected"
+"""Mantine: the attribute of a tab that is ``"true"`` on the open one."""
+TOOLTIP = ".mantine-Tooltip-tooltip"
+"""Mantine: a tooltip (viser shows a widget's ``hint`` in one)."""
+NOTIFICATION = ".mantine-Notification-root"
+"""Mantine: a notification (viser shows its toasts in one)."""
+
+# -- plotly's DOM -----------------------------------------------------------------------
+
+PLOT = ".js-plotly-plot"
+"""plotly: the element of a plot; its ``layout`` is the figure's layout as given."""
+PLOT_FULL_LAYOUT = "_fullLayout"
+"""plotly (private): the plot element's resolved layout; ``xaxis.l2p`` converts an x
+value to pixels."""
+PLOT_SHAPE_PATH = ".shapelayer path"
+"""plotly: the SVG path of a layout shape (a figure's first is its time cursor)."""
+
+# -- the dashboard's own names that the scripts look up -------------------------------------
+
+KEEP_CLASS = "recs-keep"
+"""Ours: the hidden element holding the state a tab keeps (:mod:`app.page.restore`)."""
+RESTORE_LABEL = "Restore state"
+"""Ours: the text box the page types a tab's kept state into (:mod:`app.page.messages`)."""
+TIME_LABEL = "t [s]"
+"""Ours: the braking playback's time slider."""
+TIME_FOCUS_LABEL = "Time box in use"
+"""Ours: the text box the page types "1"/"0" into while the time box has (had) the focus
+(:mod:`app.page.messages`)."""

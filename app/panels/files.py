@@ -1,0 +1,175 @@
+"""The "Files" folder: exports, the parameters import, the pinned reference, the resets,
+and a tab's settings handed back after a dropped connection.
+
+The exports are byte for byte the CLI's (:mod:`recs_model.report.export`) of the last
+valid results. An import, a reset, "Use best" of the Explore tab and a restore all load
+parameters into the controls through the session (:attr:`Host.load`), which validates
+and computes them as any input. A restore arrives through the page's channel
+(:data:`app.page.messages.RESTORE`, the state of :mod:`app.page.restore`).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from pydantic import ValidationError
+
+from recs_model import CaseTable, Parameters, compare_cases
+from recs_model.params import parameters_from_json
+from recs_model.report.export import (
+    export_zip_bytes,
+    parameters_json_text,
+    plots_html_text,
+    scenario_stem,
+    summary_csv_text,
+)
+
+from ..page import messages
+from ..page.restore import parse_state
+from ..page.scripts import hide_upload_toast_script
+from ..page.viser_compat import run_script
+from .base import Host, guarded, send_download
+
+logger = logging.getLogger("app.session")
+
+_guarded = guarded("dashboard")
+
+
+class FilesPanel:
+    """The "Files" folder of one session (in the current GUI container)."""
+
+    def __init__(self, host: Host) -> None:
+        self.client = host.client
+        self._host = host
+        gui = host.client.gui
+        self._max_upload_bytes = host.config.max_upload_bytes
+        with gui.add_folder("Files"):
+            for label, handler in (("Export CSV (zip)", self._export_zip),
+                                   ("Export summary CSV", self._export_summary),
+                                   ("Export plots (HTML)", self._export_html),
+                                   ("Export parameters (JSON)", self._export_json)):
+                gui.add_button(label).on_click(handler)
+            self.upload = gui.add_upload_button(
+                "Import parameters (JSON)", mime_type="application/json,.json",
+                hint=f"A parameters file as written by the JSON export or `recs export` "
+                f"(at most {self._max_upload_bytes} bytes)")
+            self.upload.on_upload(self._imported)
+            self.pin_button = gui.add_button(
+                "Pin as reference", color="gray",
+                hint="Keep these results: the next settings are compared against them "
+                "(Δ in the table, grey ghost traces in the plots)")
+            self.pin_button.on_click(self._pin_clicked)
+            gui.add_button("Reset to paper defaults", color="gray").on_click(self._reset)
+            gui.add_button("Reset view", color="gray").on_click(self._reset_view)
+        host.page.on(messages.RESTORE, self._restore)
+
+    @classmethod
+    def build(cls, host: Host) -> FilesPanel:
+        return cls(host)
+
+    def parameters_changed(self) -> None:
+        """Nothing to do: the exports read the last valid results when pressed."""
+
+    def close(self) -> None:
+        """Nothing to stop."""
+
+    def _show_status(self, message: str, kind: str) -> None:  # for the guard
+        self._host.show_status(message, kind)
+
+    # -- the pinned reference ------------------------------------------------------------
+    @_guarded
+    def _pin_clicked(self, _event) -> None:
+        """Pin the shown results as the reference (or unpin), and redraw with them."""
+        shown = self._host.shown()
+        if shown is None:
+            return
+        self._set_pinned(shown if self._host.results.pinned is None else None)
+        self._host.redraw()  # the same results again, with (or without) it
+
+    def _set_pinned(self, table: CaseTable | None) -> None:
+        """Keep ``table`` as the reference (None: none), and say so on the pin button."""
+        self._host.results.pinned = table
+        if table is None:
+            self.pin_button.label = "Pin as reference"
+        else:
+            sc = table.params.scenario
+            self.pin_button.label = f"Unpin (V0 {sc.v0_kmh:g}, X {sc.distance_m:g})"
+
+    # -- loading parameters ------------------------------------------------------------
+    @_guarded
+    def _reset(self, _event) -> None:
+        self._host.load(Parameters())
+
+    @_guarded
+    def _reset_view(self, _event) -> None:
+        table = self._host.table()
+        self._host.stage.reset_view(None if table is None else table.params.scenario.distance_m)
+
+    @_guarded
+    def _imported(self, event) -> None:
+        upload = event.target.value
+        limit = self._max_upload_bytes
+        if len(upload.content) > limit:
+            self._refuse_upload(upload.name, f"Import of {upload.name}: the file has "
+                                f"{len(upload.content)} bytes, more than the limit of "
+                                f"{limit}; nothing changed.")
+            return
+        try:
+            params = parameters_from_json(upload.content, source=upload.name or "upload")
+        except ValueError as err:
+            self._refuse_upload(upload.name, f"Import failed, nothing changed: {err}")
+            return
+        self._host.load(params, status=f"Imported {upload.name}; computing …")
+
+    def _refuse_upload(self, filename: str, message: str) -> None:
+        """Say why an uploaded file was refused, without viser's success toast beside it."""
+        with self.client.atomic():
+            self._host.show_status(message, "error")
+            run_script(self.client.gui, hide_upload_toast_script(filename or ""))
+
+    @_guarded
+    def _restore(self, text: str) -> None:
+        """The page handed back this tab's settings from before a reconnect."""
+        if not text:
+            return
+        try:
+            kept = parse_state(text)
+            params = Parameters.model_validate(kept.params)
+            pinned = (None if kept.pinned is None
+                      else Parameters.model_validate(kept.pinned))
+        except (ValueError, ValidationError) as err:
+            logger.info("session %s: kept state not restored: %s", self.client.client_id, err)
+            return
+        if pinned is not None:
+            self._set_pinned(compare_cases(pinned, optimum=kept.pinned_optimum))
+        self._host.page.clear(messages.RESTORE)
+        self._host.load(params, shown=(kept.visible, kept.optimum),
+                        status="Restored the settings of this tab after the connection was "
+                        "lost; computing …")
+
+    # -- exports -----------------------------------------------------------------------
+    def _send(self, filename: str, content: bytes) -> None:
+        send_download(self.client, filename, content)
+
+    @_guarded
+    def _export_zip(self, _event) -> None:
+        if (table := self._host.table()) is not None:
+            self._send(f"{scenario_stem(table.params)}.zip", export_zip_bytes(table))
+
+    @_guarded
+    def _export_summary(self, _event) -> None:
+        if (table := self._host.table()) is not None:
+            self._send(f"{scenario_stem(table.params)}_summary.csv",
+                       summary_csv_text(table).encode("utf-8"))
+
+    @_guarded
+    def _export_html(self, _event) -> None:
+        if (table := self._host.table()) is not None:
+            self._send(f"{scenario_stem(table.params)}_plots.html",
+                       plots_html_text(table).encode("utf-8"))
+
+    @_guarded
+    def _export_json(self, _event) -> None:
+        if (table := self._host.table()) is not None:
+            self._send(f"{scenario_stem(table.params)}_parameters.json",
+                       parameters_json_text(table.params).encode("utf-8"))
