@@ -123,3 +123,102 @@ def test_tests_do_not_reach_into_benchmarks():
         assert not _edits_sys_path(path), path.name
         assert not any(m.split(".")[0] == "benchmarks"
                        for m in imported_modules(path, "tests")), path.name
+
+
+# -- the app: public model names only, no circle, no other module's private names ----------
+
+APP = REPO / "app"
+
+
+def _module_of(path: Path, root: Path) -> tuple[str, str]:
+    """(module, package) of ``path`` below ``root`` (``app/panels/cycle.py``:
+    ``app.panels.cycle``, ``app.panels``)."""
+    parts = list(path.relative_to(root.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+        return ".".join(parts), ".".join(parts)
+    return ".".join(parts), ".".join(parts[:-1])
+
+
+def every_import(path: Path, root: Path) -> list[tuple[str, str | None, int]]:
+    """``(module, name, line)`` of every import in ``path``, also those inside functions
+    and ``if TYPE_CHECKING:`` blocks; ``name`` is None for ``import module``, and for
+    ``from package import name`` the entry is there twice: with ``name``, and as the
+    module ``package.name`` (it may be one). Attribute reads ``alias._name`` of an
+    imported module count as imports of ``_name``."""
+    _, package = _module_of(path, root)
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found: list[tuple[str, str | None, int]] = []
+    aliases: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                found.append((alias.name, None, node.lineno))
+                if alias.asname:
+                    aliases[alias.asname] = alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                module = f"{base}.{node.module}" if node.module else base
+            else:
+                module = node.module or ""
+            for alias in node.names:
+                found.append((module, alias.name, node.lineno))
+                found.append((f"{module}.{alias.name}", None, node.lineno))
+                aliases[alias.asname or alias.name] = f"{module}.{alias.name}"
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in aliases and node.attr.startswith("_")):
+            found.append((aliases[node.value.id], node.attr, node.lineno))
+    return found
+
+
+def _app_modules() -> dict[str, Path]:
+    return {_module_of(p, APP)[0]: p for p in APP.rglob("*.py")}
+
+
+def test_the_app_uses_only_public_names_of_the_model():
+    bad = []
+    for name, path in sorted(_app_modules().items()):
+        for module, imported, line in every_import(path, APP):
+            parts = module.split(".")
+            if parts[0] != "recs_model":
+                continue
+            private = [p for p in [*parts[1:], imported or ""] if p.startswith("_")]
+            if private or (len(parts) > 1 and parts[1] == "engine"):
+                bad.append(f"{name}:{line}: {module} {imported or ''}".strip())
+    assert bad == []
+
+
+def app_graph() -> dict[str, set[str]]:
+    """app module -> the app modules it imports (function-level and TYPE_CHECKING too)."""
+    modules = _app_modules()
+    return {name: {m for m, _, _ in every_import(path, APP) if m in modules and m != name}
+            for name, path in modules.items()}
+
+
+def test_no_import_circle_inside_the_app_counting_every_import():
+    import graphlib
+
+    import pytest
+
+    graph = app_graph()
+    assert "app.panels.controls" in graph["app.wording"]  # a function-level import
+    assert "app.scene.stage" in graph["app.scene.cycle"]  # under TYPE_CHECKING
+    try:
+        graphlib.TopologicalSorter(graph).prepare()
+    except graphlib.CycleError as err:
+        raise AssertionError("import circle: " + " <- ".join(err.args[1])) from None
+    with pytest.raises(graphlib.CycleError):  # (the check can fail)
+        graphlib.TopologicalSorter({"a": {"b"}, "b": {"a"}}).prepare()
+
+
+def test_no_app_module_imports_another_ones_private_names():
+    modules = _app_modules()
+    bad = []
+    for name, path in sorted(modules.items()):
+        for module, imported, line in every_import(path, APP):
+            if module in modules and module != name and imported and imported.startswith("_") \
+                    and not imported.startswith("__"):
+                bad.append(f"{name}:{line}: {module}.{imported}")
+    assert bad == []
