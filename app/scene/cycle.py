@@ -18,11 +18,11 @@ view is moved to the front with its new kilometre text (:func:`mark_slots`): a m
 text changes only then. Lane lines are solid and wheels stand still, as at ×10 and more
 (tens of metres a frame) dashes and spokes would only strobe.
 
-Entering the mode hides the braking scene of :mod:`app.scene` by its root frames
+Entering the mode hides the braking scene of :mod:`app.scene.braking` by its root frames
 (:data:`BRAKING_ROOTS`): its nodes are not touched, so leaving shows it exactly as it
 was, and the camera goes back to where it was.
 
-World frame as in :mod:`app.scene`: X along the road, Y to the left, Z up, metres.
+World frame as in :mod:`app.scene.braking`: X along the road, Y to the left, Z up, metres.
 """
 
 from __future__ import annotations
@@ -32,8 +32,9 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
@@ -42,9 +43,8 @@ from assets import asset_path, vehicle_geometry
 from recs_model.cycles import CycleResult, StrategyResult
 from recs_model.units import KMH_PER_MPS
 
-from .guards import guarded
-from .playback import PlaybackClock, Player
-from .scene import (
+from ..panels.base import guarded
+from .braking import (
     ASPHALT_RGB,
     FLAT_MATERIAL,
     GROUND_RGB,
@@ -56,6 +56,10 @@ from .scene import (
     lane_y_m,
     tint_glb,
 )
+from .playback import PlaybackClock, Player
+
+if TYPE_CHECKING:
+    from .stage import Stage
 
 logger = logging.getLogger(__name__)
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
@@ -63,7 +67,7 @@ timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it o
 ROOT = "/cycle"
 """Every node of the mode hangs from this frame."""
 BRAKING_ROOTS = ROOTS
-"""The root frames of every node :class:`app.scene.RoadScene` makes (its lights aside)."""
+"""The root frames of every node :class:`app.scene.braking.RoadScene` makes (its lights aside)."""
 SPEED_FACTORS = (1.0, 10.0, 30.0, 60.0)
 """Time compressions offered: cycle seconds per wall second."""
 TARGET_WALL_S = 60.0
@@ -273,9 +277,11 @@ class CycleScene:
     ----------
     client : viser.ClientHandle
         The session's browser (its ``scene``, ``camera``, ``gui`` and ``atomic``).
-    on_enter : callable, optional
-        Called (no arguments) when the mode takes the 3D view, before anything is
-        hidden: the session pauses its braking playback there.
+    stage : app.scene.stage.Stage, optional
+        The owner of the session's 3D view: the mode takes the view from it
+        (:meth:`~app.scene.stage.Stage.take`, before anything is hidden; the braking
+        playback pauses there), and it makes the mode leave when the braking scene
+        wants the view back.
     fps : float
         Frames per second while playing.
 
@@ -287,10 +293,9 @@ class CycleScene:
     interleave (``_draw_lock``).
     """
 
-    def __init__(self, client, *, on_enter: Callable[[], None] | None = None,
-                 fps: float = FPS) -> None:
+    def __init__(self, client, *, stage: Stage | None = None, fps: float = FPS) -> None:
         self.client = client
-        self._on_enter = on_enter
+        self._stage = stage
         self._fps = float(fps)
         self._lock = threading.Lock()  # state below
         self._draw_lock = threading.Lock()  # a frame, or a hand-over of the view
@@ -471,8 +476,8 @@ class CycleScene:
                 return False
             was_active = self._active
         if not was_active:
-            if self._on_enter is not None:
-                self._on_enter()
+            if self._stage is not None:
+                self._stage.take(self)
             with self._draw_lock:
                 self._saved_camera = self._camera_pose()
                 with self.client.atomic():  # the braking scene and the cars swap at once
