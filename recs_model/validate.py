@@ -1,0 +1,318 @@
+"""Validation of the powertrain model against EPA's dynamometer (``recs validate epa``).
+
+Every EPA 2022 test vehicle of the library (:func:`recs_model.vehicles.epa_vehicles`) is
+driven over the shipped UDDS and HWFET schedules by the backward-facing model
+(:func:`recs_model.physics.powertrain.simulate_powertrain`), and its energy from the
+wall per distance is compared with the one EPA measured.
+
+The halves: the vehicles sorted by make, model (both case-folded), test vehicle id and
+target A; the odd-numbered ones (1st, 3rd, …) are **train**, the others **test**. A row
+with a ``data_flag`` is in neither (listed, with its flag).
+
+At most three global constants are fitted, on the train half only and never per
+vehicle (:data:`FITTED`): the charger efficiency η_chg, a scale of the motors' copper
+and inverter losses s, and the auxiliary load P_aux. Every other value is its stated
+rule (:mod:`recs_model.vehicles`). The fit: the wall energy is, to first order,
+
+    E_wall = (E_0 − L + s L + P_aux t) / η_chg
+
+with E_0 and L the battery energy and the copper-plus-inverter loss of a run without
+auxiliary load at the current s, t the cycle's duration; that is linear in
+(1/η_chg, s/η_chg, P_aux/η_chg), solved by bounded linear least squares on the train
+half's relative errors (both cycles), then linearised again at the new s (three
+passes). The figures reported are those of the full model run with the fitted
+constants, not of the linearisation.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from .cycles.trace import DriveCycle, load_cycle
+from .physics.powertrain import DEFAULT_STEP_S, PowertrainResult, simulate_powertrain
+from .vehicles import VehicleSpec, epa_vehicles
+
+CYCLES = ("udds", "hwfet")
+FITTED = ("charger_efficiency", "loss_scale", "aux_w")
+"""The global constants fitted on the train half."""
+
+TARGETS = {"median_abs_error_percent": 5.0, "p90_abs_error_percent": 10.0}
+"""The issue's targets on the test half, both cycles [%]."""
+
+FIT_PASSES = 3
+
+
+def halves(specs: tuple[VehicleSpec, ...] | list[VehicleSpec]) -> dict[str, str]:
+    """name → ``train``/``test``: sorted by make, model, test vehicle id and A, the
+    odd-numbered (1st, 3rd, …) are train."""
+    order = sorted(specs, key=lambda s: (s.make.casefold(), s.model.casefold(),
+                                         s.test_vehicle_id, s.a_n))
+    return {s.name: ("train" if i % 2 == 0 else "test") for i, s in enumerate(order)}
+
+
+@dataclass(frozen=True)
+class Row:
+    """One vehicle on one cycle."""
+
+    vehicle: str
+    test_vehicle_id: str
+    drive: str
+    cycle: str
+    measured_kwh_per_100km: float
+    predicted_kwh_per_100km: float
+    half: str
+    data_flag: str = ""
+    totals: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def error_percent(self) -> float:
+        """(predicted − measured) / measured [%]."""
+        return 100.0 * (self.predicted_kwh_per_100km / self.measured_kwh_per_100km - 1.0)
+
+    def to_dict(self) -> dict:
+        out = {"vehicle": self.vehicle, "test_vehicle_id": self.test_vehicle_id,
+               "drive": self.drive, "cycle": self.cycle,
+               "measured_kwh_per_100km": self.measured_kwh_per_100km,
+               "predicted_kwh_per_100km": self.predicted_kwh_per_100km,
+               "error_percent": self.error_percent, "half": self.half}
+        if self.data_flag:
+            out["data_flag"] = self.data_flag
+        return out
+
+
+def error_stats(errors_percent) -> dict[str, float]:
+    """Median and 90th percentile (linear interpolation) of |error| [%]."""
+    e = np.abs(np.asarray(errors_percent, dtype=float))
+    if e.size == 0:
+        return {"median_abs_error_percent": float("nan"), "p90_abs_error_percent": float("nan")}
+    return {"median_abs_error_percent": float(np.median(e)),
+            "p90_abs_error_percent": float(np.percentile(e, 90.0))}
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """The validation: fitted constants, rows, statistics per half and cycle."""
+
+    fitted: dict[str, float]
+    rows: tuple[Row, ...]
+    blending: str
+    step_s: float
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+    def stats(self, half: str) -> dict[str, dict[str, float]]:
+        """{cycle: {median_abs_error_percent, p90_abs_error_percent}} of ``half``."""
+        return {c: error_stats([r.error_percent for r in self.rows
+                                if r.half == half and r.cycle == c]) for c in CYCLES}
+
+    def worst(self, n: int = 5, half: str | None = None) -> list[Row]:
+        """The ``n`` rows of largest |error| (flagged rows left out; one half or both)."""
+        rows = [r for r in self.rows if r.half in (("train", "test") if half is None
+                                                   else (half,))]
+        return sorted(rows, key=lambda r: -abs(r.error_percent))[:n]
+
+    def meets_targets(self) -> dict[str, bool]:
+        """cycle → whether the test half meets :data:`TARGETS`."""
+        test = self.stats("test")
+        return {c: all(test[c][k] <= v for k, v in TARGETS.items()) for c in CYCLES}
+
+    def explain(self, row: Row) -> str:
+        """What explains a row's error, from the model's own figures (one line)."""
+        return explain_row(row, self.rows)
+
+    def to_dict(self) -> dict:
+        """``{"fitted", "train", "test", "vehicles"}`` (the JSON of ``recs validate``)."""
+        return {"fitted": dict(self.fitted), "train": self.stats("train"),
+                "test": self.stats("test"), "vehicles": [r.to_dict() for r in self.rows]}
+
+    def to_csv_text(self) -> str:
+        """One line per vehicle and cycle."""
+        buf = io.StringIO()
+        names = ["vehicle", "test_vehicle_id", "drive", "cycle", "measured_kwh_per_100km",
+                 "predicted_kwh_per_100km", "error_percent", "half", "data_flag"]
+        writer = csv.DictWriter(buf, fieldnames=names, lineterminator="\n")
+        writer.writeheader()
+        for r in self.rows:
+            writer.writerow({**{k: "" for k in names}, **r.to_dict()})
+        return buf.getvalue()
+
+
+def _median_ratio(rows, cycle: str) -> float:
+    vals = [r.predicted_kwh_per_100km / r.measured_kwh_per_100km for r in rows
+            if r.cycle == cycle and r.half in ("train", "test")]
+    return float(np.median(vals)) if vals else 1.0
+
+
+def explain_row(row: Row, rows) -> str:
+    """One line on a row's error: whether the car's other cycle errs alike (the car as a
+    whole uses more or less than the rules assume) or not (something of this cycle:
+    regeneration and auxiliary load weigh more on the UDDS), and its siblings (the
+    other rows of the same model) where they differ."""
+    other = [r for r in rows if r.vehicle == row.vehicle and r.cycle != row.cycle]
+    parts = []
+    word = "under" if row.error_percent < 0 else "over"
+    if other:
+        o = other[0]
+        if abs(o.error_percent) > 0.5 * abs(row.error_percent) and (
+                np.sign(o.error_percent) == np.sign(row.error_percent)):
+            parts.append(f"{word}predicted on both cycles ({o.cycle.upper()} "
+                         f"{o.error_percent:+.1f} %): the car as a whole is "
+                         f"{'less' if row.error_percent < 0 else 'more'} efficient than "
+                         "the rules from test weight and drive assume")
+        else:
+            parts.append(f"{o.cycle.upper()} errs {o.error_percent:+.1f} % only: what differs "
+                         f"is of the {row.cycle.upper()} (stop-and-go: regeneration, low-load "
+                         "losses, auxiliary load)" if row.cycle == "udds" else
+                         f"{o.cycle.upper()} errs {o.error_percent:+.1f} % only: the highway "
+                         "load (aerodynamic part of the targets, losses at light load)")
+    model = row.vehicle.split(" (")[0]
+    siblings = [r for r in rows if r.cycle == row.cycle and r.vehicle != row.vehicle
+                and r.vehicle.split(" (")[0] == model]
+    if siblings:
+        errs = ", ".join(f"{s.error_percent:+.1f} %" for s in siblings[:3])
+        parts.append(f"same model, other test vehicles: {errs}")
+    return "; ".join(parts)
+
+
+def _run(spec: VehicleSpec, cycle: DriveCycle, overrides: dict, blending: str,
+         step_s: float) -> PowertrainResult:
+    return simulate_powertrain(spec.with_overrides(overrides).powertrain(), cycle,
+                               blending=blending, step_s=step_s)
+
+
+def fit_constants(specs, cycles: dict[str, DriveCycle], half_of: dict[str, str], *,
+                  blending: str = "max_return", step_s: float = DEFAULT_STEP_S,
+                  passes: int = FIT_PASSES, overrides: dict | None = None,
+                  free: tuple[str, ...] = FITTED) -> dict[str, float]:
+    """The :data:`FITTED` constants on the train half (see the module docstring).
+
+    ``free``: which of them are fitted (``charger_efficiency`` always; the others keep
+    their rules' values when left out). Bounds: η_chg ∈ (0, 1], s ≥ 0, P_aux ≥ 0.
+    """
+    unknown = [name for name in free if name not in FITTED]
+    if unknown or "charger_efficiency" not in free:
+        raise ValueError(f"free: charger_efficiency and any of {', '.join(FITTED[1:])}, "
+                         f"got {', '.join(free)}")
+    fit_scale, fit_aux = "loss_scale" in free, "aux_w" in free
+    train = [s for s in specs if half_of.get(s.name) == "train" and not s.data_flag]
+    scale = 1.0
+    fitted: dict[str, float] = {}
+    for _ in range(passes if fit_scale else 1):
+        rows = []
+        run_with = {**(overrides or {}), "charger_efficiency": 1.0}
+        if fit_scale:
+            run_with["loss_scale"] = scale
+        if fit_aux:
+            run_with["aux_w"] = 0.0
+        for spec in train:
+            for name, cycle in cycles.items():
+                measured = spec.measured[name]
+                if measured is None:
+                    continue
+                r = _run(spec, cycle, run_with, blending, step_s)
+                per = measured * r.distance_km / 100.0  # the measured kWh of this run
+                loss = r.motor_loss_kwh / scale if scale > 0 else 0.0
+                row = [(r.battery_kwh - (scale * loss if fit_scale else 0.0)) / per]
+                if fit_scale:
+                    row.append(loss / per)
+                if fit_aux:
+                    row.append(cycle.duration_s / 3600.0 / 1000.0 / per)
+                rows.append(row)
+        X = np.array(rows)
+        lower = [1.0] + [0.0] * (X.shape[1] - 1)
+        sol = lsq_linear(X, np.ones(len(X)), bounds=(lower, [np.inf] * X.shape[1])).x
+        u = sol[0]
+        fitted = {"charger_efficiency": float(1.0 / u)}
+        if fit_scale:
+            scale = float(sol[1] / u)
+            fitted["loss_scale"] = scale
+        if fit_aux:
+            fitted["aux_w"] = float(sol[-1] / u)
+    return fitted
+
+
+def run_validation(*, fit: bool = True, fitted: dict[str, float] | None = None,
+                   blending: str = "max_return", step_s: float = DEFAULT_STEP_S,
+                   overrides: dict | None = None,
+                   free: tuple[str, ...] = FITTED) -> ValidationResult:
+    """Validate every EPA vehicle on UDDS and HWFET.
+
+    Parameters
+    ----------
+    fit : bool
+        Fit :data:`FITTED` on the train half (else the rules' values, or ``fitted``).
+    fitted : dict, optional
+        Use these constants instead of fitting.
+    blending : str
+        Regenerative blending of the powertrain model.
+    step_s : float
+        Longest step of the model's grid [s].
+    overrides : dict, optional
+        Fields set on every vehicle before the fitted constants (a what-if: e.g.
+        ``{"gear_efficiency": 0.97}``); never per vehicle.
+    free : tuple of str
+        Which of :data:`FITTED` to fit (see :func:`fit_constants`).
+
+    Returns
+    -------
+    ValidationResult
+    """
+    t0 = time.perf_counter()
+    specs = epa_vehicles()
+    cycles = {name: load_cycle(name) for name in CYCLES}
+    half_of = halves(specs)
+    if fitted is None:
+        fitted = fit_constants(specs, cycles, half_of, blending=blending, step_s=step_s,
+                               overrides=overrides, free=free) if fit else {}
+    t1 = time.perf_counter()
+    rows = []
+    for spec in specs:
+        for name, cycle in cycles.items():
+            measured = spec.measured[name]
+            if measured is None:
+                continue
+            r = _run(spec, cycle, {**(overrides or {}), **fitted}, blending, step_s)
+            rows.append(Row(vehicle=spec.name, test_vehicle_id=spec.test_vehicle_id,
+                            drive=spec.drive, cycle=name, measured_kwh_per_100km=measured,
+                            predicted_kwh_per_100km=r.wall_kwh_per_100km,
+                            half="flagged" if spec.data_flag else half_of[spec.name],
+                            data_flag=spec.data_flag, totals=r.totals()))
+    t2 = time.perf_counter()
+    return ValidationResult(fitted=dict(fitted), rows=tuple(rows), blending=blending,
+                            step_s=step_s, timings={"fit_s": t1 - t0, "predict_s": t2 - t1,
+                                                    "total_s": t2 - t0})
+
+
+def validation_table_text(result: ValidationResult, worst: int = 5) -> str:
+    """The CLI table: fitted constants, the statistics, the worst rows explained."""
+    lines = ["fitted on the train half: " + ", ".join(
+        f"{k} = {v:.4g}" for k, v in result.fitted.items()) if result.fitted
+        else "nothing fitted (the rules' values)"]
+    head = f"{'half':<6} {'cycle':<6} {'n':>3} {'median |err| %':>15} {'p90 |err| %':>12}"
+    lines += [head, "-" * len(head)]
+    for half in ("train", "test"):
+        stats = result.stats(half)
+        for c in CYCLES:
+            n = sum(1 for r in result.rows if r.half == half and r.cycle == c)
+            s = stats[c]
+            lines.append(f"{half:<6} {c:<6} {n:>3} {s['median_abs_error_percent']:>15.2f} "
+                         f"{s['p90_abs_error_percent']:>12.2f}")
+    met = result.meets_targets()
+    lines.append("targets on the test half (median ≤ 5 %, p90 ≤ 10 %): " + ", ".join(
+        f"{c} {'met' if ok else 'NOT met'}" for c, ok in met.items()))
+    lines.append(f"the {worst} worst (both halves):")
+    for r in result.worst(worst):
+        lines.append(f"  {r.error_percent:+6.1f} %  {r.cycle:<5} {r.half:<5} {r.vehicle}: "
+                     f"measured {r.measured_kwh_per_100km:.2f}, predicted "
+                     f"{r.predicted_kwh_per_100km:.2f} kWh/100 km")
+        lines.append(f"           {result.explain(r)}")
+    flagged = [r for r in result.rows if r.half == "flagged"]
+    for r in flagged:
+        lines.append(f"  flagged, not in the statistics: {r.vehicle} {r.cycle}: "
+                     f"{r.error_percent:+.1f} % ({r.data_flag[:80]})")
+    return "\n".join(lines)
