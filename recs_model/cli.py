@@ -15,6 +15,8 @@ Examples
     recs cycle --trace my_drive.csv --format json
     recs sweep scenario.v0_kmh=20:60:21 scenario.distance_m=15:60:21 --out results/map/
     recs study t1 --out results/t1/ --images svg
+    recs validate epa --out results/validation/
+    recs vehicles --search tesla
 """
 
 from __future__ import annotations
@@ -526,6 +528,78 @@ def cmd_study(args) -> int:
     return 0
 
 
+VALIDATE_TARGETS = ("epa",)
+
+
+def cmd_validate(args) -> int:
+    """``recs validate epa``: every EPA 2022 test vehicle on UDDS and HWFET against the
+    dynamometer (:mod:`recs_model.validate`)."""
+    from .validate import run_validation, validation_table_text
+
+    if args.target not in VALIDATE_TARGETS:
+        raise UsageError(f"validate: no target {args.target!r}; known: "
+                         f"{', '.join(VALIDATE_TARGETS)}")
+    result = run_validation()
+    if args.out is not None:
+        from .report.validation_figures import validation_export_files
+
+        for path in _write_named(validation_export_files(result), args.out):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.format == "json":
+        print(json.dumps(result.to_dict(), indent=2))
+    elif args.format == "csv":
+        sys.stdout.write(result.to_csv_text())
+    else:
+        print(validation_table_text(result))
+    return 0
+
+
+def _vehicle_text(spec) -> str:
+    """Every field of one vehicle with where it came from."""
+    lines = [spec.name]
+    for name, value in spec.model_dump(exclude={"sources"}).items():
+        if value is None or value == "":
+            continue
+        text = f"{value:.6g}" if isinstance(value, float) else str(value)
+        source = spec.sources.get(name, "")
+        lines.append(f"  {name:<34} {text:<24} {source}")
+    return "\n".join(lines)
+
+
+def cmd_vehicles(args) -> int:
+    """``recs vehicles``: the vehicle library, searched by name, or one vehicle."""
+    from .vehicles import find_vehicle, search_vehicles
+
+    if args.show is not None:
+        try:
+            spec = find_vehicle(args.show)
+        except ValueError as err:
+            raise UsageError(str(err)) from None
+        if args.format == "json":
+            print(json.dumps(spec.model_dump(), indent=2))
+        else:
+            print(_vehicle_text(spec))
+        return 0
+    found = search_vehicles(args.search)
+    rows = [spec.summary() for spec in found]
+    if args.format == "json":
+        print(json.dumps(rows, indent=2))
+        return 0
+    if not rows:
+        print(f"no vehicle matches {args.search!r}")
+        return 0
+    head = f"{'name':<62} {'drive':<5} {'mass kg':>7} {'UDDS':>6} {'HWFET':>6}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        cells = [f"{r[k]:.2f}" if r[k] is not None else "–"
+                 for k in ("udds_kwh_per_100km", "hwfet_kwh_per_100km")]
+        lines.append(f"{r['name'][:62]:<62} {r['drive']:<5} {r['test_mass_kg']:>7.0f} "
+                     f"{cells[0]:>6} {cells[1]:>6}" + (" (flagged)" if r["data_flag"] else ""))
+    lines.append(f"{len(rows)} vehicles; measured from the wall [kWh/100 km]")
+    print("\n".join(lines))
+    return 0
+
+
 def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     """The parser of the model's commands; ``extra(subparsers)`` may add more."""
     parser = argparse.ArgumentParser(
@@ -620,6 +694,23 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, metavar="N", help="grid points (per axis) instead "
                    "of the study's default")
     p.set_defaults(func=cmd_study)
+
+    p = sub.add_parser("validate", help="the powertrain model against EPA's dynamometer "
+                       "(every 2022 test vehicle on UDDS and HWFET)")
+    p.add_argument("target", metavar="TARGET", help="what to validate against: epa")
+    p.add_argument("--format", choices=("table", "json", "csv"), default="table")
+    p.add_argument("--out", metavar="DIR", help="write validation.json, validation.csv and "
+                   "validation.html (predicted against measured)")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("vehicles", help="the vehicle library (EPA 2022 test vehicles and "
+                       "the paper's car)")
+    p.add_argument("--search", metavar="TEXT", help="only names containing TEXT "
+                   "(case-insensitive)")
+    p.add_argument("--show", metavar="NAME", help="one vehicle, every value with its "
+                   "source (exact name, or a unique part of it)")
+    p.add_argument("--format", choices=("table", "json"), default="table")
+    p.set_defaults(func=cmd_vehicles)
 
     if extra is not None:
         extra(sub)

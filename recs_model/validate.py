@@ -110,11 +110,17 @@ class ValidationResult:
         return {c: error_stats([r.error_percent for r in self.rows
                                 if r.half == half and r.cycle == c]) for c in CYCLES}
 
-    def worst(self, n: int = 5, half: str | None = None) -> list[Row]:
-        """The ``n`` rows of largest |error| (flagged rows left out; one half or both)."""
+    def worst(self, n: int = 5, half: str | None = None, distinct: bool = True) -> list[Row]:
+        """The ``n`` rows of largest |error| (flagged rows left out; one half or both);
+        ``distinct``: one row per model (:func:`model_name`), its worst."""
         rows = [r for r in self.rows if r.half in (("train", "test") if half is None
                                                    else (half,))]
-        return sorted(rows, key=lambda r: -abs(r.error_percent))[:n]
+        out: list[Row] = []
+        for r in sorted(rows, key=lambda r: -abs(r.error_percent)):
+            if distinct and any(model_name(o.vehicle) == model_name(r.vehicle) for o in out):
+                continue
+            out.append(r)
+        return out[:n]
 
     def meets_targets(self) -> dict[str, bool]:
         """cycle → whether the test half meets :data:`TARGETS`."""
@@ -148,34 +154,41 @@ def _median_ratio(rows, cycle: str) -> float:
     return float(np.median(vals)) if vals else 1.0
 
 
+def model_name(vehicle: str) -> str:
+    """A vehicle's name without its test vehicle id or configuration (``" (…)"``)."""
+    return vehicle.split(" (")[0]
+
+
 def explain_row(row: Row, rows) -> str:
-    """One line on a row's error: whether the car's other cycle errs alike (the car as a
-    whole uses more or less than the rules assume) or not (something of this cycle:
-    regeneration and auxiliary load weigh more on the UDDS), and its siblings (the
-    other rows of the same model) where they differ."""
+    """One line on a row's error, from the model's own figures: whether the car's other
+    cycle errs alike (the car as a whole uses more or less than the rules assume) or
+    not (something of this cycle: regeneration, low-load losses and the auxiliary load
+    weigh more on the UDDS), and the errors of the same model's other test vehicles."""
     other = [r for r in rows if r.vehicle == row.vehicle and r.cycle != row.cycle]
     parts = []
     word = "under" if row.error_percent < 0 else "over"
+    here = ("stop-and-go: regeneration, losses at low speed, auxiliary load"
+            if row.cycle == "udds" else "steady load: aerodynamic share, losses at light load")
     if other:
         o = other[0]
-        if abs(o.error_percent) > 0.5 * abs(row.error_percent) and (
-                np.sign(o.error_percent) == np.sign(row.error_percent)):
+        same = np.sign(o.error_percent) == np.sign(row.error_percent)
+        if same and abs(o.error_percent) >= 0.5 * abs(row.error_percent):
             parts.append(f"{word}predicted on both cycles ({o.cycle.upper()} "
                          f"{o.error_percent:+.1f} %): the car as a whole is "
-                         f"{'less' if row.error_percent < 0 else 'more'} efficient than "
-                         "the rules from test weight and drive assume")
+                         f"{'less' if row.error_percent < 0 else 'more'} efficient than the "
+                         "rules from test weight and drive assume")
+        elif same:
+            parts.append(f"{word}predicted on both cycles, {row.cycle.upper()} much more "
+                         f"({o.cycle.upper()} {o.error_percent:+.1f} %): the car differs most "
+                         f"in what the {row.cycle.upper()} stresses ({here})")
         else:
-            parts.append(f"{o.cycle.upper()} errs {o.error_percent:+.1f} % only: what differs "
-                         f"is of the {row.cycle.upper()} (stop-and-go: regeneration, low-load "
-                         "losses, auxiliary load)" if row.cycle == "udds" else
-                         f"{o.cycle.upper()} errs {o.error_percent:+.1f} % only: the highway "
-                         "load (aerodynamic part of the targets, losses at light load)")
-    model = row.vehicle.split(" (")[0]
+            parts.append(f"{o.cycle.upper()} errs the other way ({o.error_percent:+.1f} %): "
+                         f"the car differs in what the {row.cycle.upper()} stresses ({here})")
     siblings = [r for r in rows if r.cycle == row.cycle and r.vehicle != row.vehicle
-                and r.vehicle.split(" (")[0] == model]
+                and model_name(r.vehicle) == model_name(row.vehicle)]
     if siblings:
-        errs = ", ".join(f"{s.error_percent:+.1f} %" for s in siblings[:3])
-        parts.append(f"same model, other test vehicles: {errs}")
+        errs = ", ".join(f"{s.error_percent:+.1f} %" for s in siblings[:4])
+        parts.append(f"same model, other test vehicles or configurations: {errs}")
     return "; ".join(parts)
 
 
@@ -233,7 +246,8 @@ def fit_constants(specs, cycles: dict[str, DriveCycle], half_of: dict[str, str],
             fitted["loss_scale"] = scale
         if fit_aux:
             fitted["aux_w"] = float(sol[-1] / u)
-    return fitted
+    # a constant at its bound is its bound (not a rounding residue of the solver)
+    return {k: (0.0 if abs(v) < 1e-9 else v) for k, v in fitted.items()}
 
 
 def run_validation(*, fit: bool = True, fitted: dict[str, float] | None = None,
@@ -305,7 +319,7 @@ def validation_table_text(result: ValidationResult, worst: int = 5) -> str:
     met = result.meets_targets()
     lines.append("targets on the test half (median ≤ 5 %, p90 ≤ 10 %): " + ", ".join(
         f"{c} {'met' if ok else 'NOT met'}" for c, ok in met.items()))
-    lines.append(f"the {worst} worst (both halves):")
+    lines.append(f"the {worst} worst models (both halves, each model's worst row):")
     for r in result.worst(worst):
         lines.append(f"  {r.error_percent:+6.1f} %  {r.cycle:<5} {r.half:<5} {r.vehicle}: "
                      f"measured {r.measured_kwh_per_100km:.2f}, predicted "
