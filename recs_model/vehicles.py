@@ -197,12 +197,13 @@ def rule_gear_ratio(wheel_radius_m: float, top_speed_kmh: float,
     return rpm_to_rad_s(motor_max_speed_rpm) * wheel_radius_m / (top_speed_kmh / KMH_PER_MPS)
 
 
-def rule_gear_efficiency(fastsim_trans_eff: float | None = None) -> float:
+def rule_gear_efficiency() -> float:
     """Efficiency of the reduction and differential, 0.98, both directions.
 
-    Source: FASTSim's ``trans_eff`` of its BEVs (0.98 for all but two of the 22).
+    Source: FASTSim's ``trans_eff`` of its BEVs (0.98 for all but two of the 22; the
+    column is not in ``fastsim_bevs.csv``, read from FASTSim_py_veh_db.csv).
     """
-    return 0.98 if fastsim_trans_eff is None else fastsim_trans_eff
+    return 0.98
 
 
 def rule_loss_fractions() -> tuple[float, float]:
