@@ -111,8 +111,9 @@ def test_hwfet_median_on_the_test_half_meets_the_target(result):
 
 
 @pytest.mark.xfail(strict=True, reason="HWFET p90 on the test half is 11.3 % (target 10 %): "
-                   "the Audi e-tron, Porsche Taycan, Polestar 2 Dual Motor, Chevrolet BOLT EV "
-                   "and the Mercedes EQS 580 differ in efficiency by more than test weight and "
+                   "its tail is the Chevrolet BOLT EV (−23 %; it measures 37 % above the BOLT "
+                   "EUV on the same powertrain), the Audi e-tron S and 55 (−14 to −18 %) and "
+                   "the Porsche Taycan (−9 to −12 %), less efficient than test weight and "
                    "drive tell")
 def test_hwfet_p90_on_the_test_half_meets_the_target(result):
     got, target = _target(result, "hwfet", "p90_abs_error_percent")
