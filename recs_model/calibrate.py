@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .cases import CaseTable, compare_cases
-from .catalogue import case_spec
+from .catalogue import CASES, case_spec
 from .params import Parameters
 from .physics.losses import pin_coefficients
 from .physics.trajectories import free_braking_time_for_distance
@@ -177,6 +177,4 @@ def calibrate_experiment(params: Parameters | None = None) -> Calibration:
 
 
 def _paper_cases():
-    from .catalogue import CASES
-
     return [spec for spec in CASES if spec.paper_exp_energy_kws is not None]

@@ -85,7 +85,15 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .engine.runner import sim_result_from_signals
 from .params import Parameters, wheel_loads_n
+from .physics.losses import PinCoefficients, motor_torques_nm, pin_coefficients
+from .physics.trajectories import (
+    InfeasibleTrajectoryError,
+    free_braking_time_for_distance,
+    optimal_fixed_distance,
+    optimal_free_distance,
+)
 from .units import GRAVITY_MPS2, KMH_PER_MPS, rpm_to_rad_s
 
 Problem = Literal["E", "F"]
@@ -350,9 +358,6 @@ def default_t1_s(params: Parameters, problem: Problem) -> tuple[float, str]:
     InfeasibleTrajectoryError
         For "F" when trajectory 3 cannot reach X (then no default exists).
     """
-    from .physics.losses import pin_coefficients
-    from .physics.trajectories import free_braking_time_for_distance
-
     sc = params.scenario
     if problem == "E":
         if sc.t1_trajectory2_s is not None:
@@ -368,9 +373,6 @@ def default_t1_s(params: Parameters, problem: Problem) -> tuple[float, str]:
 def _initial_guess(params: Parameters, problem: str, t1: float, n: int,
                    scales: dict[str, float]) -> np.ndarray:
     """Scaled initial guess: the closed-form trajectory at kopt, envelope-clipped torques."""
-    from .physics.losses import motor_torques_nm, pin_coefficients
-    from .physics.trajectories import optimal_fixed_distance, optimal_free_distance
-
     sc = params.scenario
     veh = params.vehicle
     k = params.k_opt
@@ -590,8 +592,6 @@ def solve_optimum(params: Parameters, problem: Problem, *, t1_s: float | None = 
     (True, 27.38)
     """
     _check_arguments(params, problem, t1_s, n_intervals, load_transfer, friction_brakes)
-    from .physics.trajectories import InfeasibleTrajectoryError
-
     n = int(n_intervals)
     load_transfer = bool(load_transfer)
     start = time.perf_counter()
@@ -681,8 +681,6 @@ def as_sim_result(params: Parameters, res: OptimumResult):
     trapezoidal integrals the solver maximised; losses the optimum does not model
     (inverter, iron, mechanical) are zero.
     """
-    from .engine.runner import sim_result_from_signals
-
     veh = params.vehicle
     t, v = res.time_s, res.v_mps
     w = v / veh.wheel_radius_m
@@ -740,8 +738,6 @@ def torque_split_coefficients(params: Parameters):
     -------
     PinCoefficients
     """
-    from .physics.losses import PinCoefficients
-
     veh = params.vehicle
     r = veh.wheel_radius_m
     cf = params.motors.front.loss_coefficient

@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -61,10 +60,8 @@ from ..catalogue import CycleStrategy
 from ..params import Parameters
 from ..physics.losses import PinCoefficients, motor_torques_nm, pin_coefficients
 from ..units import KMH_PER_MPS, rpm_to_rad_s
+from .closed_loop import DEFAULT_RECORD_STEP_S, ClosedLoop, simulate_tabulated
 from .trace import DriveCycle
-
-if TYPE_CHECKING:
-    from .closed_loop import ClosedLoop
 
 DEFAULT_GRID_STEP_S = 0.1
 """Largest step of the per-sample output grid [s]."""
@@ -778,8 +775,6 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
 def _closed_loop(params: Parameters, cycle: DriveCycle, results: list[StrategyResult],
                  grid_t: np.ndarray, v_optimal: np.ndarray) -> list[StrategyResult]:
     """``results`` with the closed-loop run of each strategy, run in parallel."""
-    from .closed_loop import DEFAULT_RECORD_STEP_S, ClosedLoop, simulate_tabulated
-
     refs = [(grid_t, v_optimal) if s.spec.optimise_phases else (cycle.time_s, cycle.speed_mps)
             for s in results]
     sims = simulate_tabulated([(params, t, v, s.k, DEFAULT_RECORD_STEP_S)
