@@ -507,6 +507,8 @@ def cmd_study(args) -> int:
     options = {} if args.points is None else {"points": args.points}
     if args.name == "bound" and options:
         raise UsageError("study bound: --points does not apply (a single point)")
+    if args.name == "fleet" and options:
+        raise UsageError("study fleet: --points does not apply (the library's cars)")
     result = _run_cancellable(f"study {args.name}", lambda progress, cancel: run_study(
         args.name, params, progress=progress, cancel=cancel, **options))
     if isinstance(result, int):

@@ -11,6 +11,11 @@
 - ``bound``: the physical bound of the stop, the kinetic energy of body and wheels
   ½ M V0² + 2 (Jf + Jr)(V0/r)²/2 less the rolling resistance over X, μ0 M g X, which no
   trajectory avoids; and each case's share of it, with where the rest goes.
+- ``fleet``: on every all/four-wheel-drive EV of the library (67), the net Wh/km and the
+  range gain over 50/50 of ``k_opt`` (eq. 19 from the car's motor loss constants) and of
+  the per-step optimal split (:mod:`recs_model.physics.split`) on UDDS, HWFET and WLTC,
+  with the motor assumptions beside each (not a sweep; its figure is in
+  :mod:`recs_model.report.fleet_figures`).
 
 :func:`run_study` returns a :class:`StudyResult` (rows, marks, a figure); the figures
 are in :mod:`recs_model.report.study_figures`.
@@ -26,14 +31,19 @@ Examples
 from __future__ import annotations
 
 import math
+import statistics
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
+
+import numpy as np
 
 from . import catalogue
 from .cases import plan_case
 from .params import Parameters
-from .sweep import SweepResult, make_axis, run_sweep
+from .sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 from .tables import table_csv_text
 from .units import KMH_PER_MPS
 
@@ -445,6 +455,190 @@ def bound_study(params: Parameters | None = None, **options) -> StudyResult:
 
 
 # --------------------------------------------------------------------------------------
+# fleet
+
+FLEET_CYCLES = ("udds", "hwfet", "wltc")
+FLEET_DRIVES = ("AWD", "4WD")
+FLEET_WHAT_IF_FRONT_SHARE = 1.0 / 3.0
+"""The what-if of the fleet study: the front axle has ⅓ of the car's motor power (its
+motor half the rear's), a layout common on dual-motor cars; not a published rating."""
+
+FLEET_COLUMNS = (
+    "vehicle", "drive", "assumption", "cycle", "motor_front_kw", "motor_rear_kw",
+    "motors_front", "motors_rear", "copper_front_nm2", "copper_rear_nm2",
+    "inverter_front_w_per_nm", "inverter_rear_w_per_nm", "motor_source", "k_opt",
+    "baseline_wh_per_km", "k_opt_wh_per_km", "optimal_wh_per_km", "k_opt_gain_percent",
+    "optimal_gain_percent", "optimal_k_mean", "optimal_k_min", "optimal_k_max",
+    "shortfall_s")
+"""Columns of the fleet study: one row per car, assumption and cycle. Wh/km from the
+wall (net of regeneration, the charger included); gains are range gains over the 50/50
+baseline; motor constants per motor (c = R/Kt² [W/(N m)²], k_i [W/(N m)]);
+``optimal_k_mean`` the per-step optimum's rear share weighted by |wheel power| dt."""
+
+
+def _cancelled(cancel) -> bool:
+    if cancel is None:
+        return False
+    if hasattr(cancel, "is_set"):
+        return bool(cancel.is_set())
+    return bool(cancel())
+
+
+@lru_cache(maxsize=1)
+def fleet_fitted_constants() -> tuple[tuple[str, float], ...]:
+    """The global constants ``recs validate epa`` fits on its train half (computed once
+    per process), as sorted (name, value) pairs."""
+    from .cycles.trace import load_cycle
+    from .validate import CYCLES, fit_constants, halves
+    from .vehicles import epa_vehicles
+
+    specs = epa_vehicles()
+    fitted = fit_constants(specs, {c: load_cycle(c) for c in CYCLES}, halves(specs))
+    return tuple(sorted(fitted.items()))
+
+
+def _spread(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"median": None, "min": None, "max": None}
+    return {"median": float(statistics.median(values)), "min": float(min(values)),
+            "max": float(max(values))}
+
+
+def fleet_study(params: Parameters | None = None, *, cycles: tuple[str, ...] = FLEET_CYCLES,
+                vehicles: list[str] | None = None, fitted: dict[str, float] | None = None,
+                what_if_front_share: float | None = FLEET_WHAT_IF_FRONT_SHARE,
+                blending: str = "max_return", progress=None, cancel=None) -> StudyResult:
+    """The front/rear split on the library's all- and four-wheel-drive EPA cars.
+
+    For every car (``drive`` AWD or 4WD; 67) and cycle, the net energy from the wall per
+    distance and the range gain over the 50/50 baseline of ``k_opt`` (eq. 19 from the
+    car's per-axle copper-loss constants) and ``optimal`` (the loss-minimal k at every
+    step, :func:`recs_model.physics.split.optimal_rear_share`), each run through the
+    powertrain model with the constants ``recs validate epa`` fits (charger efficiency,
+    loss scale, auxiliary load). Two assumptions of the motors: ``rule``, the library's
+    (:func:`recs_model.vehicles.rule_power_split`: equal motor power on both axles, as
+    neither EPA nor FASTSim publishes a per-axle rating), and ``what_if``, the same
+    total power with the front axle's share ``what_if_front_share`` (None: left out).
+
+    Parameters
+    ----------
+    params : Parameters, optional
+        Unused (the study's cars are the library's); kept for :func:`run_study`.
+    cycles : tuple of str
+        Shipped cycles (:func:`recs_model.cycles.trace.load_cycle` names).
+    vehicles : list of str, optional
+        Library names (exact) to restrict the study to; default every AWD/4WD car.
+    fitted : dict, optional
+        The global constants to use instead of fitting them
+        (:func:`fleet_fitted_constants`); ``{}``: the rules' values.
+    what_if_front_share : float or None
+        Front share of the motor power in the ``what_if`` assumption.
+    blending : str
+        The powertrain model's regenerative blending.
+    progress, cancel
+        As for :func:`~recs_model.sweep.run_sweep` (per car).
+    """
+    from .cycles.trace import load_cycle
+    from .physics.split import run_split
+    from .vehicles import epa_vehicles
+
+    t0 = time.perf_counter()
+    params = Parameters() if params is None else params
+    if what_if_front_share is not None and not 0.0 < what_if_front_share < 1.0:
+        raise ValueError(f"what_if_front_share must be in (0, 1), got {what_if_front_share}")
+    specs = [s for s in epa_vehicles() if s.drive in FLEET_DRIVES]
+    if vehicles is not None:
+        wanted = set(vehicles)
+        specs = [s for s in specs if s.name in wanted]
+        missing = wanted - {s.name for s in specs}
+        if missing:
+            raise ValueError(f"fleet: no all/four-wheel-drive EPA car named "
+                             f"{sorted(missing)[0]!r}")
+    if fitted is None:
+        fitted = dict(fleet_fitted_constants())
+    loaded = {c: load_cycle(c) for c in cycles}
+    assumptions: list[tuple[str, float | None]] = [("rule", None)]
+    if what_if_front_share is not None:
+        assumptions.append(("what_if", what_if_front_share))
+    t1 = time.perf_counter()
+    rows: list[dict] = []
+    total = len(specs)
+    for done, spec in enumerate(specs):
+        if progress is not None:
+            progress(done, total)
+        if _cancelled(cancel):
+            raise SweepCancelled(done, total)
+        base_spec = spec.with_overrides(fitted)
+        power = spec.motor_power_front_w + spec.motor_power_rear_w
+        for label, front_share in assumptions:
+            if front_share is None:
+                car = base_spec
+                source = (f"{spec.sources.get('motor_power_front_w', 'rule')}; losses "
+                          "rule_loss_fractions" + (" × fitted loss_scale"
+                                                   if "loss_scale" in fitted else ""))
+            else:
+                car = base_spec.with_overrides({
+                    "motor_power_front_w": front_share * power,
+                    "motor_power_rear_w": (1.0 - front_share) * power})
+                source = (f"what-if: front {front_share:.3g} of the total "
+                          f"({spec.sources.get('motor_power_front_w', 'rule')})")
+            pt = car.powertrain()
+            for cname, cycle in loaded.items():
+                run = run_split(pt, cycle, blending=blending)
+                res = run.results
+                weight = np.abs(res["baseline"].wheel_power_w) * res["baseline"].dt_s
+                k = run.optimal_k
+                rows.append({
+                    "vehicle": spec.name, "drive": spec.drive, "assumption": label,
+                    "cycle": cname, "motor_front_kw": car.motor_power_front_w / 1e3,
+                    "motor_rear_kw": car.motor_power_rear_w / 1e3,
+                    "motors_front": car.motors_front, "motors_rear": car.motors_rear,
+                    "copper_front_nm2": pt.front.motor.copper_nm2,
+                    "copper_rear_nm2": pt.rear.motor.copper_nm2,
+                    "inverter_front_w_per_nm": pt.front.motor.inverter_w_per_nm,
+                    "inverter_rear_w_per_nm": pt.rear.motor.inverter_w_per_nm,
+                    "motor_source": source, "k_opt": run.k_opt,
+                    **{f"{s}_wh_per_km": 10.0 * res[s].wall_kwh_per_100km
+                       for s in ("baseline", "k_opt", "optimal")},
+                    "k_opt_gain_percent": run.gain_percent("k_opt"),
+                    "optimal_gain_percent": run.gain_percent("optimal"),
+                    "optimal_k_mean": float(np.sum(k * weight) / np.sum(weight)),
+                    "optimal_k_min": float(k.min()), "optimal_k_max": float(k.max()),
+                    "shortfall_s": max(r.shortfall_s for r in res.values())})
+    if progress is not None:
+        progress(total, total)
+    t2 = time.perf_counter()
+    gains = {label: {c: {s: _spread([r[f"{s}_gain_percent"] for r in rows
+                                     if r["assumption"] == label and r["cycle"] == c])
+                         for s in ("k_opt", "optimal")} for c in cycles}
+             for label, _ in assumptions}
+    marks = {"vehicles": len(specs), "cycles": list(cycles), "fitted": dict(fitted),
+             "blending": blending, "what_if_front_share": what_if_front_share,
+             "gains_percent": gains,
+             "optimal_never_worse": all(r["optimal_wh_per_km"] <= min(
+                 r["baseline_wh_per_km"], r["k_opt_wh_per_km"]) * (1.0 + 1e-9) for r in rows)}
+    summary = [f"{len(specs)} all/four-wheel-drive cars × {len(cycles)} cycles; constants "
+               + (", ".join(f"{k} = {v:.4g}" for k, v in fitted.items()) or "the rules'")
+               + f"; blending {blending}; fit {t1 - t0:.1f} s, runs {t2 - t1:.1f} s",
+               "range gain over 50/50 [%], median (min … max):"]
+    for label, front_share in assumptions:
+        what = ("rule: the library's motors, equal power on both axles (rule_power_split)"
+                if front_share is None else
+                f"what-if: front axle {front_share:.3g} of the motor power (not a rating)")
+        summary.append(f"  {what}")
+        for c in cycles:
+            parts = []
+            for s in ("k_opt", "optimal"):
+                g = gains[label][c][s]
+                parts.append(f"{s} {_fmt(g['median'], '.3f')} ({_fmt(g['min'], '.3f')} … "
+                             f"{_fmt(g['max'], '.3f')})")
+            summary.append(f"    {c:<6} " + ", ".join(parts))
+    return StudyResult(name="fleet", title="The front/rear split on the library's "
+                       "all/four-wheel-drive cars", params=params, columns=FLEET_COLUMNS,
+                       rows=tuple(rows), marks=marks, summary=tuple(summary))
+
+
+# --------------------------------------------------------------------------------------
 # registry
 
 STUDIES: dict[str, Callable[..., StudyResult]] = {
@@ -453,6 +647,7 @@ STUDIES: dict[str, Callable[..., StudyResult]] = {
     "gain_map": gain_map_study,
     "resistances": resistances_study,
     "bound": bound_study,
+    "fleet": fleet_study,
 }
 """Every built-in study by name, in the order the CLI lists them."""
 
@@ -462,6 +657,8 @@ STUDY_HELP = {
     "gain_map": "F's gain over A across (V0, X)",
     "resistances": "kopt and D's gain across the front and rear winding resistances",
     "bound": "kinetic energy less rolling resistance over X, and each case's share",
+    "fleet": "k_opt and the per-step optimal split against 50/50 on the library's "
+             "all/four-wheel-drive cars (UDDS, HWFET, WLTC)",
 }
 
 

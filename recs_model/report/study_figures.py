@@ -15,6 +15,7 @@ import plotly.graph_objects as go
 
 from .. import catalogue
 from .figures import case_colors, plot_template, to_figure
+from .fleet_figures import fleet_spec
 
 if TYPE_CHECKING:  # figures read results, they never compute them
     from ..studies import StudyResult
@@ -408,6 +409,7 @@ STUDY_SPECS = {
     "gain_map": gain_map_spec,
     "resistances": resistances_spec,
     "bound": bound_spec,
+    "fleet": fleet_spec,
 }
 """The figure builder of each study, by study name."""
 
