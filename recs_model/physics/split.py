@@ -25,10 +25,11 @@ motors is, driving and braking,
 (R_j the braking force its motors take; spin losses do not depend on k). So the power
 against k is piecewise quadratic, with pieces bounded by the k at which an axle reaches
 its limit; each piece's minimum is at its ends or its stationary point. Every such
-candidate (and ½, kopt, 0, 1) is evaluated exactly and the least power kept; ½ is kept
-unless another candidate saves more than :data:`TIE_TOLERANCE` of the power, so a car
-whose axles are equal keeps k = ½ everywhere. The battery's limits are then applied by
-the powertrain model as for any k (they scale both axles together).
+candidate (and ½, kopt, 0, 1) is evaluated exactly and the least power kept; kopt is
+kept unless another candidate saves more than :data:`TIE_TOLERANCE` of the power (then
+½ likewise, before any other), so a car whose axles are equal keeps k = ½ everywhere.
+The battery's limits are then applied by the powertrain model as for any k (they scale
+both axles together).
 """
 
 from __future__ import annotations
@@ -162,27 +163,31 @@ def _safe_ratio(num, den, fill: float = BASELINE_K):
 
 
 def _best(power, cands):
-    """The candidate of least power per step; the first (the baseline) unless another
-    saves more than :data:`TIE_TOLERANCE`."""
+    """The candidate of least power per step; the second (kopt), else the first (the
+    baseline), where it draws no more than :data:`TIE_TOLERANCE` above the least."""
     best = np.argmin(power, axis=0)
     cols = np.arange(power.shape[1])
-    p_base = power[0]
-    keep = p_base - power[best, cols] <= TIE_TOLERANCE * np.maximum(np.abs(p_base), 1.0)
-    return np.where(keep, cands[0], cands[best, cols])
+    p_best = power[best, cols]
+    out = cands[best, cols]
+    for choice in (0, 1):  # kopt wins over the baseline, the baseline over any other
+        near = power[choice] - p_best <= TIE_TOLERANCE * np.maximum(np.abs(power[choice]),
+                                                                    1.0)
+        out = np.where(near, cands[choice], out)
+    return out
 
 
 def optimal_rear_share(vehicle: PowertrainVehicle, speed_mps, force_n, *,
                        blending: str = "max_return") -> np.ndarray:
     """The rear share at each step that minimises the motors' electrical power (see the
-    module docstring), ½ where nothing saves more than :data:`TIE_TOLERANCE` (and where
-    the car neither drives nor brakes)."""
+    module docstring): kopt, or ½, where nothing saves more than :data:`TIE_TOLERANCE`;
+    kopt where the car neither drives nor brakes (there k does nothing)."""
     v = np.asarray(speed_mps, dtype=float)
     f = np.asarray(force_n, dtype=float)
     r = vehicle.wheel_radius_m
     tf = _axle_terms(vehicle.front, r, v, blending)
     tr = _axle_terms(vehicle.rear, r, v, blending)
     kopt = k_opt(vehicle)
-    out = np.full(len(v), BASELINE_K)
+    out = np.full(len(v), kopt)
     d = f > 0.0
     b = (f < 0.0) & (v > 0.0)
     if np.any(d):
@@ -259,8 +264,8 @@ def run_split(vehicle: PowertrainVehicle, cycle: DriveCycle, *,
               blending: str = "max_return", step_s: float = DEFAULT_STEP_S) -> SplitRun:
     """``vehicle`` on ``cycle`` with k = ½, k = kopt and the per-step optimum.
 
-    A strategy whose shares equal the baseline's at every step reuses its result (a car
-    with equal axles: one run instead of three).
+    A strategy whose shares equal the baseline's (or kopt's) at every step reuses its
+    result (a car with equal axles: one run instead of three).
     """
     kopt = k_opt(vehicle)
     g, force = wheel_force_n(vehicle, cycle, step_s=step_s)
@@ -271,9 +276,14 @@ def run_split(vehicle: PowertrainVehicle, cycle: DriveCycle, *,
                                    step_s=step_s)
 
     base = run(BASELINE_K)
-    results = {"baseline": base,
-               "k_opt": base if kopt == BASELINE_K else run(kopt),
-               "optimal": base if np.all(k_steps == BASELINE_K) else run(k_steps)}
+    at_kopt = base if kopt == BASELINE_K else run(kopt)
+    if np.all(k_steps == BASELINE_K):
+        best = base
+    elif np.all(k_steps == kopt):
+        best = at_kopt
+    else:
+        best = run(k_steps)
+    results = {"baseline": base, "k_opt": at_kopt, "optimal": best}
     return SplitRun(k_opt=kopt, results=results, optimal_k=k_steps)
 
 
