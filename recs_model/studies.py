@@ -507,7 +507,8 @@ def _spread(values: list[float]) -> dict[str, float | None]:
 def fleet_study(params: Parameters | None = None, *, cycles: tuple[str, ...] = FLEET_CYCLES,
                 vehicles: list[str] | None = None, fitted: dict[str, float] | None = None,
                 what_if_front_share: float | None = FLEET_WHAT_IF_FRONT_SHARE,
-                blending: str = "max_return", progress=None, cancel=None) -> StudyResult:
+                blending: str = "max_return", progress=None, cancel=None,
+                max_points: int | None = None) -> StudyResult:
     """The front/rear split on the library's all- and four-wheel-drive EPA cars.
 
     For every car (``drive`` AWD or 4WD; 67) and cycle, the net energy from the wall per
@@ -537,6 +538,9 @@ def fleet_study(params: Parameters | None = None, *, cycles: tuple[str, ...] = F
         The powertrain model's regenerative blending.
     progress, cancel
         As for :func:`~recs_model.sweep.run_sweep` (per car).
+    max_points : int, optional
+        Unused (the study has no grid); accepted because the dashboard's Explore tab
+        passes its point budget to every study.
     """
     from .cycles.trace import load_cycle
     from .physics.split import run_split

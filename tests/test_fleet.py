@@ -123,7 +123,8 @@ def test_the_study_on_a_few_cars_and_its_figure():
     from recs_model.report.fleet_figures import fleet_spec
 
     names = [AWD[0].name, AWD[40].name]
-    result = fleet_study(vehicles=names, fitted=FITTED, cycles=("hwfet",))
+    # max_points: the dashboard's Explore tab passes its budget to every study
+    result = fleet_study(vehicles=names, fitted=FITTED, cycles=("hwfet",), max_points=100)
     assert [r["vehicle"] for r in result.rows] == [names[0], names[0], names[1], names[1]]
     assert [r["assumption"] for r in result.rows] == ["rule", "what_if"] * 2
     assert result.marks["optimal_never_worse"] is True

@@ -198,6 +198,8 @@ def test_no_case_and_no_optimum_beats_the_physical_bound():
 
 def test_every_study_has_rows_and_a_plot():
     for name in STUDIES:
+        if name == "fleet":  # not a sweep of the cases: tests/test_fleet.py
+            continue
         result = run_study(name, **({} if name == "bound" else {"points": 5}))
         assert result.rows and set(result.columns) >= {"case"}
         fig = report.figure(result)
