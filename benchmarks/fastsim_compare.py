@@ -1,7 +1,12 @@
 """FASTSim and RECS side by side against EPA: ``python benchmarks/fastsim_compare.py``.
 
 Needs the optional extra ``compare`` (``pip install 'recs-explorer[compare]'``, that is
-``fastsim==2.1.5``); without it the script says so in one line and exits 2.
+``fastsim==2.1.5``); without it the script says so in one line and exits 2. fastsim 2.1.5
+requires ``numpy>=2.0,<2.1`` and ``pandas<3``, older than ``requirements.lock``; install
+it in an environment of its own, e.g.::
+
+    python -m venv /tmp/fsvenv && /tmp/fsvenv/bin/pip install fastsim==2.1.5 -e .
+    /tmp/fsvenv/bin/python benchmarks/fastsim_compare.py
 
 For every BEV of FASTSim's vehicle database that is also an EPA 2022 test vehicle of the
 library (``fastsim_selection`` in ``assets/vehicles/epa_2022.csv``; 6 rows), on UDDS and
