@@ -328,5 +328,5 @@ def validation_table_text(result: ValidationResult, worst: int = 5) -> str:
     flagged = [r for r in result.rows if r.half == "flagged"]
     for r in flagged:
         lines.append(f"  flagged, not in the statistics: {r.vehicle} {r.cycle}: "
-                     f"{r.error_percent:+.1f} % ({r.data_flag[:80]})")
+                     f"{r.error_percent:+.1f} % ({r.data_flag})")
     return "\n".join(lines)
