@@ -26,7 +26,7 @@ t_import = time.perf_counter() - t_import
 
 SCENARIOS = {
     "default (30 km/h, 27.38 m)": lambda: Parameters(),
-    "100 km/h in 70 m": lambda: om.parameters_without_case_checks(
+    "100 km/h in 70 m": lambda: Parameters().updated(
         {"scenario.v0_kmh": 100, "scenario.distance_m": 70}),
 }
 
