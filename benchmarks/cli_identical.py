@@ -9,7 +9,9 @@ the commit before it and comparing them with the commit after::
 
 Each command runs as ``app.cli.main`` in a fresh interpreter with the checkout as working
 directory, so the checkout's own code answers (whatever is installed). ``--quick`` runs
-the two fastest commands only (the smoke test of the benchmarks).
+the two fastest commands only (the smoke test of the benchmarks). With one checkout,
+``--twice`` records it twice and compares the two (``python benchmarks/cli_identical.py
+--twice --quick``).
 """
 
 from __future__ import annotations
@@ -92,12 +94,25 @@ def main(argv: list[str] | None = None) -> int:
     group.add_argument("--record", type=Path, metavar="DIR", help="write the outputs here")
     group.add_argument("--compare", type=Path, metavar="DIR",
                        help="compare this checkout's outputs with those recorded in DIR")
+    group.add_argument("--twice", action="store_true",
+                       help="one checkout: record its outputs twice and compare them (they "
+                       "must not depend on the run)")
     ap.add_argument("--quick", action="store_true", help="the two fastest commands only")
     args = ap.parse_args(argv)
     if args.record:
         names = record(args.repo, args.record, args.quick)
         print(f"recorded {len(names)} outputs of {args.repo} in {args.record}")
         return 0
+    if args.twice:
+        with tempfile.TemporaryDirectory() as first, tempfile.TemporaryDirectory() as second:
+            names = record(args.repo, Path(first), args.quick)
+            record(args.repo, Path(second), args.quick)
+            problems = compare(Path(first), Path(second))
+        for line in problems:
+            print(line)
+        print(f"{len(names) - len(problems)} of {len(names)} outputs byte-identical in two runs "
+              f"of {args.repo}")
+        return 1 if problems else 0
     with tempfile.TemporaryDirectory() as tmp:
         names = record(args.repo, Path(tmp), args.quick)
         if args.quick:  # compare only what was recorded now

@@ -79,7 +79,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cycle", default="wltc")
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--cold-repeat", type=int, default=3)
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: one warm run of each, one cold "
+                        "start")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.repeat, args.cold_repeat = 1, 1
     from recs_model import Parameters
     from recs_model.cycles import evaluate_cycle, load_cycle
     from recs_model.cycles.closed_loop import (

@@ -16,7 +16,11 @@ import time
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--repeat", type=int, default=20)
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: one timed run per cycle")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.repeat = 1
     from recs_model import Parameters
     from recs_model.cycles import cycle_names, evaluate_cycle, load_cycle
 

@@ -281,7 +281,7 @@ def measure_memory(count: int) -> None:
         shutil.rmtree(prefix, ignore_errors=True)
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--render", type=Path, default=REPO / "deploy",
                         help="directory of the render.py (and its template) to use")
@@ -296,7 +296,14 @@ def main() -> int:
                         choices=["posts", "sessions", "flood", "slow"])
     parser.add_argument("--memory", type=int, metavar="N",
                         help="instead: RSS of one replica holding N sessions")
-    args = parser.parse_args()
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: every probe, each minimal (1 "
+                        "POST, 3 page loads, 5 websockets, a flood of 8), without the pause "
+                        "for an old configuration's fail_timeout; about half a minute")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.posts, args.loads, args.post_seconds = 1, 3, 0.0
+        args.sessions, args.flood, args.slow_limit = 5, 8, 15.0
     if args.memory:
         measure_memory(args.memory)
         return 0
@@ -328,7 +335,8 @@ def main() -> int:
         if "posts" not in args.skip:
             probe_posts(port, args.posts, args.loads, args.post_seconds)
             probe_single(port, args.loads)
-            time.sleep(11)  # let an old config's fail_timeout (10 s) pass before the next
+            if not args.quick:  # this configuration has none (max_fails=0)
+                time.sleep(11)  # let an old config's fail_timeout (10 s) pass before the next
         if "sessions" not in args.skip:
             probe_sessions(port, args.sessions)
         if "flood" not in args.skip:

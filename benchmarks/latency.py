@@ -305,7 +305,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="also drag V0 across its range N times (default 3)")
     parser.add_argument("--chromium", default="/usr/bin/chromium")
     parser.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: a real server and page, 3 "
+                        "changes, no drag (a few seconds after the server is up)")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.changes, args.drag = 3, 0
     process = log_path = None
     if args.url is None:
         process, url, log_path = start_server()

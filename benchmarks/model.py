@@ -119,7 +119,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=50)
     parser.add_argument("--ref-repeat", type=int, default=3)
     parser.add_argument("--sweep", type=int, default=1000)
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: 5 runs, 1 reference run, a "
+                        "50-run sweep (the cold compile stays: about 20 s)")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.repeat, args.ref_repeat, args.sweep = 5, 1, 50
 
     from recs_model import Parameters, compare_cases, simulate_final_states
 

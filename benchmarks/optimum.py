@@ -5,7 +5,7 @@ cleared before each scenario); warm = median of the following solves, NLP cached
 For comparison the same NLP (CasADi's exact sparse derivatives) is handed to scipy's
 trust-constr (exact Hessians), and with ``--slsqp`` to SLSQP (dense; about a minute).
 
-    /work/main/.venv/bin/python benchmarks/optimum.py [--runs 7] [--n 100] [--slsqp]
+    python benchmarks/optimum.py [--runs 7] [--n 100] [--slsqp] [--quick]
 """
 
 from __future__ import annotations
@@ -91,7 +91,11 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=7, help="warm solves per problem (median)")
     ap.add_argument("--n", type=int, default=om.DEFAULT_INTERVALS, help="intervals N")
     ap.add_argument("--slsqp", action="store_true", help="also time scipy SLSQP (slow)")
+    ap.add_argument("--quick", action="store_true",
+                    help="the smoke test of the benchmarks: one warm solve each, scipy skipped")
     args = ap.parse_args()
+    if args.quick:
+        args.runs, args.slsqp = 1, False
     n = args.n
     print(f"import casadi + recs_model: {t_import:.2f} s; N = {n}, warm = median of "
           f"{args.runs}")
@@ -110,7 +114,7 @@ def main() -> None:
             print(f"{name:28s} {problem}* {cold.solve_time_s:7.3f} {warm:7.3f} "
                   f"{cold.iterations:5d} {cold.energy_j / 1e3:8.3f} "
                   f"{cold.friction_energy_j / 1e3:12.3f} {cold.message}")
-    methods = ["trust-constr"] + (["SLSQP"] if args.slsqp else [])
+    methods = [] if args.quick else ["trust-constr"] + (["SLSQP"] if args.slsqp else [])
     params = Parameters()
     for method in methods:
         for problem in "EF":

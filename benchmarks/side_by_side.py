@@ -10,7 +10,8 @@ Each round runs, in each checkout in turn and in a fresh interpreter with that
 checkout's code, the median of ``--repeat`` warm calls of ``compare_cases(Parameters())``
 (after warm-up calls; the numba cache of each checkout is its own). Prints the medians
 per round and the ratio of the second checkout's to the first's. ``--quick`` is the smoke
-test of the benchmarks (one round, few calls).
+test of the benchmarks (one round, few calls). Without checkouts it times this one twice
+(``python benchmarks/side_by_side.py --quick``): a ratio near 1, the machine's noise.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import statistics
 import subprocess
 import sys
 from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
 
 _TIMED = """
 import statistics, sys, time
@@ -45,8 +48,11 @@ def median_ms(repo: Path, repeat: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("before", type=Path)
-    ap.add_argument("after", type=Path)
+    ap.add_argument("before", type=Path, nargs="?", default=REPO,
+                    help="the first checkout (default: this one)")
+    ap.add_argument("after", type=Path, nargs="?", default=REPO,
+                    help="the second checkout (default: this one; the same checkout twice "
+                    "measures the noise of the machine)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=200)
     ap.add_argument("--quick", action="store_true", help="one round of 10 calls")

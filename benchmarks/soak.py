@@ -657,7 +657,8 @@ def _union_length(intervals) -> float:
 
 
 async def phase_cycles(url: str, servers: list[Server], cycles: int,
-                       parallel: int = 4) -> dict:
+                       parallel: int = 4, warm_up_per_server: int = 100,
+                       settle_s: float = 8.0) -> dict:
     """``cycles`` sessions opened and closed through ``url``, ``parallel`` at a time;
     each server's RSS at the start (after warm-up) and at the end, and how many of the
     sessions it held."""
@@ -671,15 +672,15 @@ async def phase_cycles(url: str, servers: list[Server], cycles: int,
 
     # warm-up to the steady state: allocator pools, caches, viser's thread pool (which
     # grows to its size over the first hundred or so sessions): a hundred per server
-    warm_up = 100 * len(servers)
+    warm_up = warm_up_per_server * len(servers)
     await run(warm_up)
-    await asyncio.sleep(8)  # as at the end: disconnects finished, heap trimmed
+    await asyncio.sleep(settle_s)  # as at the end: disconnects finished, heap trimmed
     start = [rss_kib(server.proc.pid) for server in servers]
     marks = [server.log_size() for server in servers]
     t = time.monotonic()
     await run(cycles)
     elapsed = time.monotonic() - t
-    await asyncio.sleep(8)  # let disconnects finish and the server trim its heap
+    await asyncio.sleep(settle_s)  # let disconnects finish and the server trim its heap
     end = [rss_kib(server.proc.pid) for server in servers]
     per_server = [{"name": server.name, "sessions": len(server.sessions(mark)),
                    "rss_start_mib": a / 1024, "rss_end_mib": b / 1024,
@@ -826,7 +827,14 @@ def main(argv=None) -> int:
                         "template, deploy/render.py), every session through nginx's port; "
                         "default 1: one server, reached directly")
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: every phase, minimal (3 "
+                        "sessions for 9 s, 20 cycles after 10 to warm up; the RSS growth of so "
+                        "few cycles is shown, not judged); about half a minute")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.sessions, args.minutes, args.cycles = min(args.sessions, 3), 0.15, 20
+        args.sweepers = min(args.sweepers, args.sessions - 1)
     if not 0 <= args.sweepers < args.sessions:
         parser.error("--sweepers: from 0 to one less than --sessions")
     if args.replicas < 1:
@@ -904,7 +912,9 @@ def run_phases(args: argparse.Namespace, deployment: Deployment) -> bool:
         if args.sweepers:
             ok &= report_sweeps(servers, res, args.sweepers, args.sweep_points)
     if "cycles" not in args.skip:
-        res = asyncio.run(phase_cycles(url, servers, args.cycles))
+        res = (asyncio.run(phase_cycles(url, servers, args.cycles, warm_up_per_server=10,
+                                        settle_s=2.0)) if args.quick
+               else asyncio.run(phase_cycles(url, servers, args.cycles)))
         if replicas == 1:
             (one,) = res["servers"]
             print(f"[cycles] {res['cycles']} connect/disconnect cycles in {res['seconds']:.0f} s: "
@@ -917,7 +927,11 @@ def run_phases(args: argparse.Namespace, deployment: Deployment) -> bool:
                 print(f"    {one['name']}: {one['sessions']} of the sessions; RSS "
                       f"{one['rss_start_mib']:.0f} MiB -> {one['rss_end_mib']:.0f} MiB "
                       f"({one['growth_percent']:+.1f} %)")
-        ok &= all(one["growth_percent"] <= 10 for one in res["servers"])
+        if args.quick:
+            print("[cycles] (--quick: too few cycles for the RSS growth to mean anything; "
+                  "shown, not judged)")
+        else:
+            ok &= all(one["growth_percent"] <= 10 for one in res["servers"])
     if "bad" not in args.skip:
         res = asyncio.run(phase_bad_input(deployment))
         for label, passed, shown in res["checks"]:

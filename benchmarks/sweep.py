@@ -48,7 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(prog="python benchmarks/sweep.py")
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: one run of each")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.repeat = 1
 
     from recs_model import Parameters
     from recs_model.studies import run_study
