@@ -87,12 +87,8 @@ def main(argv: list[str] | None = None) -> int:
         args.repeat, args.cold_repeat = 1, 1
     from recs_model import Parameters
     from recs_model.cycles import evaluate_cycle, load_cycle
-    from recs_model.cycles.closed_loop import (
-        DEFAULT_RECORD_STEP_S,
-        reference_steps,
-        simulate_tabulated,
-    )
-    from recs_model.engine.runner import thread_count
+    from recs_model.cycles.closed_loop import DEFAULT_RECORD_STEP_S
+    from recs_model.engine.runner import reference_steps, simulate_tabulated, thread_count
 
     params = Parameters()
     cycle = load_cycle(args.cycle)

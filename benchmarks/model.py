@@ -52,6 +52,13 @@ def first_call_s(cache_dir: str) -> tuple[float, float]:
     return float(t_import), float(t_call)
 
 
+def _user_cache() -> str:
+    """numba's cache folder of this user (recs_model.cache), where the model is warm."""
+    from recs_model.cache import numba_cache_dir
+
+    return str(numba_cache_dir())
+
+
 def edge_scenarios():
     """Scenarios at the edges of the dashboard's ranges (name, Parameters)."""
     from recs_model import Parameters
@@ -74,12 +81,15 @@ def edge_scenarios():
             | ({"scenario.distance_m": 40.0} if tire == "snow" else {}))
 
 
-def accuracy(verbose: bool = True):
-    """Largest relative energy and distance differences, fast path against Radau."""
+def accuracy(verbose: bool = True, scenarios: int | None = None):
+    """Largest relative energy and distance differences, fast path against Radau (over
+    the first ``scenarios`` of :func:`edge_scenarios`, all by default)."""
+    import itertools
+
     from recs_model import compare_cases
 
     worst_e = worst_x = 0.0
-    for name, params in edge_scenarios():
+    for name, params in itertools.islice(edge_scenarios(), scenarios):
         fast = compare_cases(params)
         ref = compare_cases(params, reference=True)
         de = max(abs(f.sim.energy_j / r.sim.energy_j - 1)
@@ -120,8 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ref-repeat", type=int, default=3)
     parser.add_argument("--sweep", type=int, default=1000)
     parser.add_argument("--quick", action="store_true",
-                        help="the smoke test of the benchmarks: 5 runs, 1 reference run, a "
-                        "50-run sweep (the cold compile stays: about 20 s)")
+                        help="the smoke test of the benchmarks: 5 runs, 1 reference run, the "
+                        "default scenario's accuracy, the cached first call only (no cold "
+                        "compile), a 50-run sweep")
     args = parser.parse_args(argv)
     if args.quick:
         args.repeat, args.ref_repeat, args.sweep = 5, 1, 50
@@ -129,8 +140,11 @@ def main(argv: list[str] | None = None) -> int:
     from recs_model import Parameters, compare_cases, simulate_final_states
 
     with tempfile.TemporaryDirectory() as cache:
-        cold = first_call_s(cache)
-        cached = first_call_s(cache)
+        if args.quick:  # the user's own cache, warm: no compile
+            cold, cached = None, first_call_s(_user_cache())
+        else:
+            cold = first_call_s(cache)
+            cached = first_call_s(cache)
     compare_cases(Parameters())
     fast = _median_s(lambda: compare_cases(Parameters()), args.repeat)
     ref = _median_s(lambda: compare_cases(Parameters(), reference=True), args.ref_repeat)
@@ -143,10 +157,13 @@ def main(argv: list[str] | None = None) -> int:
           f"({args.ref_repeat} runs)")
     print(f"speed-up: {ref / fast:.0f}x")
     print("fast path against the reference, all six cases per scenario:")
-    de, dx = accuracy()
+    de, dx = accuracy(scenarios=1 if args.quick else None)
     print(f"largest relative difference: energy {100 * de:.4f} %, distance {100 * dx:.5f} %")
-    print(f"first call, empty cache:         {cold[1]:.2f} s compile + run "
-          f"(+ {cold[0]:.2f} s import)")
+    if cold is None:
+        print("first call, empty cache:         not measured (--quick)")
+    else:
+        print(f"first call, empty cache:         {cold[1]:.2f} s compile + run "
+              f"(+ {cold[0]:.2f} s import)")
     print(f"first call with the on-disk cache: {cached[1]:.2f} s load + run "
           f"(+ {cached[0]:.2f} s import)")
     runs = sweep_runs(args.sweep)
