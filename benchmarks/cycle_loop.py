@@ -80,11 +80,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--cold-repeat", type=int, default=3)
     parser.add_argument("--quick", action="store_true",
-                        help="the smoke test of the benchmarks: one warm run of each, one cold "
-                        "start")
+                        help="the smoke test of the benchmarks: one warm run of each, no cold "
+                        "start (it compiles: about a minute on a loaded machine)")
     args = parser.parse_args(argv)
     if args.quick:
-        args.repeat, args.cold_repeat = 1, 1
+        args.repeat, args.cold_repeat = 1, 0
     from recs_model import Parameters
     from recs_model.cycles import evaluate_cycle, load_cycle
     from recs_model.cycles.closed_loop import DEFAULT_RECORD_STEP_S
@@ -115,12 +115,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{label:34s} median {1000 * med:7.1f} ms  min {1000 * lo:7.1f}  "
               f"max {1000 * hi:7.1f}  CPU {1000 * cpu:7.1f} ms  ({args.repeat} runs, warm)")
     colds = [cold_start_s(args.cycle) for _ in range(args.cold_repeat)]
-    imports, firsts, cpus, cycles = zip(*colds, strict=True)
-    print(f"cold start (empty numba cache, {args.cold_repeat} fresh interpreters): import "
-          f"{statistics.median(imports):.2f} s, first simulate (compiles integrate_batch) "
-          f"median {statistics.median(firsts):.2f} s [{min(firsts):.2f}–{max(firsts):.2f}] "
-          f"wall, {statistics.median(cpus):.2f} s CPU; then the first {args.cycle} closed "
-          f"loop {statistics.median(cycles):.2f} s")
+    if not colds:
+        print("cold start (empty numba cache): not measured (--cold-repeat 0, or --quick)")
+    else:
+        imports, firsts, cpus, cycles = zip(*colds, strict=True)
+        print(f"cold start (empty numba cache, {args.cold_repeat} fresh interpreters): import "
+              f"{statistics.median(imports):.2f} s, first simulate (compiles integrate_batch) "
+              f"median {statistics.median(firsts):.2f} s [{min(firsts):.2f}–{max(firsts):.2f}]"
+              f" wall, {statistics.median(cpus):.2f} s CPU; then the first {args.cycle} closed "
+              f"loop {statistics.median(cycles):.2f} s")
     total = stats["evaluate_cycle(closed_loop=True)"][0]
     one = stats["one run"]
     if total < TARGET_S:

@@ -553,12 +553,13 @@ def server_recomputes(log_text: str) -> list[tuple[float, float]]:
     return [(end, total / 1e3) for end, total, _ in recomputes(log_text)]
 
 
-def report_load(servers: list[Server], res: dict, what: str) -> bool:
+def report_load(servers: list[Server], res: dict, what: str, judge_speed: bool = True) -> bool:
     """Print the live sessions' figures of a load phase: all of them, or with sweepers
     split into those while no sweep was outstanding and those while one was; the
     server's figures are those of every replica together, and with more than one
     replica, each replica's sessions (``res["opened"]``) and figures follow. True when
-    every update matched the model and the servers' p95 met the target in each part."""
+    every update matched the model and (with ``judge_speed``) the servers' p95 met the
+    target in each part."""
     activity: SweepActivity = res["activity"]
     ok = not res["failures"]
     print(f"[load] {what}: {len(res['latencies'])} verified updates, "
@@ -581,7 +582,11 @@ def report_load(servers: list[Server], res: dict, what: str) -> bool:
               f"{LIVE_TARGET_SERVER_P95_MS:.0f}); seen by the clients over {len(clients)} "
               f"updates (change sent -> matching table received, queueing included): "
               f"median {c_med:.0f} ms, p95 {c_p95:.0f} ms")
-        ok &= s_p95 <= LIVE_TARGET_SERVER_P95_MS
+        if judge_speed:
+            ok &= s_p95 <= LIVE_TARGET_SERVER_P95_MS
+    if not judge_speed:
+        print("    (--quick: the figures of so short a run are shown, not judged; every update "
+              "must still match the model)")
     if len(servers) > 1:
         for server, log, rs, opened in zip(servers, logs, per_server, res["opened"],
                                            strict=True):
@@ -829,8 +834,9 @@ def main(argv=None) -> int:
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
     parser.add_argument("--quick", action="store_true",
                         help="the smoke test of the benchmarks: every phase, minimal (3 "
-                        "sessions for 9 s, 20 cycles after 10 to warm up; the RSS growth of so "
-                        "few cycles is shown, not judged); about half a minute")
+                        "sessions for 9 s, 20 cycles after 10 to warm up; the speed and RSS "
+                        "figures of so short a run are shown, not judged: every answer must "
+                        "still match the model); about half a minute")
     args = parser.parse_args(argv)
     if args.quick:
         args.sessions, args.minutes, args.cycles = min(args.sessions, 3), 0.15, 20
@@ -908,7 +914,7 @@ def run_phases(args: argparse.Namespace, deployment: Deployment) -> bool:
             what = (f"{args.sessions - args.sweepers} live sessions + {args.sweepers} "
                     f"sweepers (sweeping every second {args.sweep_window:g} s window){via} "
                     f"x {args.minutes:g} min")
-        ok &= report_load(servers, res, what)
+        ok &= report_load(servers, res, what, judge_speed=not args.quick)
         if args.sweepers:
             ok &= report_sweeps(servers, res, args.sweepers, args.sweep_points)
     if "cycles" not in args.skip:

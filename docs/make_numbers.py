@@ -149,9 +149,10 @@ def defaults_table(r: Results) -> str:
         gain = row["gain_percent"]
         gain_text = "0" if case == "A" else (f"{gain:+.2f} %" if abs(gain) < 0.1
                                             else f"{gain:+.1f} %")
-        paper_t1 = row["paper_t1_s"]
+        paper_t1 = f"{row['paper_t1_s']:.3g}"
+        paper_t1 += "" if "." in paper_t1 else ".0"
         lines.append(f"| {case} | {row['k']:.3g} | {row['trajectory']} | {row['t1_s']:.2f} | "
-                     f"{paper_t1:.3g} | {row['sim_energy_kws']:.2f} | "
+                     f"{paper_t1} | {row['sim_energy_kws']:.2f} | "
                      f"{row['paper_sim_energy_kws']:.2f} | {gain_text} |")
     worst = max(abs(row["sim_energy_kws"] / row["paper_sim_energy_kws"] - 1.0)
                 for row in r.rows.values())
