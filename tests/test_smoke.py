@@ -120,17 +120,25 @@ BLOCKS = blocks()
 RAN: list[tuple[str, str, str]] = []  # (what, outcome, detail), listed at the end
 
 
+class _Listing:
+    """A plugin for this run: the list of everything run or skipped, in pytest's summary
+    (past its output capture)."""
+
+    def pytest_terminal_summary(self, terminalreporter):
+        if not RAN:
+            return
+        terminalreporter.section("tests/test_smoke.py: scripts and snippets")
+        for what, outcome, detail in RAN:
+            terminalreporter.write_line(f"{outcome:8s} {what}  {detail}")
+        terminalreporter.write_line(f"{len(RAN)} in all")
+
+
 @pytest.fixture(scope="module", autouse=True)
 def listing(request):
-    """After the module: the list of everything run or skipped, past pytest's capture."""
+    plugin = _Listing()
+    if not request.config.pluginmanager.is_registered(plugin):
+        request.config.pluginmanager.register(plugin, "recs-smoke-listing")
     yield
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is None:
-        return
-    reporter.write_line("")
-    reporter.write_line(f"tests/test_smoke.py ran or skipped {len(RAN)} scripts and snippets:")
-    for what, outcome, detail in RAN:
-        reporter.write_line(f"  {outcome:7s} {what}  {detail}")
 
 
 @pytest.fixture(scope="module")
