@@ -3,8 +3,8 @@
 Marked ``slow`` (a few minutes on two cores). Each ``benchmarks/*.py`` runs in its short
 mode (``--quick``: a minimal but real run; the two that compare checkouts run on this one
 twice); every fenced ``bash`` and ``python`` block of README.md, docs/*.md,
-deploy/README.md and assets/*/README.md runs as written, with ``recs``, ``python`` and
-``python3`` meaning this checkout's code and this interpreter, in a scratch directory
+deploy/README.md and assets/*/README.md runs as written, in a scratch directory, with
+``recs``, ``python`` and ``python3`` meaning this checkout's code and this interpreter
 (blocks that serve forever, need Docker or the network, or rewrite committed files are
 skipped with the reason). At the end the test lists every script and snippet it ran or
 skipped::
@@ -230,9 +230,9 @@ def test_document_snippet_runs(block, shell_env, tmp_path):
         args = [sys.executable, "-c", block.body]
     else:
         args = ["bash", "-euo", "pipefail", "-c", block.body]
-    # commands that name the checkout's files run in the checkout (they write nothing
-    # there: the ones that would are skipped above); the others in a scratch directory
-    cwd = REPO if re.search(r"\b(deploy|assets|benchmarks|docs|tests)/", block.body) else tmp_path
+    # in a scratch directory, with this checkout's code on the path: a snippet writes
+    # its files (stop50/, times.json, …) where a user's would go, never into the checkout
+    cwd = tmp_path
     done, seconds = _run(args, cwd, shell_env, timeout=180)
     RAN.append((what, "ran" if done.returncode == 0 else "FAILED",
                 f"({seconds:.0f} s, exit {done.returncode})"))
