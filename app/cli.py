@@ -37,13 +37,43 @@ def dashboard_answers(url: str, timeout: float = 5.0) -> str:
     return "" if ok else f"{url} answered, but not with the dashboard page"
 
 
+def replica_health(host: str, port: int, timeout: float = 5.0) -> tuple[str, str]:
+    """A replica's own answer: ``("ok" | "full" | "down", line)``.
+
+    ``/healthz`` of the replica (:meth:`app.server.Sessions.health`) says how many
+    sessions it holds and how many are free; a full replica still works, it has no
+    room. A server without that answer is checked by its page (:func:`dashboard_answers`).
+    """
+    import urllib.error
+    import urllib.request
+
+    url = f"http://{host}:{port}/healthz"
+    try:
+        with urllib.request.urlopen(url, timeout=timeout) as response:
+            text = response.read(512).decode("utf-8", "replace").strip()
+    except urllib.error.HTTPError as err:
+        text = err.read(512).decode("utf-8", "replace").strip()
+        if err.code == 503 and text.startswith("full"):
+            return "full", f"{text} at {url}"
+        if err.code != 404:
+            return "down", f"{url} answered {err.code}"
+        problem = dashboard_answers(f"http://{host}:{port}/", timeout)
+        return ("down", problem) if problem else ("ok", f"http://{host}:{port}/")
+    except (urllib.error.URLError, OSError) as err:
+        return "down", f"{url} does not answer ({err})"
+    if not text.startswith("ok"):
+        return "down", f"{url} answered, but not with the sessions held"
+    return "ok", f"{text} at {url}"
+
+
 def cmd_health(args) -> int:
-    """Exit 0 if a dashboard answers on the port (the Docker HEALTHCHECK)."""
-    url = f"http://{args.host}:{args.port}/"
-    problem = dashboard_answers(url, args.timeout)
-    if problem:
-        raise UsageError(f"health: {problem}")
-    print(f"ok {url}")
+    """Exit 0 if the dashboard answers on the port (the Docker HEALTHCHECK), printing
+    the sessions it holds and has free ("full" when none is: it works, it has no room);
+    2 if it does not answer."""
+    state, line = replica_health(args.host, args.port, args.timeout)
+    if state == "down":
+        raise UsageError(f"health: {line}")
+    print(line if line.startswith(("ok", "full")) else f"{state} {line}")
     return 0
 
 

@@ -18,6 +18,14 @@ without touching code:
 ``RECS_MAX_SWEEP_POINTS`` (default 2000)
     Largest grid (points, not runs) the "Explore" tab runs; a larger one is refused with
     a message naming this variable.
+``RECS_IDLE_TIMEOUT_S`` (default 1800)
+    A session whose page has sent nothing for this long is closed and its slot freed
+    (0: never). The tab keeps its settings and gets them back when it reconnects
+    (viser's page reconnects once it has the focus again).
+``RECS_MAX_MESSAGES_PER_S`` (default 100)
+    Messages a second one session may send on average (twice that at once); more are
+    slowed down to it, not dropped. A browser sends at most 20 widget and 50 camera
+    updates a second.
 
 A value that is not a number in range stops the server at start-up with a message that
 names the variable (:class:`ConfigError`), rather than being ignored.
@@ -36,6 +44,8 @@ DEFAULT_MIN_RECOMPUTE_INTERVAL_S = 0.0
 DEFAULT_MAX_UPLOAD_BYTES = 65536
 DEFAULT_MAX_PARALLEL_SWEEPS = 2
 DEFAULT_MAX_SWEEP_POINTS = 2000
+DEFAULT_IDLE_TIMEOUT_S = 1800.0
+DEFAULT_MAX_MESSAGES_PER_S = 100
 
 # Upper bounds guard against typos (an extra zero or two) as much as against abuse.
 _MAX_SESSIONS_LIMIT = 10_000
@@ -43,6 +53,8 @@ _MAX_INTERVAL_LIMIT_S = 60.0
 _MAX_UPLOAD_LIMIT = 16 * 1024 * 1024
 _MAX_PARALLEL_SWEEPS_LIMIT = 256
 _MAX_SWEEP_POINTS_LIMIT = 1_000_000
+_MAX_IDLE_TIMEOUT_LIMIT_S = 7 * 86400.0
+_MAX_MESSAGES_PER_S_LIMIT = 10_000
 
 
 class ConfigError(ValueError):
@@ -65,6 +77,10 @@ class Config:
         Explore-tab runs at once in the process (the others queue).
     max_sweep_points : int
         Point budget of one Explore-tab run.
+    idle_timeout_s : float
+        A session with no message from its page for this long is closed [s]; 0: never.
+    max_messages_per_s : int
+        Average rate of a session's messages; faster ones are slowed to it.
     """
 
     max_sessions: int = DEFAULT_MAX_SESSIONS
@@ -72,6 +88,8 @@ class Config:
     max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
     max_parallel_sweeps: int = DEFAULT_MAX_PARALLEL_SWEEPS
     max_sweep_points: int = DEFAULT_MAX_SWEEP_POINTS
+    idle_timeout_s: float = DEFAULT_IDLE_TIMEOUT_S
+    max_messages_per_s: int = DEFAULT_MAX_MESSAGES_PER_S
 
 
 def _int_var(env: Mapping[str, str], name: str, default: int, upper: int) -> int:
@@ -131,6 +149,10 @@ def load_config(env: Mapping[str, str] | None = None) -> Config:
                                      DEFAULT_MAX_PARALLEL_SWEEPS, _MAX_PARALLEL_SWEEPS_LIMIT),
         max_sweep_points=_int_var(env, "RECS_MAX_SWEEP_POINTS", DEFAULT_MAX_SWEEP_POINTS,
                                   _MAX_SWEEP_POINTS_LIMIT),
+        idle_timeout_s=_float_var(env, "RECS_IDLE_TIMEOUT_S", DEFAULT_IDLE_TIMEOUT_S,
+                                  _MAX_IDLE_TIMEOUT_LIMIT_S),
+        max_messages_per_s=_int_var(env, "RECS_MAX_MESSAGES_PER_S",
+                                    DEFAULT_MAX_MESSAGES_PER_S, _MAX_MESSAGES_PER_S_LIMIT),
     )
 
 

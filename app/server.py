@@ -30,8 +30,22 @@ EXIT_OK = 0
 EXIT_PORT_IN_USE = 1
 EXIT_CONFIG = 2
 
-FULL_MESSAGE = ("### The demo is full\n\nAll {n} sessions of this RECS Explorer are in use. "
-                "Please try again in a few minutes.")
+BUSY_TITLE = "Busy: the demo is full"
+BUSY_TEXT = ("Busy — {n} sessions on this server, the most it takes. Please try again "
+             "shortly.")
+FULL_MESSAGE = f"### {BUSY_TITLE}\n\n{BUSY_TEXT}"
+"""What a session past ``RECS_MAX_SESSIONS`` shows in the dashboard's place."""
+BUSY_PAGE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>RECS Explorer: busy</title>
+<meta http-equiv="refresh" content="15">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<style>body{{font-family:system-ui,sans-serif;max-width:36em;margin:4em auto;
+padding:0 1em;color:#222}}h1{{font-size:1.4em}}</style></head>
+<body><h1>{title}</h1><p>{text}</p>
+<p>This page tries again by itself every 15 seconds.</p></body></html>
+"""
+"""The page a browser gets, with status 503 and Retry-After, while the server is full
+(behind the project's nginx, a 503 page load goes to the next replica)."""
 
 
 class PortError(OSError):
@@ -132,6 +146,28 @@ class Sessions:
         with self._lock:
             return len(self._sessions)
 
+    def counts(self) -> tuple[int, int]:
+        """(sessions held, sessions free); a session being built holds its slot."""
+        with self._lock:
+            held = len(self._sessions)
+        return held, max(0, self._config.max_sessions - held)
+
+    def health(self) -> tuple[int, str]:
+        """The answer to ``GET /healthz``: 200 and "ok: …" while a session is free, 503
+        and "full: …" when none is (the server works; it has no room)."""
+        held, free = self.counts()
+        text = f"{held} sessions held, {free} free (of {self._config.max_sessions})"
+        return (200, f"ok: {text}") if free else (503, f"full: {text}")
+
+    def busy_page(self) -> str | None:
+        """The busy page while every session is held (None: serve the dashboard)."""
+        held, free = self.counts()
+        if free:
+            return None
+        logger.info("page load turned away: %d sessions is the limit", held)
+        n = self._config.max_sessions
+        return BUSY_PAGE.format(title=BUSY_TITLE, text=BUSY_TEXT.format(n=n))
+
     def connect(self, client) -> None:
         """viser ``on_client_connect``: build a dashboard, or say the demo is full."""
         from .session import Session
@@ -147,6 +183,7 @@ class Sessions:
             logger.info("client %d turned away: %d sessions is the limit", client.client_id,
                         self._config.max_sessions)
             client.gui.add_markdown(FULL_MESSAGE.format(n=self._config.max_sessions))
+            release_memory_soon()
             return
         started = time.perf_counter()
         try:
@@ -181,12 +218,16 @@ class Sessions:
     def reject_update(self, client_id: int, label: str, updates: dict, error: Exception) -> None:
         """A widget update viser could not even cast (see :mod:`app.page.viser_compat`):
         tell that session, keep its results."""
-        from .page.viser_compat import describe_rejection
+        from .page.scripts import hide_upload_toast_script
+        from .page.viser_compat import UploadRefusedError, describe_rejection, run_script
 
         with self._lock:
             session = self._sessions.get(client_id)
         if session is not None:
             session.reject_input(describe_rejection(label, updates, error))
+            if isinstance(error, UploadRefusedError):  # no green toast beside the reason
+                run_script(session.client.gui,
+                           hide_upload_toast_script(str(updates.get("upload") or "")))
 
     def close_all(self) -> None:
         """Stop every session (server shutdown)."""
@@ -196,6 +237,14 @@ class Sessions:
             self._sessions.clear()
         for session in sessions:
             session.close()
+
+
+def wire_limits(config: Config) -> viser_compat.WireLimits:
+    """What one connection may send and hold, from the hosting limits."""
+    rate = float(config.max_messages_per_s)
+    return viser_compat.WireLimits(max_upload_bytes=config.max_upload_bytes,
+                                   messages_per_s=rate, burst=2.0 * rate,
+                                   idle_timeout_s=config.idle_timeout_s)
 
 
 def _warm_up() -> None:
@@ -255,7 +304,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
     import viser
 
     sessions = Sessions(config)
-    viser_compat.install(sessions.reject_update)  # before the server exists
+    viser_compat.install(sessions.reject_update, wire_limits(config))  # before the server
     # viser prints its own banner (with a localhost URL even for 0.0.0.0); the one
     # "ready" line below replaces it.
     with contextlib.redirect_stdout(io.StringIO()):
@@ -265,18 +314,24 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
         print(f"recs serve: port {port} on {host} was taken while starting; stop the other "
               "server or pick another --port", file=sys.stderr)
         return EXIT_PORT_IN_USE
+    viser_compat.attach(server, health=sessions.health, busy_page=sessions.busy_page)
     server.gui.configure_theme(show_share_button=False, show_logo=False,
                                control_width="large", brand_color=(41, 82, 163))
     server.on_client_connect(sessions.connect)
     server.on_client_disconnect(sessions.disconnect)
     logger.info("RECS Explorer ready at %s (max %d sessions)",
                 display_url(host, server.get_port()), config.max_sessions)
+    logger.info("limits: frames of %d KiB, %d messages/s a session, idle timeout %s",
+                viser_compat.frame_limit(config.max_upload_bytes) // 1024,
+                config.max_messages_per_s,
+                f"{config.idle_timeout_s:g} s" if config.idle_timeout_s else "none")
 
     # Poll rather than wait forever, so the signal handler's flag is seen promptly.
     while not stop.wait(0.25):
         pass
     logger.info("stopping")
     sessions.close_all()
+    viser_compat.detach(server)
     with contextlib.redirect_stdout(io.StringIO()):
         server.stop()
     logger.info("stopped")

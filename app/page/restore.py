@@ -25,6 +25,7 @@ import json
 from typing import Any, NamedTuple
 
 from recs_model import CaseTable, catalogue
+from recs_model.params import load_json_object
 
 from .selectors import KEEP_CLASS
 
@@ -75,13 +76,15 @@ def parse_state(text: str) -> KeptState:
     Raises
     ------
     ValueError
-        If ``text`` is not a state this module wrote.
+        If ``text`` is not a state this module wrote (also JSON nested deeper than a
+        config may be: :func:`recs_model.params.load_json_object`, so a hostile page
+        cannot make the server recurse).
     """
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
+        data = load_json_object(text, source="restore")
+    except ValueError as err:  # not JSON, not an object, or nested too deep
         raise ValueError(f"restore: not a saved state ({err})") from None
-    if not (isinstance(data, dict) and isinstance(data.get("params"), dict)
+    if not (isinstance(data.get("params"), dict)
             and isinstance(data.get("visible"), list)):
         raise ValueError("restore: not a saved state (keys params, visible, optimum)")
     pinned = data.get("pinned")

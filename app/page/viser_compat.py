@@ -34,13 +34,48 @@ before the ``ViserServer`` is built. Pinned to viser 1.1.x (pyproject).
    handle of every session: fifty sessions creating scene nodes queued on it (8 % of the
    server's time in the 50-session soak). :func:`install` caches them per properties
    class instead, without a lock (the hints of a class never change).
+
+5. **What a client may send, and what it may cost** (:func:`install`, :func:`attach`).
+   viser 1.1 accepts every client message type it knows, from anyone, at any rate and in
+   frames of up to 50 MiB: a ``GuiFormDirtyMessage`` is forwarded to every session and kept
+   in the replay buffer, a ``ShareUrlRequest`` opens a public tunnel, an upload buffers
+   whatever size it declares, and its frame consumer, once it returned, left the
+   connection's teardown (and so the session's) waiting forever. :func:`install` replaces
+   the consumer with one that
+
+   - **always ends the connection's teardown**: on a malformed frame it closes with 1003
+     and raises ``ConnectionClosed``, as viser's own loop does on a clean close;
+   - **accepts only what the app uses** (:meth:`_Guard.admit`): the camera, a ``value``
+     update of a widget of the sender's own session, and the uploads of that session's
+     upload buttons, counted byte by byte as the parts arrive and refused (with the
+     reason on the ``on_reject`` callback) the moment they pass
+     :attr:`WireLimits.max_upload_bytes`; every other message is dropped before viser
+     sees it (so nothing reaches other sessions or the replay buffer);
+   - **paces each connection** with a :class:`~app.fairness.TokenBucket` (it waits, so the
+     flood waits in its own socket, and no message of a human is lost);
+   - **watches each connection** once a second: no camera message within
+     :attr:`WireLimits.hello_timeout_s`, or none accepted for
+     :attr:`WireLimits.idle_timeout_s`, closes it; more than
+     :attr:`WireLimits.max_backlog_bytes` waiting to be sent to it (a client that does not
+     read) drops it at once;
+
+   and runs viser's websocket server with frames of at most
+   :attr:`WireLimits.frame_bytes` (the largest legitimate message: an upload within its
+   cap, in one part) and a request hook for ``/healthz`` and a "busy" page
+   (:func:`attach`).
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import math
+import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
+
+from ..fairness import TokenBucket
 
 logger = logging.getLogger("recs.wire")
 
@@ -60,6 +95,18 @@ PRIVATE_NAMES = (
     ("viser._gui_api", "GuiApi._websock_interface"),
     ("viser.infra._infra", "_message_consumer"),
     ("viser._assignable_props_api", "AssignablePropsBase._prop_hints"),
+    ("viser._messages", "ViewerCameraMessage"),
+    ("viser._messages", "FileTransferStartUpload"),
+    ("viser._messages", "FileTransferPart"),
+    ("viser._messages", "FileTransferPartAck"),
+    ("viser._gui_api", "GuiApi._current_file_upload_states"),
+    ("viser._viser", "ViserServer._connected_clients"),
+    ("viser._viser", "ViserServer._websock_server"),
+    ("viser.infra._infra", "websockets"),
+    ("viser.infra._infra", "WebsockServer._background_worker"),
+    ("viser.infra._infra", "WebsockServer._live_connections"),
+    ("viser.infra._infra", "WebsockServer._client_state_from_id"),
+    ("viser.infra._async_message_buffer", "AsyncMessageBuffer.message_from_id"),
 )
 """(module, attribute path) of every private viser name used here."""
 
@@ -140,20 +187,89 @@ def _label_of(gui_api, uuid: str) -> str:
     return getattr(handle, "label", None) or uuid
 
 
-def install(on_reject: RejectCallback) -> None:
-    """Wrap viser's update handler and frame consumer (idempotent).
+UPLOAD_CHUNK_BYTES = 512 * 1024
+"""The part size of viser 1.1's upload button (client/src/components/UploadButton.tsx)."""
+FRAME_HEADROOM_BYTES = 64 * 1024
+"""What a frame may carry beyond an upload's bytes (msgpack framing, the uuids, a name)."""
+
+
+def frame_limit(max_upload_bytes: int) -> int:
+    """The largest client frame the app needs: an upload within its cap, sent in one part
+    (up to :data:`UPLOAD_CHUNK_BYTES`), plus :data:`FRAME_HEADROOM_BYTES`. Everything else
+    a browser sends (a widget's value, the kept state of a reconnect, the camera) is far
+    smaller."""
+    return min(int(max_upload_bytes), UPLOAD_CHUNK_BYTES) + FRAME_HEADROOM_BYTES
+
+
+@dataclass(frozen=True)
+class WireLimits:
+    """What one connection may send and hold (see item 5 of the module docstring)."""
+
+    max_upload_bytes: int = 65536
+    """An upload larger than this is refused the moment it is announced or passes it."""
+    frame_bytes: int = 0
+    """Largest frame accepted (0: :func:`frame_limit` of ``max_upload_bytes``); a larger
+    one closes the connection (1009) before it is read."""
+    messages_per_s: float = 100.0
+    """Frames a second a connection may send, on average (the browser sends at most 20
+    widget updates and 50 camera updates a second)."""
+    burst: float = 200.0
+    """Frames it may send at once after a quiet spell."""
+    idle_timeout_s: float = 1800.0
+    """No accepted message for this long closes the connection (0: never)."""
+    hello_timeout_s: float = 30.0
+    """A connection whose page has not reported its camera by then is closed."""
+    max_backlog_bytes: int = 64 * 1024 * 1024
+    """More than this waiting to be sent to one client (it does not read) drops it."""
+    uploads_in_flight: int = 2
+    """Uploads one connection may have begun and not finished."""
+    upload_timeout_s: float = 60.0
+    """An upload not finished by then is forgotten (its parts freed)."""
+
+    @property
+    def frame(self) -> int:
+        return self.frame_bytes or frame_limit(self.max_upload_bytes)
+
+
+class UploadRefusedError(ValueError):
+    """An upload the guard refused; its text is the line shown to the user."""
+
+
+_limits = WireLimits()
+_viser_servers: list = []  # attached ViserServers
+_websock_servers: list = []  # viser's websocket servers, as they start
+_health: Callable[[], tuple[int, str]] | None = None
+_busy_page: Callable[[], str | None] | None = None
+_counts: dict[str, int] = {}
+"""Messages dropped by the guard since start, by kind (for the benchmark and tests)."""
+
+
+def dropped_counts() -> dict[str, int]:
+    """How many client messages of each kind the guard dropped since the server started."""
+    return dict(_counts)
+
+
+def install(on_reject: RejectCallback, limits: WireLimits | None = None) -> None:
+    """Wrap viser's update handler and frame consumer, and its websocket server's
+    limits (idempotent; the limits and callback of the last call apply).
+
+    Must run before the ``ViserServer`` is built; :func:`attach` it afterwards.
 
     Parameters
     ----------
     on_reject : callable
         ``on_reject(client_id, widget_label, updates, error)``, called from the event
-        loop for every rejected widget update; it must not block.
+        loop for every rejected widget update (``updates`` as sent) and refused upload
+        (``updates`` ``{"upload": filename, "bytes": size}``, ``error`` an
+        :class:`UploadRefusedError` whose text says why); it must not block.
+    limits : WireLimits, optional
+        What a connection may send (default: :class:`WireLimits`).
     """
-    global _on_reject, _installed
+    global _on_reject, _installed, _limits
     _on_reject = on_reject
+    _limits = limits or WireLimits()
     if _installed:
         return
-    import msgspec
     from viser import _gui_api
     from viser.infra import _infra
 
@@ -169,20 +285,367 @@ def install(on_reject: RejectCallback) -> None:
                 _on_reject(client_id, label, dict(message.updates), err)
 
     _gui_api.GuiApi._handle_gui_updates = guarded_update
+    _infra._message_consumer = _guarded_consumer
 
-    original_consumer = _infra._message_consumer
+    original_worker = _infra.WebsockServer._background_worker
 
-    async def guarded_consumer(websocket, handle_message, message_class):
+    def background_worker(self, ready_sem):
+        _websock_servers.append(self)
         try:
-            await original_consumer(websocket, handle_message, message_class)
-        except (msgspec.DecodeError, msgspec.ValidationError, KeyError, TypeError,
-                AttributeError, ValueError) as err:
-            logger.warning("closing a connection that sent a malformed frame: %s", err)
-            await websocket.close(1003, "malformed message")
+            original_worker(self, ready_sem)
+        finally:
+            if self in _websock_servers:
+                _websock_servers.remove(self)
 
-    _infra._message_consumer = guarded_consumer
+    _infra.WebsockServer._background_worker = background_worker
+    _infra.websockets = _websockets_view(_infra.websockets)
     _cache_prop_hints()
     _installed = True
+
+
+def attach(server, health: Callable[[], tuple[int, str]] | None = None,
+           busy_page: Callable[[], str | None] | None = None) -> None:
+    """Let the guard see ``server``'s sessions (whose widgets a client may update), and
+    answer two requests before viser does.
+
+    Parameters
+    ----------
+    server : viser.ViserServer
+        Built after :func:`install`.
+    health : callable, optional
+        ``health() -> (status, text)``: the answer to ``GET /healthz`` (plain text).
+    busy_page : callable, optional
+        ``busy_page() -> html or None``: when it returns a page, a page load (``GET /``)
+        gets it with status 503 and ``Retry-After`` instead of the dashboard.
+    """
+    global _health, _busy_page
+    _viser_servers.append(server)
+    _health, _busy_page = health, busy_page
+
+
+def detach(server) -> None:
+    """Forget ``server`` (it stopped)."""
+    if server in _viser_servers:
+        _viser_servers.remove(server)
+
+
+class _View:
+    """A module seen with some names replaced (only by the module given the view)."""
+
+    def __init__(self, real, **overrides) -> None:
+        self._real = real
+        self.__dict__.update(overrides)
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+
+def _websockets_view(websockets_module):
+    """``websockets`` as viser's infra module sees it: ``asyncio.server.serve`` with the
+    frame limit, a short receive queue and the request hook."""
+    import websockets.asyncio.server as ws_server
+
+    if isinstance(websockets_module, _View):  # pragma: no cover - installed twice
+        return websockets_module
+    real_serve = ws_server.serve
+
+    def serve(handler, *args, **kwargs):
+        kwargs["max_size"] = _limits.frame
+        kwargs["max_queue"] = 4  # frames read ahead of the consumer (4 x the frame limit)
+        kwargs["process_request"] = _request_hook(kwargs.get("process_request"))
+        return real_serve(handler, *args, **kwargs)
+
+    return _View(websockets_module, asyncio=_View(
+        websockets_module.asyncio, server=_View(ws_server, serve=serve)))
+
+
+def _request_hook(viser_hook):
+    from websockets.datastructures import Headers
+    from websockets.http11 import Response
+
+    def plain(status: int, body: bytes, content_type: str, **extra: str) -> Response:
+        import http
+
+        headers = Headers({"Content-Type": content_type, "Content-Length": str(len(body)),
+                           "Cache-Control": "no-store", **extra})
+        return Response(status, http.HTTPStatus(status).phrase, headers, body)
+
+    def process_request(connection, request):
+        path = request.path.partition("?")[0]
+        upgrade = request.headers.get("Upgrade", "").lower() == "websocket"
+        if not upgrade and path == "/healthz" and _health is not None:
+            status, text = _health()
+            return plain(status, text.encode("utf-8") + b"\n", "text/plain; charset=utf-8")
+        if not upgrade and path in ("/", "/index.html") and _busy_page is not None:
+            page = _busy_page()
+            if page is not None:
+                return plain(503, page.encode("utf-8"), "text/html; charset=utf-8",
+                             **{"Retry-After": "10"})
+        return None if viser_hook is None else viser_hook(connection, request)
+
+    return process_request
+
+
+def _client_id_of(websocket) -> int | None:
+    for server in list(_websock_servers):
+        for client_id, connection in list(server._live_connections.items()):
+            if connection is websocket:
+                return client_id
+    return None
+
+
+def _client_handle(client_id: int | None):
+    """The viser ``ClientHandle`` of a connection once its page reported its camera."""
+    if client_id is None:
+        return None
+    for server in list(_viser_servers):
+        client = server._connected_clients.get(client_id)
+        if client is not None:
+            return client
+    return None
+
+
+def _client_buffer(client_id: int | None):
+    for server in list(_websock_servers):
+        state = server._client_state_from_id.get(client_id)
+        if state is not None:
+            return state.message_buffer
+    return None
+
+
+def _pending_size(message) -> int:
+    """A cheap estimate of the bytes a queued message will take on the wire."""
+    for name in ("content", "source"):
+        value = getattr(message, name, None)
+        if isinstance(value, (bytes, bytearray, memoryview, str)):
+            return len(value)
+    updates = getattr(message, "updates", None)
+    if isinstance(updates, dict):
+        return 64 + sum(len(v) for v in updates.values()
+                        if isinstance(v, (bytes, bytearray, str)))
+    return 256
+
+
+def _closed_error(websocket, reason: str):
+    """The ``ConnectionClosed`` that ends viser's per-connection tasks (and so runs the
+    connection's teardown and the session's ``on_client_disconnect``)."""
+    import websockets.exceptions
+
+    try:
+        return websocket.protocol.close_exc
+    except AssertionError:  # still closing: say so ourselves
+        from websockets.frames import Close
+
+        return websockets.exceptions.ConnectionClosedError(None, Close(1003, reason))
+
+
+async def _guarded_consumer(websocket, handle_message, message_class) -> None:
+    """viser's ``_message_consumer``, guarded (see item 5 of the module docstring)."""
+    import msgspec
+
+    guard = _Guard(websocket, _limits)
+    watchdog = asyncio.get_running_loop().create_task(guard.watch())
+    try:
+        while True:
+            raw = await websocket.recv()
+            delay = guard.bucket.take()
+            if delay > 0.0:
+                await asyncio.sleep(delay)
+            if not isinstance(raw, bytes):
+                raise TypeError("a text frame")
+            message = message_class.deserialize(raw)
+            if guard.admit(message):
+                guard.last_accepted = time.monotonic()
+                handle_message(message)
+    except (msgspec.DecodeError, msgspec.ValidationError, KeyError, TypeError,
+            AttributeError, ValueError) as err:
+        logger.warning("closing a connection that sent a malformed frame: %s", err)
+        await websocket.close(1003, "malformed message")
+        raise _closed_error(websocket, "malformed message") from None
+    finally:
+        watchdog.cancel()
+
+
+@dataclass
+class _Upload:
+    """An upload that a connection announced and is sending."""
+
+    declared: int
+    parts: int
+    label: str
+    name: str
+    source: str
+    started: float
+    received: int = 0
+    seen: set = field(default_factory=set)
+
+
+class _Guard:
+    """The allow-list, upload accounting and watchdog of one connection."""
+
+    def __init__(self, websocket, limits: WireLimits) -> None:
+        self.websocket = websocket
+        self.limits = limits
+        self.client_id = _client_id_of(websocket)
+        self.bucket = TokenBucket(limits.messages_per_s, limits.burst)
+        self.opened = self.last_accepted = time.monotonic()
+        self.hello = False
+        self.uploads: dict[str, _Upload] = {}  # by transfer uuid
+        self._logged: set[str] = set()
+
+    # -- the allow-list ------------------------------------------------------------------
+    def admit(self, message) -> bool:
+        """Should viser see ``message``? Counts and logs (once per kind) what it drops."""
+        from viser import GuiUploadButtonHandle
+        from viser._messages import (
+            FileTransferPart,
+            FileTransferStartUpload,
+            GuiUpdateMessage,
+            ViewerCameraMessage,
+        )
+
+        if isinstance(message, ViewerCameraMessage):
+            self.hello = True
+            return True
+        client = _client_handle(self.client_id)
+        handles = {} if client is None else client.gui._gui_input_handle_from_uuid
+        ok = False
+        if isinstance(message, GuiUpdateMessage):
+            handle = handles.get(message.uuid)
+            ok = (handle is not None and set(message.updates) == {"value"}
+                  and not isinstance(handle, GuiUploadButtonHandle))
+        elif isinstance(message, FileTransferStartUpload):
+            handle = handles.get(message.source_component_uuid)
+            if isinstance(handle, GuiUploadButtonHandle):
+                return self._start_upload(client, handle, message)
+        elif isinstance(message, FileTransferPart):
+            if message.transfer_uuid in self.uploads:
+                return self._upload_part(client, message)
+        if not ok:
+            self._drop(message)
+        return ok
+
+    def _drop(self, message, why: str = "not one the app uses") -> None:
+        kind = type(message).__name__
+        _counts[kind] = _counts.get(kind, 0) + 1
+        if kind not in self._logged:
+            self._logged.add(kind)
+            logger.info("client %s: dropped a %s (%s); later ones are dropped silently",
+                        self.client_id, kind, why)
+
+    def _start_upload(self, client, handle, message) -> bool:
+        cap = self.limits.max_upload_bytes
+        size, parts = message.size_bytes, message.part_count
+        label = getattr(handle, "label", "") or "upload"
+        name = message.filename
+        if size > cap:
+            why = (f"{label}: {name} has {size} bytes, more than the limit of {cap}; "
+                   "nothing changed")
+        elif size < 0 or parts < 0 or parts > max(1, math.ceil(size / 4096)) or (
+                size > 0 and parts == 0):
+            why = f"{label}: {name} was not sent as a browser sends a file; nothing changed"
+        elif len(self.uploads) >= self.limits.uploads_in_flight:
+            why = f"{label}: another upload is still arriving; {name} was not read"
+        else:
+            if parts:  # (an empty file is finished by viser at once)
+                self.uploads[message.transfer_uuid] = _Upload(
+                    size, parts, label, name, message.source_component_uuid,
+                    time.monotonic())
+            return True
+        self._refuse(client, message.source_component_uuid, message.transfer_uuid, size,
+                     label, name, why)
+        return False
+
+    def _upload_part(self, client, message) -> bool:
+        """Count a part's bytes before viser keeps them: past what the upload announced
+        (or a part out of place), the upload is refused and what viser holds of it freed."""
+        up = self.uploads[message.transfer_uuid]
+        content = message.content
+        up.received += len(content)
+        fine = (bool(content) and message.part_index not in up.seen
+                and 0 <= message.part_index < up.parts)
+        if fine and up.received <= up.declared:
+            up.seen.add(message.part_index)
+            if len(up.seen) == up.parts or up.received == up.declared:
+                self.uploads.pop(message.transfer_uuid, None)
+                if len(up.seen) == up.parts and up.received == up.declared:
+                    return True  # viser assembles it now
+            else:
+                return True
+        self.uploads.pop(message.transfer_uuid, None)
+        why = (f"{up.label}: {up.name} grew past the {up.declared} bytes it announced; "
+               "nothing changed" if up.received > up.declared else
+               f"{up.label}: {up.name} arrived malformed; nothing changed")
+        self._refuse(client, up.source, message.transfer_uuid, up.declared, up.label,
+                     up.name, why, forget=True)
+        return False
+
+    def _refuse(self, client, source: str, transfer: str, size: int, label: str, name: str,
+                why: str, forget: bool = False) -> None:
+        """Refuse an upload: end the page's progress bar, free what viser holds of it,
+        and tell the session why."""
+        from viser._messages import FileTransferPartAck
+
+        _counts["refused upload"] = _counts.get("refused upload", 0) + 1
+        logger.info("client %s: refused an upload: %s", self.client_id, why)
+        if client is None:
+            return
+        total = max(0, int(size))
+        try:
+            client.gui._websock_interface.queue_message(FileTransferPartAck(
+                source_component_uuid=source, transfer_uuid=transfer,
+                transferred_bytes=total, total_bytes=total))
+        except RuntimeError:  # the wake-up race of run_script; the ack is queued
+            pass
+        if forget:  # viser saw the start (and maybe parts): free them after its handlers
+            states = client.gui._current_file_upload_states
+            asyncio.get_running_loop().call_soon(states.pop, transfer, None)
+        if _on_reject is not None:
+            _on_reject(self.client_id, label, {"upload": name, "bytes": size},
+                       UploadRefusedError(why))
+
+    # -- the watchdog --------------------------------------------------------------------
+    async def watch(self, period_s: float = 1.0) -> None:
+        """Close a connection that never said hello or went idle; drop one that does not
+        read; forget uploads that never finish."""
+        limits = self.limits
+        while True:
+            await asyncio.sleep(period_s)
+            now = time.monotonic()
+            if not self.hello and now - self.opened > limits.hello_timeout_s:
+                logger.info("client %s: no camera within %.0f s; closing", self.client_id,
+                            limits.hello_timeout_s)
+                await self.websocket.close(1008, "no hello")
+                return
+            if limits.idle_timeout_s and now - self.last_accepted > limits.idle_timeout_s:
+                logger.info("client %s: idle for %.0f s; closing (its tab restores its "
+                            "settings when it reconnects)", self.client_id,
+                            now - self.last_accepted)
+                await self.websocket.close(1000, "idle")
+                return
+            backlog = self.backlog_bytes()
+            if backlog > limits.max_backlog_bytes:
+                logger.warning("client %s: %.0f MiB waiting to be sent (it does not read); "
+                               "dropping it", self.client_id, backlog / 2**20)
+                transport = self.websocket.transport
+                if transport is not None:
+                    transport.abort()
+                return
+            for transfer, state in list(self.uploads.items()):
+                if now - state.started > limits.upload_timeout_s:
+                    self.uploads.pop(transfer, None)
+                    client = _client_handle(self.client_id)
+                    if client is not None:
+                        client.gui._current_file_upload_states.pop(transfer, None)
+
+    def backlog_bytes(self) -> int:
+        """What waits to be sent to this client: the socket's buffer and viser's queue."""
+        transport = self.websocket.transport
+        size = transport.get_write_buffer_size() if transport is not None else 0
+        buffer = _client_buffer(self.client_id)
+        if buffer is not None:
+            size += sum(_pending_size(m) for m in list(buffer.message_from_id.values()))
+        return size
 
 
 _PROP_HINTS: dict[type, dict[str, Any]] = {}
@@ -205,7 +668,9 @@ def _cache_prop_hints() -> None:
 
 
 def describe_rejection(label: str, updates: dict[str, Any], error: Exception) -> str:
-    """The one line shown to the user for a rejected update."""
+    """The one line shown to the user for a rejected update or upload."""
+    if isinstance(error, UploadRefusedError):
+        return str(error)
     if "value" in updates:
         got = repr(updates["value"])
         if len(got) > 40:

@@ -24,6 +24,7 @@ from recs_model.report.export import (
     summary_csv_text,
 )
 
+from ..fairness import one_at_a_time
 from ..page import messages
 from ..page.restore import parse_state
 from ..page.scripts import hide_upload_toast_script
@@ -151,25 +152,34 @@ class FilesPanel:
     def _send(self, filename: str, content: bytes) -> None:
         send_download(self.client, filename, content)
 
+    def _one_export(self, build) -> None:
+        """Build and send one export, unless this session has one in flight already (a
+        click meanwhile is answered with a line, not queued: 100 clicks were 100 exports
+        on the server's shared threads, and a new visitor's dashboard waited 36 s)."""
+        with one_at_a_time(("export", self.client.client_id), wait=False) as admitted:
+            if not admitted:
+                self._host.show_status("An export is still being prepared; this click was "
+                                       "ignored.", "warn")
+                return
+            if (table := self._host.table()) is not None:
+                self._send(*build(table))
+
     @_guarded
     def _export_zip(self, _event) -> None:
-        if (table := self._host.table()) is not None:
-            self._send(f"{scenario_stem(table.params)}.zip", export_zip_bytes(table))
+        self._one_export(lambda table: (f"{scenario_stem(table.params)}.zip",
+                                        export_zip_bytes(table)))
 
     @_guarded
     def _export_summary(self, _event) -> None:
-        if (table := self._host.table()) is not None:
-            self._send(f"{scenario_stem(table.params)}_summary.csv",
-                       summary_csv_text(table).encode("utf-8"))
+        self._one_export(lambda table: (f"{scenario_stem(table.params)}_summary.csv",
+                                        summary_csv_text(table).encode("utf-8")))
 
     @_guarded
     def _export_html(self, _event) -> None:
-        if (table := self._host.table()) is not None:
-            self._send(f"{scenario_stem(table.params)}_plots.html",
-                       plots_html_text(table).encode("utf-8"))
+        self._one_export(lambda table: (f"{scenario_stem(table.params)}_plots.html",
+                                        plots_html_text(table).encode("utf-8")))
 
     @_guarded
     def _export_json(self, _event) -> None:
-        if (table := self._host.table()) is not None:
-            self._send(f"{scenario_stem(table.params)}_parameters.json",
-                       parameters_json_text(table.params).encode("utf-8"))
+        self._one_export(lambda table: (f"{scenario_stem(table.params)}_parameters.json",
+                                        parameters_json_text(table.params).encode("utf-8")))

@@ -1,0 +1,98 @@
+"""Fair shares of one server among its sessions: paced input and one job at a time.
+
+Two small tools, with no dependency on viser or on the rest of the app:
+
+:class:`TokenBucket`
+    paces the messages of one connection (:mod:`app.page.viser_compat` takes a token per
+    frame and waits, rather than drops, when there is none: a human's input never
+    exceeds it, an unpaced flood is slowed to it and waits in its own socket);
+:func:`one_at_a_time`
+    admits one job per key (a session's export, a client's sweep in the shared slots):
+    ``with one_at_a_time(("export", session_id), wait=False) as admitted: ...``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Callable, Hashable, Iterator
+
+
+class TokenBucket:
+    """``rate`` tokens a second, at most ``burst`` saved up.
+
+    Parameters
+    ----------
+    rate : float
+        Tokens added per second.
+    burst : float
+        Tokens the bucket holds when full (and holds at first).
+    clock : callable
+        Seconds, monotonic (tests pass their own).
+    """
+
+    def __init__(self, rate: float, burst: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.rate = float(rate)
+        self.burst = float(burst)
+        self._clock = clock
+        self._tokens = self.burst
+        self._at = clock()
+
+    def take(self) -> float:
+        """Take one token; the seconds to wait before it may be used (0: at once).
+
+        A token taken while the bucket is empty is borrowed from the future, so
+        successive callers who each wait their delay are paced at ``rate``.
+        """
+        now = self._clock()
+        self._tokens = min(self.burst, self._tokens + (now - self._at) * self.rate)
+        self._at = now
+        self._tokens -= 1.0
+        return 0.0 if self._tokens >= 0.0 else -self._tokens / self.rate
+
+
+_running_lock = threading.Condition()
+_running: set[Hashable] = set()
+
+
+@contextlib.contextmanager
+def one_at_a_time(key: Hashable, *, wait: bool = True,
+                  cancel: threading.Event | None = None,
+                  poll_s: float = 0.1) -> Iterator[bool]:
+    """Run the ``with`` block as the only one of ``key`` in the process.
+
+    Yields True once admitted; False (and the block should do nothing) when another
+    block of ``key`` is running and ``wait`` is False, or ``cancel`` was set while
+    waiting.
+
+    Examples
+    --------
+    >>> with one_at_a_time("demo") as first:
+    ...     with one_at_a_time("demo", wait=False) as second:
+    ...         (first, second)
+    (True, False)
+    """
+    admitted = False
+    with _running_lock:
+        while key in _running:
+            if not wait or (cancel is not None and cancel.is_set()):
+                break
+            _running_lock.wait(poll_s)
+        else:
+            _running.add(key)
+            admitted = True
+    try:
+        yield admitted
+    finally:
+        if admitted:
+            with _running_lock:
+                _running.discard(key)
+                _running_lock.notify_all()
+
+
+def running(key: Hashable) -> bool:
+    """Is a block of ``key`` running now?"""
+    with _running_lock:
+        return key in _running
