@@ -40,8 +40,8 @@ class TokenBucket:
         self._tokens = self.burst
         self._at = clock()
 
-    def take(self) -> float:
-        """Take one token; the seconds to wait before it may be used (0: at once).
+    def take(self, tokens: float = 1.0) -> float:
+        """Take ``tokens``; the seconds to wait before they may be used (0: at once).
 
         A token taken while the bucket is empty is borrowed from the future, so
         successive callers who each wait their delay are paced at ``rate``.
@@ -49,7 +49,7 @@ class TokenBucket:
         now = self._clock()
         self._tokens = min(self.burst, self._tokens + (now - self._at) * self.rate)
         self._at = now
-        self._tokens -= 1.0
+        self._tokens -= tokens
         return 0.0 if self._tokens >= 0.0 else -self._tokens / self.rate
 
 

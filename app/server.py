@@ -322,7 +322,7 @@ def serve(host: str = "127.0.0.1", port: int = 8080) -> int:
     logger.info("RECS Explorer ready at %s (max %d sessions)",
                 display_url(host, server.get_port()), config.max_sessions)
     logger.info("limits: frames of %d KiB, %d messages/s a session, idle timeout %s",
-                viser_compat.frame_limit(config.max_upload_bytes) // 1024,
+                viser_compat.frame_limit() // 1024,
                 config.max_messages_per_s,
                 f"{config.idle_timeout_s:g} s" if config.idle_timeout_s else "none")
 

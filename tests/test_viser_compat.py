@@ -12,6 +12,7 @@ import asyncio
 import contextlib
 import io
 import threading
+import time
 
 import pytest
 import viser
@@ -33,6 +34,12 @@ def test_the_name_check_can_fail(monkeypatch):
         "viser._gui_api.GuiApi._no_such_thing", "viser._no_such_module (module)"]
 
 
+SLIDERS: dict[int, object] = {}
+"""Each connected client's slider, by client id."""
+UPDATES: list[tuple[int, float, float]] = []
+"""(client id, value, when) of every slider update that reached its callback."""
+
+
 @pytest.fixture(scope="module")
 def server():
     """A viser server with the guards installed first; each client gets a slider."""
@@ -47,6 +54,9 @@ def server():
     def on_connect(client):
         slider = client.gui.add_slider("V0 [km/h]", min=5.0, max=120.0, step=1.0,
                                        initial_value=30.0)
+        SLIDERS[client.client_id] = slider
+        slider.on_update(lambda event: UPDATES.append((client.client_id, slider.value,
+                                                       time.monotonic())))
         scripted[f"resent {client.client_id}"] = viser_compat.resend_value(client.gui, slider)
         scripted[client.client_id] = viser_compat.run_script(
             client.gui, "window.__recs_probe = 42;")
@@ -149,3 +159,128 @@ def test_handles_share_their_property_hints_and_still_cast_and_send(server):
     finally:
         for handle in (first, second, box):
             handle.remove()
+
+
+CAMERA = {"type": "ViewerCameraMessage", "wxyz": [1.0, 0, 0, 0], "position": [0.0, -9.0, 5.0],
+          "fov": 1.0, "near": 0.01, "far": 1000.0, "image_height": 800, "image_width": 1280,
+          "look_at": [0.0, 0.0, 0.0], "up_direction": [0, 0, 1.0]}
+
+
+def _slider_of(client: ViserClient):
+    return next(c for c in client.components.values() if c.kind == "GuiSliderMessage")
+
+
+def test_only_the_messages_the_app_uses_reach_viser(server):
+    """Form, share-tunnel, hold and other sessions' messages are dropped before viser
+    sees them: nothing is forwarded to the other session or kept for later visitors, no
+    tunnel is asked for, another session's slider keeps its value."""
+    srv, *_ = server
+    url = f"ws://127.0.0.1:{srv.get_port()}"
+    tunnels: list[str] = []
+    srv.request_share_url = lambda *a, **k: tunnels.append("request")
+    srv.disconnect_share_url = lambda *a, **k: tunnels.append("disconnect")
+    before = viser_compat.dropped_counts()
+
+    async def scenario():
+        async with ViserClient(url) as bystander, ViserClient(url) as rogue:
+            assert await bystander.wait_for(lambda: any(
+                c.kind == "GuiSliderMessage" for c in bystander.components.values()))
+            assert await rogue.wait_for(lambda: any(
+                c.kind == "GuiSliderMessage" for c in rogue.components.values()))
+            theirs, mine = _slider_of(bystander), _slider_of(rogue)
+            for message in (
+                    {"type": "GuiFormDirtyMessage", "uuid": "poison" * 1000},
+                    {"type": "GuiFormSubmitMessage", "uuid": "poison"},
+                    {"type": "ShareUrlRequest"}, {"type": "ShareUrlDisconnect"},
+                    {"type": "GuiButtonHoldMessage", "uuid": mine.uuid, "frequency": 10},
+                    {"type": "GuiUpdateMessage", "uuid": theirs.uuid,
+                     "updates": {"value": 99.0}},
+                    {"type": "GuiUpdateMessage", "uuid": mine.uuid,
+                     "updates": {"label": "pwned", "value": 77.0}},
+                    {"type": "FileTransferPart", "source_component_uuid": mine.uuid,
+                     "transfer_uuid": "never-started", "part_index": 0, "content": b"x"}):
+                await rogue.send(message)
+            await rogue.set_value(mine, 55.0)  # its own slider: that one goes through
+            for _ in range(100):
+                if any(v == 55.0 for _, v, _ in UPDATES):
+                    break
+                await asyncio.sleep(0.05)
+            late = ViserClient(url)
+            await late.__aenter__()
+            await late.wait_for(lambda: any(
+                c.kind == "GuiSliderMessage" for c in late.components.values()))
+            await asyncio.sleep(0.3)
+            await late.__aexit__()
+            return bystander.messages, late.messages, rogue.closed_reason
+
+    theirs_messages, late_messages, rogue_closed = _run(scenario())
+    assert rogue_closed is None
+    kinds = {m.get("type") for m in theirs_messages + late_messages}
+    assert "GuiFormDirtyMessage" not in kinds and "GuiFormSubmitMessage" not in kinds
+    assert not any(type(m).__name__.startswith("GuiForm")
+                   for m in srv._websock_server._broadcast_buffer.message_from_id.values())
+    assert tunnels == []
+    values = {cid: h.value for cid, h in SLIDERS.items()}
+    assert 99.0 not in values.values() and 77.0 not in values.values()
+    assert 55.0 in values.values()
+    assert all(h.label == "V0 [km/h]" for h in SLIDERS.values())
+    after = viser_compat.dropped_counts()
+    for kind in ("GuiFormDirtyMessage", "GuiFormSubmitMessage", "ShareUrlRequest",
+                 "ShareUrlDisconnect", "GuiButtonHoldMessage", "GuiUpdateMessage",
+                 "FileTransferPart"):
+        assert after.get(kind, 0) > before.get(kind, 0), kind
+
+
+def test_a_frame_past_the_limit_closes_only_that_connection(server):
+    srv, *_ = server
+    url = f"ws://127.0.0.1:{srv.get_port()}"
+    assert viser_compat.frame_limit() < 1024 * 1024
+
+    async def scenario():
+        async with ViserClient(url) as bystander, ViserClient(url) as rogue:
+            await rogue.send_raw(b"\x00" * (viser_compat.frame_limit() + 1))
+            await rogue.wait_for(lambda: rogue.closed_reason is not None, timeout=10.0)
+            await bystander.send(CAMERA)
+            await asyncio.sleep(0.3)
+            return rogue.closed_reason, bystander.closed_reason
+
+    rogue_closed, bystander_closed = _run(scenario())
+    assert rogue_closed is not None and "1009" in rogue_closed
+    assert bystander_closed is None
+
+
+def test_a_flood_is_paced_not_dropped(server):
+    """At 50 messages a second (10 at once), 150 updates sent at once take about 3 s to
+    reach the callbacks, and the last value is the one the widget ends with."""
+    srv, rejected, *_ = server
+    url = f"ws://127.0.0.1:{srv.get_port()}"
+    viser_compat.install(lambda cid, label, updates, err: rejected.append(
+        (cid, label, updates)), viser_compat.WireLimits(messages_per_s=50.0, burst=10.0))
+    try:
+        async def scenario():
+            async with ViserClient(url) as client:
+                assert await client.wait_for(lambda: any(
+                    c.kind == "GuiSliderMessage" for c in client.components.values()))
+                await asyncio.sleep(0.3)
+                slider = _slider_of(client)
+                start = time.monotonic()
+                values = [10.0 + (i % 100) for i in range(1, 151)]
+                for value in values:
+                    await client.set_value(slider, value)
+                mine = max(SLIDERS)
+                for _ in range(200):
+                    if SLIDERS[mine].value == values[-1] and sum(
+                            cid == mine and t >= start for cid, _, t in UPDATES) >= 150:
+                        break
+                    await asyncio.sleep(0.05)
+                times = [t - start for cid, _, t in UPDATES if cid == mine and t >= start]
+                return times, SLIDERS[mine].value, values[-1]
+
+        times, final, last = _run(scenario())
+    finally:
+        viser_compat.install(lambda cid, label, updates, err: rejected.append(
+            (cid, label, updates)))
+    assert final == last
+    assert len(times) == 150
+    assert sum(t < 1.0 for t in times) < 80  # unpaced, all 150 arrive within ~0.1 s
+    assert times[-1] > 2.0

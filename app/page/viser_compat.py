@@ -60,8 +60,9 @@ before the ``ViserServer`` is built. Pinned to viser 1.1.x (pyproject).
      read) drops it at once;
 
    and runs viser's websocket server with frames of at most
-   :attr:`WireLimits.frame_bytes` (the largest legitimate message: an upload within its
-   cap, in one part) and a request hook for ``/healthz`` and a "busy" page
+   :attr:`WireLimits.frame_bytes` (576 KiB, the largest legitimate message: one 512 KiB
+   part of an upload, see :func:`frame_limit`; was 50 MiB), four frames read ahead at
+   most, and a request hook for ``/healthz`` and a "busy" page
    (:func:`attach`).
 """
 
@@ -71,6 +72,7 @@ import asyncio
 import logging
 import math
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -101,7 +103,7 @@ PRIVATE_NAMES = (
     ("viser._messages", "FileTransferPartAck"),
     ("viser._gui_api", "GuiApi._current_file_upload_states"),
     ("viser._viser", "ViserServer._connected_clients"),
-    ("viser._viser", "ViserServer._websock_server"),
+    ("viser._viser", "ViserServer.__init__"),
     ("viser.infra._infra", "websockets"),
     ("viser.infra._infra", "WebsockServer._background_worker"),
     ("viser.infra._infra", "WebsockServer._live_connections"),
@@ -193,12 +195,16 @@ FRAME_HEADROOM_BYTES = 64 * 1024
 """What a frame may carry beyond an upload's bytes (msgpack framing, the uuids, a name)."""
 
 
-def frame_limit(max_upload_bytes: int) -> int:
-    """The largest client frame the app needs: an upload within its cap, sent in one part
-    (up to :data:`UPLOAD_CHUNK_BYTES`), plus :data:`FRAME_HEADROOM_BYTES`. Everything else
-    a browser sends (a widget's value, the kept state of a reconnect, the camera) is far
-    smaller."""
-    return min(int(max_upload_bytes), UPLOAD_CHUNK_BYTES) + FRAME_HEADROOM_BYTES
+def frame_limit() -> int:
+    """The largest client frame the app needs: one part of an upload (the browser cuts a
+    file into parts of at most :data:`UPLOAD_CHUNK_BYTES`) plus
+    :data:`FRAME_HEADROOM_BYTES`. Everything else a browser sends (a widget's value, the
+    kept state of a reconnect, the camera) is far smaller.
+
+    Not the upload cap itself: a person who picks a file over the cap must get the one
+    line saying so, not a closed connection, so the parts of a refused file have to be
+    readable (and are then dropped one by one, never kept)."""
+    return UPLOAD_CHUNK_BYTES + FRAME_HEADROOM_BYTES
 
 
 @dataclass(frozen=True)
@@ -208,11 +214,12 @@ class WireLimits:
     max_upload_bytes: int = 65536
     """An upload larger than this is refused the moment it is announced or passes it."""
     frame_bytes: int = 0
-    """Largest frame accepted (0: :func:`frame_limit` of ``max_upload_bytes``); a larger
-    one closes the connection (1009) before it is read."""
+    """Largest frame accepted (0: :func:`frame_limit`); a larger one closes the
+    connection (1009) before it is read."""
     messages_per_s: float = 100.0
     """Frames a second a connection may send, on average (the browser sends at most 20
-    widget updates and 50 camera updates a second)."""
+    widget updates and 50 camera updates a second); a frame costs one more for each
+    64 KiB it carries (an upload's 512 KiB part: nine)."""
     burst: float = 200.0
     """Frames it may send at once after a quiet spell."""
     idle_timeout_s: float = 1800.0
@@ -228,7 +235,7 @@ class WireLimits:
 
     @property
     def frame(self) -> int:
-        return self.frame_bytes or frame_limit(self.max_upload_bytes)
+        return self.frame_bytes or frame_limit()
 
 
 class UploadRefusedError(ValueError):
@@ -236,8 +243,8 @@ class UploadRefusedError(ValueError):
 
 
 _limits = WireLimits()
-_viser_servers: list = []  # attached ViserServers
-_websock_servers: list = []  # viser's websocket servers, as they start
+_viser_servers: weakref.WeakSet = weakref.WeakSet()  # every ViserServer built since install
+_websock_servers: list = []  # viser's websocket servers, while they run
 _health: Callable[[], tuple[int, str]] | None = None
 _busy_page: Callable[[], str | None] | None = None
 _counts: dict[str, int] = {}
@@ -299,14 +306,26 @@ def install(on_reject: RejectCallback, limits: WireLimits | None = None) -> None
 
     _infra.WebsockServer._background_worker = background_worker
     _infra.websockets = _websockets_view(_infra.websockets)
+
+    from viser import _viser
+
+    original_init = _viser.ViserServer.__init__
+
+    def init(self, *args, **kwargs):
+        _viser_servers.add(self)  # (a client counts only after its camera: no race)
+        original_init(self, *args, **kwargs)
+
+    _viser.ViserServer.__init__ = init
     _cache_prop_hints()
     _installed = True
 
 
 def attach(server, health: Callable[[], tuple[int, str]] | None = None,
            busy_page: Callable[[], str | None] | None = None) -> None:
-    """Let the guard see ``server``'s sessions (whose widgets a client may update), and
-    answer two requests before viser does.
+    """Answer two requests to ``server`` before viser does.
+
+    (The guard finds the sessions of every ``ViserServer`` built after :func:`install`
+    by itself, to know whose widgets a client may update.)
 
     Parameters
     ----------
@@ -319,14 +338,15 @@ def attach(server, health: Callable[[], tuple[int, str]] | None = None,
         gets it with status 503 and ``Retry-After`` instead of the dashboard.
     """
     global _health, _busy_page
-    _viser_servers.append(server)
+    _viser_servers.add(server)
     _health, _busy_page = health, busy_page
 
 
 def detach(server) -> None:
-    """Forget ``server`` (it stopped)."""
-    if server in _viser_servers:
-        _viser_servers.remove(server)
+    """Forget ``server``'s request hooks (it stops)."""
+    global _health, _busy_page
+    _viser_servers.discard(server)
+    _health = _busy_page = None
 
 
 class _View:
@@ -448,7 +468,8 @@ async def _guarded_consumer(websocket, handle_message, message_class) -> None:
     try:
         while True:
             raw = await websocket.recv()
-            delay = guard.bucket.take()
+            # a token a frame, and one more for each 64 KiB it carries
+            delay = guard.bucket.take(1.0 + len(raw) / FRAME_HEADROOM_BYTES)
             if delay > 0.0:
                 await asyncio.sleep(delay)
             if not isinstance(raw, bytes):
