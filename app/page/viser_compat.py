@@ -642,7 +642,7 @@ class _Guard:
                 logger.info("client %s: idle for %.0f s; closing (its tab restores its "
                             "settings when it reconnects)", self.client_id,
                             now - self.last_accepted)
-                await self.websocket.close(1000, "idle")
+                await self.websocket.close(4000, "idle")  # (1000 ends a reader silently)
                 return
             backlog = self.backlog_bytes()
             if backlog > limits.max_backlog_bytes:
