@@ -12,6 +12,8 @@ x-replica: &replica
   restart: unless-stopped
   environment:
     RECS_MAX_SESSIONS: "30"
+    RECS_IDLE_TIMEOUT_S: "1800"     # a tab silent for 30 min gives its slot back
+    RECS_MAX_MESSAGES_PER_S: "100"  # per session; a flood is slowed to it
   expose:
     - "8080"                    # reachable by the proxy only, not published
   stop_signal: SIGTERM
