@@ -503,6 +503,7 @@ def main(argv=None) -> int:
         if nginx is None:
             print("no nginx found (RECS_NGINX, PATH, /usr/sbin/nginx)", file=sys.stderr)
             return 2
+    soak.Server.wait_ready.__defaults__ = (300.0,)  # a cold checkout compiles first
     rows: list[dict] = []
     for group in ([[a] for a in attacks] if args.fresh else [attacks]):
         dep = soak.Deployment(2 if args.proxy else 1,
