@@ -171,6 +171,8 @@ class SweepSlots:
         self._cond = threading.Condition()
         self._running = 0
         self._queue: list[object] = []
+        self._keys: dict[object, object] = {}  # ticket -> its key
+        self._held: dict[object, int] = {}  # key -> slots it holds
 
     @property
     def running(self) -> int:
@@ -179,24 +181,36 @@ class SweepSlots:
             return self._running
 
     def acquire(self, cancel: threading.Event | None = None,
-                on_wait: Callable[[int], None] | None = None, poll_s: float = 0.1) -> bool:
+                on_wait: Callable[[int], None] | None = None, poll_s: float = 0.1,
+                key: object = None) -> bool:
         """Take a slot, waiting in line if none is free.
 
         ``on_wait(n_ahead)`` is called whenever the number of waiters ahead (plus the one
         slot to be freed: 1 means next) changes. Returns False, without a slot, if
         ``cancel`` is set meanwhile.
+
+        ``key`` (e.g. the client's address, :func:`app.page.viser_compat.client_address`):
+        while a run of the same key holds a slot, this one lets the waiters of other keys
+        pass, so that one client with two tabs cannot hold every slot; release with the
+        same key.
         """
         ticket = object()
         shown = None
         with self._cond:
             self._queue.append(ticket)
+            self._keys[ticket] = key
             try:
                 while True:
                     if cancel is not None and cancel.is_set():
                         return False
-                    ahead = self._queue.index(ticket)
-                    if ahead == 0 and self._running < self.limit:
+                    eligible = [t for t in self._queue
+                                if self._keys[t] is None or self._keys[t] not in self._held]
+                    ahead = (eligible.index(ticket) if ticket in eligible
+                             else self._queue.index(ticket))
+                    if ticket in eligible and ahead == 0 and self._running < self.limit:
                         self._running += 1
+                        if key is not None:
+                            self._held[key] = self._held.get(key, 0) + 1
                         return True
                     if on_wait is not None and ahead + 1 != shown:
                         shown = ahead + 1
@@ -209,12 +223,17 @@ class SweepSlots:
                     self._cond.wait(poll_s)
             finally:
                 self._queue.remove(ticket)
+                del self._keys[ticket]
                 self._cond.notify_all()
 
-    def release(self) -> None:
-        """Give a slot back."""
+    def release(self, key: object = None) -> None:
+        """Give a slot back (with the ``key`` it was taken with)."""
         with self._cond:
             self._running -= 1
+            if key is not None and key in self._held:
+                self._held[key] -= 1
+                if not self._held[key]:
+                    del self._held[key]
             self._cond.notify_all()
 
 

@@ -355,3 +355,38 @@ def test_a_flood_of_updates_does_not_slow_a_bystander(server):
     assert median_during < max(3 * median_quiet, 0.5), (quiet, during)
     assert p95_during < 2.0, (quiet, during)
     _wait(lambda: _held(server) == 0, 10, "both sessions to close")
+
+
+def test_fair_shares_token_bucket_one_at_a_time_and_keyed_slots():
+    from app.config import SweepSlots
+    from app.fairness import TokenBucket, one_at_a_time
+
+    now = [0.0]
+    bucket = TokenBucket(rate=10.0, burst=3.0, clock=lambda: now[0])
+    assert [bucket.take() for _ in range(3)] == [0.0, 0.0, 0.0]
+    assert bucket.take() == pytest.approx(0.1)  # borrowed: wait a tenth of a second
+    now[0] = 10.0
+    assert bucket.take(3.0) == 0.0  # refilled, never past the burst
+    with one_at_a_time(("export", 1), wait=False) as first:
+        with one_at_a_time(("export", 1), wait=False) as again, \
+                one_at_a_time(("export", 2), wait=False) as other:
+            assert (first, again, other) == (True, False, True)
+    # one client's second sweep lets another client's pass while its first runs
+    slots = SweepSlots(2)
+    assert slots.acquire(key="10.0.0.1")
+    order: list[str] = []
+
+    def wait_for_slot(key: str) -> None:
+        slots.acquire(key=key)
+        order.append(key)
+
+    same = threading.Thread(target=wait_for_slot, args=("10.0.0.1",))
+    same.start()
+    _wait(lambda: len(slots._queue) == 1, 5, "the first waiter")
+    other = threading.Thread(target=wait_for_slot, args=("10.0.0.2",))
+    other.start()
+    other.join(5)
+    assert order == ["10.0.0.2"]
+    slots.release(key="10.0.0.1")
+    same.join(5)
+    assert order == ["10.0.0.2", "10.0.0.1"]

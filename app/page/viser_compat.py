@@ -406,6 +406,25 @@ def _request_hook(viser_hook):
     return process_request
 
 
+LOOPBACK = ("127.0.0.1", "::1")
+
+
+def client_address(client) -> str:
+    """Where ``client``'s connection comes from: the ``X-Real-IP`` the project's nginx
+    sets when the peer is this machine (a proxy), else the peer's address; "" if unknown.
+    A key for per-client fair shares (:meth:`app.config.SweepSlots.acquire`)."""
+    client_id = getattr(client, "client_id", None)
+    for server in list(_websock_servers):
+        connection = server._live_connections.get(client_id)
+        if connection is None:
+            continue
+        peer = (connection.remote_address or ("",))[0]
+        request = getattr(connection, "request", None)
+        forwarded = request.headers.get("X-Real-IP", "") if request is not None else ""
+        return forwarded.strip() if peer in LOOPBACK and forwarded.strip() else peer
+    return ""
+
+
 def _client_id_of(websocket) -> int | None:
     for server in list(_websock_servers):
         for client_id, connection in list(server._live_connections.items()):
