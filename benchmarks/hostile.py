@@ -21,8 +21,8 @@ The attacks (``--attacks``, default all):
 ``zombie``        8 visits at once: dashboard, 2 s, one byte that is not msgpack, leave;
 ``form``          50 ``GuiFormDirtyMessage`` of 100 kB with made-up uuids, then leave; a
                   late visitor: what it receives;
-``share``         ``ShareUrlRequest`` (only to a server whose guard answered ``form`` by
-                  dropping it: an unguarded viser would open a public tunnel);
+``share``         ``ShareUrlRequest`` (only to replicas that run the guard, i.e. answer
+                  /healthz themselves: an unguarded viser would open a public tunnel);
 ``upload``        an upload announcing 1 GB, 512 KiB parts as fast as they go for 10 s;
 ``trace``         the 33-byte trace from 0 to 10^6 s into the drive-cycle upload;
 ``flood``         unpaced V0 updates from one session for 15 s;
@@ -190,13 +190,15 @@ async def attack_form(dep: soak.Deployment, attacker: ViserClient,
 
 
 def guarded(dep: soak.Deployment) -> bool:
-    """Does every replica drop messages the app does not use (its log said so)?"""
-    return all("dropped a GuiFormDirtyMessage" in s.log_text() for s in dep.servers)
+    """Do the replicas run the guard of app.page.viser_compat (which drops what the app
+    does not use)? Those answer /healthz themselves, with the sessions they hold."""
+    return all(page_load(f"http://127.0.0.1:{s.port}/healthz")[1].startswith(("ok", "full"))
+               for s in dep.servers)
 
 
 async def attack_share(dep: soak.Deployment, attacker: ViserClient) -> str:
     try:
-        if not guarded(dep):  # (the form attack ran first and was not dropped)
+        if not await asyncio.to_thread(guarded, dep):
             return "not sent: this server does not drop foreign messages, and viser " \
                 "would open a public tunnel"
         marks = [s.log_size() for s in dep.servers]
