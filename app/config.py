@@ -18,6 +18,14 @@ without touching code:
 ``RECS_MAX_SWEEP_POINTS`` (default 2000)
     Largest grid (points, not runs) the "Explore" tab runs; a larger one is refused with
     a message naming this variable.
+``RECS_IDLE_TIMEOUT_S`` (default 1800)
+    A session whose page has sent nothing for this long is closed and its slot freed
+    (0: never). The tab keeps its settings and gets them back when it reconnects
+    (viser's page reconnects once it has the focus again).
+``RECS_MAX_MESSAGES_PER_S`` (default 100)
+    Messages a second one session may send on average (twice that at once); more are
+    slowed down to it, not dropped. A browser sends at most 20 widget and 50 camera
+    updates a second.
 
 A value that is not a number in range stops the server at start-up with a message that
 names the variable (:class:`ConfigError`), rather than being ignored.
@@ -36,6 +44,8 @@ DEFAULT_MIN_RECOMPUTE_INTERVAL_S = 0.0
 DEFAULT_MAX_UPLOAD_BYTES = 65536
 DEFAULT_MAX_PARALLEL_SWEEPS = 2
 DEFAULT_MAX_SWEEP_POINTS = 2000
+DEFAULT_IDLE_TIMEOUT_S = 1800.0
+DEFAULT_MAX_MESSAGES_PER_S = 100
 
 # Upper bounds guard against typos (an extra zero or two) as much as against abuse.
 _MAX_SESSIONS_LIMIT = 10_000
@@ -43,6 +53,8 @@ _MAX_INTERVAL_LIMIT_S = 60.0
 _MAX_UPLOAD_LIMIT = 16 * 1024 * 1024
 _MAX_PARALLEL_SWEEPS_LIMIT = 256
 _MAX_SWEEP_POINTS_LIMIT = 1_000_000
+_MAX_IDLE_TIMEOUT_LIMIT_S = 7 * 86400.0
+_MAX_MESSAGES_PER_S_LIMIT = 10_000
 
 
 class ConfigError(ValueError):
@@ -65,6 +77,10 @@ class Config:
         Explore-tab runs at once in the process (the others queue).
     max_sweep_points : int
         Point budget of one Explore-tab run.
+    idle_timeout_s : float
+        A session with no message from its page for this long is closed [s]; 0: never.
+    max_messages_per_s : int
+        Average rate of a session's messages; faster ones are slowed to it.
     """
 
     max_sessions: int = DEFAULT_MAX_SESSIONS
@@ -72,6 +88,8 @@ class Config:
     max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
     max_parallel_sweeps: int = DEFAULT_MAX_PARALLEL_SWEEPS
     max_sweep_points: int = DEFAULT_MAX_SWEEP_POINTS
+    idle_timeout_s: float = DEFAULT_IDLE_TIMEOUT_S
+    max_messages_per_s: int = DEFAULT_MAX_MESSAGES_PER_S
 
 
 def _int_var(env: Mapping[str, str], name: str, default: int, upper: int) -> int:
@@ -131,6 +149,10 @@ def load_config(env: Mapping[str, str] | None = None) -> Config:
                                      DEFAULT_MAX_PARALLEL_SWEEPS, _MAX_PARALLEL_SWEEPS_LIMIT),
         max_sweep_points=_int_var(env, "RECS_MAX_SWEEP_POINTS", DEFAULT_MAX_SWEEP_POINTS,
                                   _MAX_SWEEP_POINTS_LIMIT),
+        idle_timeout_s=_float_var(env, "RECS_IDLE_TIMEOUT_S", DEFAULT_IDLE_TIMEOUT_S,
+                                  _MAX_IDLE_TIMEOUT_LIMIT_S),
+        max_messages_per_s=_int_var(env, "RECS_MAX_MESSAGES_PER_S",
+                                    DEFAULT_MAX_MESSAGES_PER_S, _MAX_MESSAGES_PER_S_LIMIT),
     )
 
 
@@ -149,6 +171,8 @@ class SweepSlots:
         self._cond = threading.Condition()
         self._running = 0
         self._queue: list[object] = []
+        self._keys: dict[object, object] = {}  # ticket -> its key
+        self._held: dict[object, int] = {}  # key -> slots it holds
 
     @property
     def running(self) -> int:
@@ -157,24 +181,36 @@ class SweepSlots:
             return self._running
 
     def acquire(self, cancel: threading.Event | None = None,
-                on_wait: Callable[[int], None] | None = None, poll_s: float = 0.1) -> bool:
+                on_wait: Callable[[int], None] | None = None, poll_s: float = 0.1,
+                key: object = None) -> bool:
         """Take a slot, waiting in line if none is free.
 
         ``on_wait(n_ahead)`` is called whenever the number of waiters ahead (plus the one
         slot to be freed: 1 means next) changes. Returns False, without a slot, if
         ``cancel`` is set meanwhile.
+
+        ``key`` (e.g. the client's address, :func:`app.page.viser_compat.client_address`):
+        while a run of the same key holds a slot, this one lets the waiters of other keys
+        pass, so that one client with two tabs cannot hold every slot; release with the
+        same key.
         """
         ticket = object()
         shown = None
         with self._cond:
             self._queue.append(ticket)
+            self._keys[ticket] = key
             try:
                 while True:
                     if cancel is not None and cancel.is_set():
                         return False
-                    ahead = self._queue.index(ticket)
-                    if ahead == 0 and self._running < self.limit:
+                    eligible = [t for t in self._queue
+                                if self._keys[t] is None or self._keys[t] not in self._held]
+                    ahead = (eligible.index(ticket) if ticket in eligible
+                             else self._queue.index(ticket))
+                    if ticket in eligible and ahead == 0 and self._running < self.limit:
                         self._running += 1
+                        if key is not None:
+                            self._held[key] = self._held.get(key, 0) + 1
                         return True
                     if on_wait is not None and ahead + 1 != shown:
                         shown = ahead + 1
@@ -187,12 +223,17 @@ class SweepSlots:
                     self._cond.wait(poll_s)
             finally:
                 self._queue.remove(ticket)
+                del self._keys[ticket]
                 self._cond.notify_all()
 
-    def release(self) -> None:
-        """Give a slot back."""
+    def release(self, key: object = None) -> None:
+        """Give a slot back (with the ``key`` it was taken with)."""
         with self._cond:
             self._running -= 1
+            if key is not None and key in self._held:
+                self._held[key] -= 1
+                if not self._held[key]:
+                    del self._held[key]
             self._cond.notify_all()
 
 
