@@ -9,9 +9,10 @@ machine only timings taken in turn are comparable::
 Each round runs, in each checkout in turn and in a fresh interpreter with that
 checkout's code, the median of ``--repeat`` warm calls of ``compare_cases(Parameters())``
 (after warm-up calls; the numba cache of each checkout is its own). Prints the medians
-per round and the ratio of the second checkout's to the first's. ``--quick`` is the smoke
-test of the benchmarks (one round, few calls). Without checkouts it times this one twice
-(``python benchmarks/side_by_side.py --quick``): a ratio near 1, the machine's noise.
+per round (wall and CPU time) and the ratios of the second checkout's to the first's.
+``--quick`` is the smoke test of the benchmarks (one round, few calls). Without
+checkouts it times this one twice (``python benchmarks/side_by_side.py --quick``): a
+ratio near 1, the machine's noise.
 """
 
 from __future__ import annotations
@@ -30,20 +31,23 @@ from recs_model import Parameters, compare_cases
 params = Parameters()
 for _ in range(5):
     compare_cases(params)
-times = []
+times, cpu = [], []
 for _ in range({repeat}):
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     compare_cases(params)
     times.append(time.perf_counter() - t)
-print(statistics.median(times))
+    cpu.append(time.process_time() - c)
+print(statistics.median(times), statistics.median(cpu))
 """
 
 
-def median_ms(repo: Path, repeat: int) -> float:
-    """Median warm ``compare_cases`` [ms] with the code of ``repo``."""
+def median_ms(repo: Path, repeat: int) -> tuple[float, float]:
+    """Median warm ``compare_cases`` with the code of ``repo``: wall and CPU time (every
+    thread of the process; on a machine busy with other work the steadier figure) [ms]."""
     out = subprocess.run([sys.executable, "-c", _TIMED.format(repeat=repeat)], cwd=repo,
                          check=True, capture_output=True, text=True).stdout
-    return 1e3 * float(out.strip().splitlines()[-1])
+    wall, cpu = out.strip().splitlines()[-1].split()
+    return 1e3 * float(wall), 1e3 * float(cpu)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,13 +62,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="one round of 10 calls")
     args = ap.parse_args(argv)
     rounds, repeat = (1, 10) if args.quick else (args.rounds, args.repeat)
-    ratios = []
+    ratios, cpu_ratios = [], []
     for i in range(rounds):
-        a = median_ms(args.before, repeat)
-        b = median_ms(args.after, repeat)
+        (a, a_cpu), (b, b_cpu) = median_ms(args.before, repeat), median_ms(args.after, repeat)
         ratios.append(b / a)
-        print(f"round {i + 1}: before {a:.2f} ms, after {b:.2f} ms, ratio {b / a:.3f}")
-    print(f"median ratio after/before: {statistics.median(ratios):.3f} over {rounds} rounds")
+        cpu_ratios.append(b_cpu / a_cpu)
+        print(f"round {i + 1}: before {a:.2f} ms ({a_cpu:.2f} ms CPU), after {b:.2f} ms "
+              f"({b_cpu:.2f} ms CPU), ratio {b / a:.3f} (CPU {b_cpu / a_cpu:.3f})")
+    print(f"median ratio after/before: {statistics.median(ratios):.3f} wall, "
+          f"{statistics.median(cpu_ratios):.3f} CPU, over {rounds} rounds")
     return 0
 
 
