@@ -28,6 +28,14 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                  "--enable-unsafe-swiftshader", "--disable-background-networking"]
 READY_TEXT = "RECS Explorer ready at"
 LOCAL_HOSTS = {"127.0.0.1", "localhost", "[::1]", "::1"}
+# How long a browser test waits for the event that proves a step (a revision stamp, a
+# message, a DOM state) before it fails. Generous: on a loaded two-core machine (the
+# suite beside a CPU hog, benchmarks/loaded_suite.sh) an update that takes 0.2 s alone
+# can take ten; a wait that ends on its event costs nothing when the event is early.
+# RECS_TEST_WAIT_SCALE multiplies every such timeout (e.g. 2 on a very slow machine).
+WAIT_SCALE = float(os.environ.get("RECS_TEST_WAIT_SCALE", "1") or 1)
+WAIT_S = 60.0 * WAIT_SCALE
+"""The default wait for an event [s] (also Playwright's default for every action)."""
 
 
 def free_port() -> int:
@@ -65,7 +73,32 @@ class DashboardServer:
         return self.process.returncode
 
 
-def start_server(env: dict[str, str] | None = None, timeout: float = 90.0,
+def wait_until(page, predicate, what: str, timeout_s: float = WAIT_S,
+               poll_ms: int = 50):
+    """Wait until ``predicate()`` (a check of what the page received or shows, made in
+    this process) is true; the value. ``page.wait_for_timeout`` between checks lets
+    Playwright deliver the page's events (websocket frames) meanwhile. Fails with
+    ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:.0f} s waiting for {what}")
+        page.wait_for_timeout(poll_ms)
+
+
+def click_if_shown(page, label: str) -> bool:
+    """Click the button labelled ``label`` if the page shows one now, in one step in the
+    page (checking first and clicking after raced a playback that ended between the
+    two: the click then waited for a button that was gone); whether it was there."""
+    return page.evaluate("""(label) => { const b = [...document.querySelectorAll('button')]
+        .find(e => e.textContent.trim() === label && e.offsetParent !== null);
+        if (b) b.click(); return Boolean(b); }""", label)
+
+
+def start_server(env: dict[str, str] | None = None, timeout: float = 90.0 * WAIT_SCALE,
                  port: int | None = None) -> DashboardServer:
     """Start the dashboard on a free port and wait for its ready line."""
     port = free_port() if port is None else port
@@ -150,6 +183,7 @@ def open_page(browser, url: str, viewport=(1600, 1000)):
     """A fresh context and page on ``url``, recording errors and requests."""
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
                                   accept_downloads=True)
+    context.set_default_timeout(WAIT_S * 1e3)  # every action and locator wait
     page = context.new_page()
     record = PageRecord()
     page.on("console", lambda msg: record.console_errors.append(msg.text)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, open_page, start_server
+from conftest import REPO, WAIT_S, open_page, start_server, wait_until
 
 from app.panels import results as views
 from app.viser_client import decode_frame
@@ -30,8 +30,10 @@ pytestmark = pytest.mark.browser
 CASES = catalogue.case_names()
 N_PLOTS = len(views.SLOT_DEFAULTS)  # the plot slots shown (each picks any plot)
 N_TIME_PLOTS = sum(rf.plot(kind).time_axis for kind in views.SLOT_DEFAULTS)
-LOAD_TIMEOUT_MS = 60_000
-UPDATE_TIMEOUT_MS = 20_000
+# every wait below ends on its event; the timeouts are only how long a loaded machine may
+# take (conftest.WAIT_S, RECS_TEST_WAIT_SCALE)
+LOAD_TIMEOUT_MS = int(1.5 * WAIT_S * 1e3)
+UPDATE_TIMEOUT_MS = int(WAIT_S * 1e3)
 
 # Revision of the table and of every plot (layout.meta.rev), as drawn by the browser.
 STATE_JS = """() => {
@@ -101,13 +103,33 @@ def wait_field(page, label: str, expected, kind: str = "value") -> None:
 def wait_node_visible(page, messages: list, name: str, visible: bool) -> None:
     """Wait until the last visibility message of scene node ``name`` says ``visible``
     (an update's 3D changes follow its table and plots, app.session.SCENE_DELAY_S)."""
-    for _ in range(UPDATE_TIMEOUT_MS // 100):
+    def arrived() -> bool:
         sent = [m for m in messages if m.get("type") == "SetSceneNodeVisibilityMessage"
                 and m.get("name") == name]
-        if sent and sent[-1]["visible"] is visible:
-            return
-        page.wait_for_timeout(100)
-    raise AssertionError(f"{name}: visible={visible} never arrived")
+        return bool(sent) and sent[-1]["visible"] is visible
+
+    wait_until(page, arrived, f"{name}: visible={visible}")
+
+
+def watch_refused_toasts(page) -> None:
+    """From now on, keep in ``window.__recsRefused`` the text of every upload toast the
+    page's own script hides (it marks it ``data-recs-refused``): the proof that a refused
+    file's success toast was taken down by the dashboard, not closed by its timer."""
+    page.evaluate("""() => { window.__recsRefused = [];
+      new MutationObserver(ms => ms.forEach(m => window.__recsRefused.push(
+          m.target.textContent || ''))).observe(document.body, {subtree: true,
+          attributes: true, attributeFilter: ['data-recs-refused']}); }""")
+
+
+def wait_refused_toast(page, filename: str) -> None:
+    """Wait until the success toast of the refused ``filename`` was hidden by the page's
+    script (:func:`watch_refused_toasts` before the upload), and is hidden now."""
+    from playwright.sync_api import expect
+
+    page.wait_for_function("(name) => window.__recsRefused.some(t => t.includes(name))",
+                           arg=filename, timeout=UPDATE_TIMEOUT_MS)
+    for toast in page.locator(".mantine-Notification-root", has_text=filename).all():
+        expect(toast).to_be_hidden(timeout=UPDATE_TIMEOUT_MS)
 
 
 def set_value(page, label: str, value: float) -> None:
@@ -205,18 +227,31 @@ def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_s
         assert all(t in (None, "translate(0.0,0)") for t in page.evaluate(cursor_js))
         start = len(messages)
         page.get_by_role("button", name="Play").click()
-        page.wait_for_timeout(2500)
-        moved = [m for m in messages[start:] if m.get("type") == "SetPositionMessage"
-                 and str(m.get("name", "")).startswith("/vehicles/")]
-        xs = {case: [m["position"][0] for m in moved if m["name"] == f"/vehicles/{case}"]
-              for case in CASES}
+
+        def poses() -> dict[str, list[float]]:
+            moved = [m for m in messages[start:] if m.get("type") == "SetPositionMessage"
+                     and str(m.get("name", "")).startswith("/vehicles/")]
+            return {case: [m["position"][0] for m in moved
+                           if m["name"] == f"/vehicles/{case}"] for case in CASES}
+
+        def spins() -> list[dict]:
+            return [m for m in messages[start:] if m.get("type") == "SceneNodeUpdateMessage"
+                    and str(m.get("name", "")).endswith("/wheels")]
+
+        # the playback's frames: every car drove 3 m, its wheels turned, the cursors moved
+        wait_until(page, lambda: all(len(x) >= 5 and x[-1] > x[0] + 3.0
+                                     for x in poses().values())
+                   and len(spins()) >= 5 * len(CASES), "every car to drive 3 m")
+        page.wait_for_function(f"""() => {{ const t = ({cursor_js})();
+            return t.length === {N_TIME_PLOTS} && t.every(s => s && Number(
+                (/translate\\(([-\\d.]+)/.exec(s) || [0, 0])[1]) > 20); }}""",
+                               timeout=UPDATE_TIMEOUT_MS)
+        xs = poses()
         for case in CASES:
             assert len(xs[case]) >= 5, f"{case}: only {len(xs[case])} pose updates"
             assert xs[case][-1] > xs[case][0] + 3.0, f"{case} did not drive forward"
             assert np.all(np.diff(xs[case]) >= -1e-3), f"{case} drove backwards"
-        spins = [m for m in messages[start:] if m.get("type") == "SceneNodeUpdateMessage"
-                 and str(m.get("name", "")).endswith("/wheels")]
-        assert len(spins) >= 5 * len(CASES), "the wheels did not turn"
+        assert len(spins()) >= 5 * len(CASES), "the wheels did not turn"
         # The time cursor of every time plot moved to the right with the playback.
         shifts = page.evaluate(cursor_js)
         assert len(shifts) == N_TIME_PLOTS
@@ -252,6 +287,22 @@ def test_changing_v0_updates_table_and_plots(dashboard):
     assert record.console_errors == []
 
 
+def settled(page, script: str, calm: int = 5, poll_ms: int = 100):
+    """The value of ``script`` once ``calm`` reads ``poll_ms`` apart agree (a camera's
+    smooth move has ended)."""
+    last, same = None, 0
+
+    def calm_now() -> bool:
+        nonlocal last, same
+        value = page.evaluate(script)
+        same = same + 1 if value == last and value is not None else 0
+        last = value
+        return same >= calm
+
+    wait_until(page, calm_now, "the camera to settle", poll_ms=poll_ms)
+    return last
+
+
 def test_a_slider_arrow_key_steps_the_slider_and_leaves_the_camera(dashboard):
     # viser turns the camera on arrow keys from a listener on ``document``; one sent to a
     # slider must only step the slider (it also rendered the 3D view for a dozen frames,
@@ -262,15 +313,17 @@ def test_a_slider_arrow_key_steps_the_slider_and_leaves_the_camera(dashboard):
                   " if (e.code === 'ArrowRight') window.__arrows++; })")
     camera = "(() => { const c = window.__viserMutable.cameraControl; " \
              "return c ? [c.azimuthAngle, c.polarAngle, c.distance] : null; })()"
-    page.wait_for_timeout(1500)  # the opening camera fit has settled
-    before = page.evaluate(camera)
+    before = settled(page, camera)  # the opening camera fit has settled
     uid = page.locator("label").filter(has_text="V0 [km/h]").first.get_attribute("for")
     page.locator(f'[id="{uid}"] [role="slider"]').press("ArrowRight")
     wait_update(page, state["rev"])
     assert field_input(page, "V0 [km/h]").input_value() == "31"
     assert page.evaluate("window.__arrows") == 0  # viser's camera keys never saw it
-    page.wait_for_timeout(600)  # viser's camera moves smoothly: give it time to show
-    assert page.evaluate(camera) == before
+    # viser's camera moves smoothly: a turn would show within its move (~0.5 s); the
+    # absence of one is only seen by looking for that long
+    for _ in range(6):
+        page.wait_for_timeout(100)
+        assert page.evaluate(camera) == before
     page.evaluate("document.activeElement.blur()")
     page.keyboard.press("ArrowRight")  # nothing focused: a key for the page (and camera)
     assert page.evaluate("window.__arrows") == 1
@@ -286,7 +339,7 @@ def test_tooltips_help_without_getting_in_the_way(dashboard):
     tooltip = page.locator(".mantine-Tooltip-tooltip").filter(has_text="Braking distance")
     visibility = "e => getComputedStyle(e).visibility"
     thumb.hover()
-    tooltip.wait_for(state="visible", timeout=5_000)
+    tooltip.wait_for(state="visible", timeout=UPDATE_TIMEOUT_MS)
     assert tooltip.evaluate("e => getComputedStyle(e).pointerEvents") == "none"
     box = field_input(page, "X [m]")
     box.focus()  # typing into the number box, the pointer still over the control
@@ -294,7 +347,7 @@ def test_tooltips_help_without_getting_in_the_way(dashboard):
     box.blur()
     assert tooltip.evaluate(visibility) == "visible"
     page.mouse.down()  # pressing the control closes it (Mantine's own behaviour)
-    tooltip.wait_for(state="hidden", timeout=5_000)
+    tooltip.wait_for(state="hidden", timeout=UPDATE_TIMEOUT_MS)
     page.mouse.up()
     assert record.console_errors == []
 
@@ -466,11 +519,19 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
         rows = table_rows(page)
         assert "Δ pinned [kWs]" in rows["A"]
         page.get_by_role("tab", name="Explore").click()
+        # what the tab will hand back is in its sessionStorage before the server goes (the
+        # kept state follows the table in a later batch: stopping at once raced it)
+        page.wait_for_function("""() => {
+            const s = JSON.parse(sessionStorage.getItem('recs-state') || 'null');
+            return s !== null && s.params.scenario.distance_m === 40
+                && s.params.scenario.v0_kmh === 45 && !s.visible.includes('C')
+                && s.pinned !== null && sessionStorage.getItem('recs-tab') === 'Explore'; }""",
+                               timeout=UPDATE_TIMEOUT_MS)
         assert server.stop() == 0
         server = start_server(port=server.port)
         # ("Restored the settings of this tab" shows while it computes, then the results)
         page.locator(".recs-status-ok", has_text="X = 40 m").wait_for(
-            timeout=LOAD_TIMEOUT_MS)
+            timeout=2 * LOAD_TIMEOUT_MS)  # the page's reconnect backs off while it is down
         wait_field(page, "V0 [km/h]", "45")
         wait_field(page, "C", False, kind="checked")
         assert "V0 = 45 km/h" in status_text(page)
@@ -481,10 +542,11 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
             "aria-selected", "true", timeout=UPDATE_TIMEOUT_MS)
         page.get_by_role("tab", name="Results").click()
         page.locator(".recs-table tbody tr").first.wait_for(timeout=UPDATE_TIMEOUT_MS)
-        for _ in range(UPDATE_TIMEOUT_MS // 250):  # the restored results, once computed
-            if table_rows(page) == rows:
-                break
-            page.wait_for_timeout(250)
+        try:  # the restored results, once computed
+            wait_until(page, lambda: table_rows(page) == rows, "the restored table",
+                       poll_ms=250)
+        except AssertionError:
+            pass
         assert table_rows(page) == rows, (status_text(page), page.evaluate(
             "() => [...document.querySelectorAll('.recs-table')].map("
             "e => [e.offsetParent !== null, e.querySelectorAll('tbody tr').length])"))
@@ -565,17 +627,14 @@ def test_import_updates_widgets_and_rejects_bad_files(dashboard, tmp_path):
     rows = table_rows(page)
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"scenario": {"v0_kmh": 500}}))
+    watch_refused_toasts(page)
     upload.set_input_files(str(bad))
     error = page.locator(".recs-status-error")
     error.wait_for(timeout=UPDATE_TIMEOUT_MS)
     assert "scenario.v0_kmh" in error.inner_text()
     # viser's own "File uploaded successfully." toast of the refused file is hidden at
     # once, well before it would close by itself (4 s), and never beside the red reason
-    from playwright.sync_api import expect
-
-    toast = page.locator(".mantine-Notification-root", has_text="bad.json")
-    toast.first.wait_for(state="attached", timeout=UPDATE_TIMEOUT_MS)
-    expect(toast.first).to_be_hidden(timeout=1500)
+    wait_refused_toast(page, "bad.json")
     big = tmp_path / "big.json"
     big.write_text(" " * 70_000 + "{}")
     upload.set_input_files(str(big))

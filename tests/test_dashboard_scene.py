@@ -18,8 +18,15 @@ import re
 
 import numpy as np
 import pytest
-from conftest import open_page
-from test_dashboard import field_input, record_messages, set_value, table_rows, wait_loaded
+from conftest import WAIT_S, click_if_shown, open_page, wait_until
+from test_dashboard import (
+    UPDATE_TIMEOUT_MS,
+    field_input,
+    record_messages,
+    set_value,
+    table_rows,
+    wait_loaded,
+)
 
 from app.scene import framing, road_layout
 from app.viser_client import decode_client_frame, scene_nodes
@@ -52,11 +59,12 @@ def dismiss_notifications(page) -> None:
     without a GPU): they float over the canvas until closed."""
     buttons = page.locator(".mantine-Notification-closeButton")
     for _ in range(buttons.count()):
+        before = buttons.count()
         buttons.first.click()
-        page.wait_for_timeout(200)
+        wait_until(page, lambda n=before: buttons.count() < n, "the notice to close")
 
 
-def settled_camera(page, sent, received, timeout_ms: int = 30_000) -> dict:
+def settled_camera(page, sent, received, timeout_ms: int = int(WAIT_S * 1e3)) -> dict:
     """The page's camera once it stands where the server put it last (its report and
     the server's last position agree for a second)."""
     waited, agreed = 0, 0
@@ -218,23 +226,46 @@ def test_the_road_fits_and_no_label_covers_another_or_a_vehicle(browser, dashboa
 
         # What is drawn is where the projection says: red on the stop line's middle,
         # the white of a label's background in every readout.
-        page.wait_for_timeout(500)
+        # (the screenshot is retaken until they show: the renderer draws a frame or more
+        # after the messages, later on a loaded machine)
         import io
 
-        image = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
         (sx, sy), = projection.pixels([(distance, 0.0, 0.0)])
-        red = _pixel(image, (sx, sy)).astype(int)
+
+        def drawn() -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+            image = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+            red = _pixel(image, (sx, sy)).astype(int)
+            corners = {case: _pixel(image, (boxes[f"/readouts/{case}"].x1 - 4,
+                                            boxes[f"/readouts/{case}"].y0 + 4)).astype(int)
+                       for case in CASES}  # by the letter
+            ok = np.any((red[:, 0] > 150) & (red[:, 1] < 90) & (red[:, 2] < 90)) and all(
+                np.all(c.min(axis=1) > 200) for c in corners.values())
+            drawn.last = red, corners
+            return drawn.last if ok else None
+
+        try:
+            wait_until(page, drawn, "the stop line and the readouts drawn", poll_ms=250)
+        except AssertionError:
+            pass
+        red, corners = drawn.last
         assert np.any((red[:, 0] > 150) & (red[:, 1] < 90) & (red[:, 2] < 90)), red
-        for case in CASES:
-            rect = boxes[f"/readouts/{case}"]
-            corner = _pixel(image, (rect.x1 - 4, rect.y0 + 4)).astype(int)  # by the letter
+        for case, corner in corners.items():
             assert np.all(corner.min(axis=1) > 200), (case, corner)
 
         # Playing: only the readouts' text changes (at a few hertz), no label moves.
-        start = len(received)
+        import time
+
+        start, began = len(received), time.monotonic()
         page.get_by_role("button", name="Play").click()
-        page.wait_for_timeout(2500)
-        page.get_by_role("button", name="Pause").click()
+
+        def readout_updates(case: str) -> list[dict]:
+            return [m for m in received[start:] if m.get("type") == "SceneNodeUpdateMessage"
+                    and m["name"] == f"/readouts/{case}" and "text" in m.get("updates", {})]
+
+        wait_until(page, lambda: all(len(readout_updates(c)) >= 4 for c in CASES),
+                   "every readout to count")
+        click_if_shown(page, "Pause")
+        seconds = time.monotonic() - began
         during = received[start:]
         labels = {name for name in scene_nodes(received)
                   if scene_nodes(received)[name]["type"] == "LabelMessage"}
@@ -245,7 +276,8 @@ def test_the_road_fits_and_no_label_covers_another_or_a_vehicle(browser, dashboa
                  and "text" in m.get("updates", {})]
         for case in CASES:
             updates = [m for m in texts if m["name"] == f"/readouts/{case}"]
-            assert 3 <= len(updates) <= 25, (case, len(updates))  # ~4 Hz for 2.5 s
+            # a few hertz (~4), never a frame's rate (25 Hz)
+            assert 4 <= len(updates) <= 10 * seconds + 5, (case, len(updates), seconds)
             assert re.fullmatch(rf"{re.escape(case)}\n\d+\.\d km/h\n\d+\.\d\d kWs",
                                 updates[-1]["updates"]["text"])
         nodes = scene_nodes(received)
@@ -268,7 +300,8 @@ def test_the_readouts_end_at_the_tables_energy_and_a_longer_road_is_refitted(
         duration = max(float(c.sim.time_s[-1]) for c in compare_cases(Parameters()).cases)
         set_value(page, "t [s]", round(duration + 0.005, 2))  # the slider's max: the end
         # (viser's number box drops a time above its max)
-        page.wait_for_timeout(1500)
+        wait_until(page, lambda: all(scene_nodes(received)[f"/readouts/{c}"]["props"][
+            "text"].split("\n")[1] == "0.0 km/h" for c in CASES), "the readouts at the end")
         nodes = scene_nodes(received)
         for case in CASES:
             text = nodes[f"/readouts/{case}"]["props"]["text"]
@@ -278,7 +311,7 @@ def test_the_readouts_end_at_the_tables_energy_and_a_longer_road_is_refitted(
         # X = 60 m: cases C and F cannot be done; the longer road still fits, relabelled
         set_value(page, "X [m]", 60)
         page.wait_for_function(f"() => Number(document.querySelector('.recs-table')"
-                               f".dataset.rev) > {state['rev']}", timeout=20_000)
+                               f".dataset.rev) > {state['rev']}", timeout=UPDATE_TIMEOUT_MS)
         camera = settled_camera(page, sent, received)
         projection = Projection(camera, page.locator("canvas").last.bounding_box())
         nodes = scene_nodes(received)
@@ -294,24 +327,42 @@ def test_a_time_typed_while_playing_is_where_the_playback_goes_on(browser, dashb
     received = record_messages(page)
     try:
         wait_loaded(page)
-        sim = compare_cases(Parameters())["A"].sim
+        cases = compare_cases(Parameters())
+        # the car that brakes longest: it still moves after the typed time
+        case = max((c for c in cases.cases if c.feasible), key=lambda c: c.sim.time_s[-1])
+        sim, name = case.sim, f"/vehicles/{case.name}"
+        typed = 6.5
+        # at half speed: the playback has (9.3 s - 6.5 s) / 0.5 of wall time left after
+        # the typed time; at x1 a loaded machine used it up before the box was left
+        # (the playback stops at the end, and then nothing writes the box again)
+        page.get_by_label("Speed", exact=True).click()
+        page.get_by_role("option", name="×0.5", exact=True).click()
+
+        def xs_since(start: int) -> list[float]:
+            return [m["position"][0] for m in received[start:]
+                    if m.get("type") == "SetPositionMessage" and m.get("name") == name]
+
+        start = len(received)
         page.get_by_role("button", name="Play").click()
-        page.wait_for_timeout(800)
+        wait_until(page, lambda: len(xs_since(start)) >= 3, "the playback to start")
         box = field_input(page, "t [s]")
         box.click()  # as a person does: into the box, select what is there, type
-        page.wait_for_timeout(300)
+        page.wait_for_function("(el) => document.activeElement === el",
+                               arg=box.element_handle(), timeout=UPDATE_TIMEOUT_MS)
         box.press("Control+a")
         start = len(received)
-        box.press_sequentially("6.5", delay=80)
-        page.wait_for_timeout(1200)
-        assert box.input_value() == "6.5", "the playback overwrote the typed time"
+        box.press_sequentially(f"{typed:g}", delay=80)
+        # the playback goes on from the typed time: its frames pass it, a few frames on
+        x_typed = float(np.interp(typed, sim.time_s, sim["position_m"]))
+        x_later = float(np.interp(typed + 0.2, sim.time_s, sim["position_m"]))
+        wait_until(page, lambda: len(xs_since(start)) >= 3
+                   and min(xs_since(start)[-3:]) >= x_typed - 0.05
+                   and xs_since(start)[-1] >= x_later, "the playback past the typed time")
+        assert box.input_value() == f"{typed:g}", "the playback overwrote the typed time"
         assert page.get_by_role("button", name="Pause").count() == 1, "typing paused it"
-        xs = [m["position"][0] for m in received[start:]
-              if m.get("type") == "SetPositionMessage" and m.get("name") == "/vehicles/A"]
-        assert xs and min(xs[-3:]) >= np.interp(6.5, sim.time_s, sim["position_m"]) - 0.05
         # out of the box, it follows the playback again
         box.press("Tab")
-        page.wait_for_function("(el) => Number(el.value) > 6.8", arg=box.element_handle(),
-                               timeout=10_000)
+        page.wait_for_function(f"(el) => Number(el.value) > {typed + 0.3}",
+                               arg=box.element_handle(), timeout=UPDATE_TIMEOUT_MS)
     finally:
         context.close()
