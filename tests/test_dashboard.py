@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, WAIT_S, open_page, start_server, wait_until
+from conftest import REPO, WAIT_S, click_if_shown, open_page, start_server, wait_until
 
 from app.panels import results as views
 from app.viser_client import decode_frame
@@ -260,9 +260,7 @@ def test_scene_holds_moving_vehicles_and_the_cursor_follows(browser, dashboard_s
         after = np.frombuffer(canvas.screenshot(type="png"), dtype=np.uint8)
         assert before.size != after.size or not np.array_equal(before, after), \
             "the 3D view did not change while playing"
-        pause = page.get_by_role("button", name="Pause")
-        if pause.count():  # on a loaded machine the playback may have ended by now
-            pause.click()
+        click_if_shown(page, "Pause")  # on a loaded machine it may have ended by now
         assert record.console_errors == []
     finally:
         context.close()

@@ -8,11 +8,9 @@ the canvas's pixels too.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
-from conftest import open_page
+from conftest import WAIT_S, click_if_shown, open_page, wait_until
 from test_dashboard import record_messages, set_value, wait_loaded
 from test_dashboard_cycles import TRACE_INPUT, open_cycle_tab, wait_cycle
 
@@ -24,7 +22,7 @@ pytestmark = pytest.mark.browser
 
 TRACE = "time_s,speed_kmh\n0,0\n10,20\n20,50\n40,50\n50,20\n60,0\n"
 STRATEGIES = ("baseline", "k_opt", "optimal")
-TIMEOUT_S = 20.0
+TIMEOUT_S = WAIT_S
 
 
 def _named(messages, kind: str, name: str) -> list[dict]:
@@ -41,11 +39,7 @@ def _visibility(messages, name: str) -> list[bool]:
 
 
 def _wait(page, condition, what: str) -> None:
-    deadline = time.monotonic() + TIMEOUT_S
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        page.wait_for_timeout(100)
+    wait_until(page, condition, what, TIMEOUT_S, poll_ms=100)
 
 
 def _view(page) -> np.ndarray:
@@ -73,7 +67,7 @@ def _changed_blocks(before: np.ndarray, after: np.ndarray, size: int = 8,
     return float(np.mean(np.abs(means(before) - means(after)).max(axis=-1) > threshold))
 
 
-def _settled_view(page, tries: int = 30) -> np.ndarray:
+def _settled_view(page, tries: int = int(TIMEOUT_S / 0.5)) -> np.ndarray:
     """The 3D view once two screenshots half a second apart agree (the scene's meshes,
     labels and camera all arrived: on a loaded machine that takes a few seconds)."""
     view = _view(page)
@@ -107,7 +101,8 @@ def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server
         # -- play: the braking scene's roots go hidden, the marks slide, readouts count
         start = len(messages)
         page.get_by_role("button", name="Play cycle in 3D").click()
-        page.get_by_role("button", name="Pause cycle").wait_for(timeout=TIMEOUT_S * 1e3)
+        # playing is proven by the readouts counting (a "Pause cycle" button may come and
+        # go before a loaded machine looks: 6 s of playback)
         _wait(page, lambda: len(_texts(messages[start:], "/cycle/readouts/optimal")) >= 8,
               "the readouts to count")
         played = messages[start:]
@@ -136,9 +131,9 @@ def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server
 
         # -- pause, seek to the end: each readout shows its strategy's net energy (paused
         # first: the player moves the slider while playing, under the typing)
-        pause = page.get_by_role("button", name="Pause cycle")
-        if pause.count():  # (a slow machine may have played to the end by now)
-            pause.click()
+        # (a slow machine may have played to the end by now: checking for the button and
+        # then clicking it raced the end, so the page does both in one step)
+        click_if_shown(page, "Pause cycle")
         page.get_by_role("button", name="Play cycle", exact=True).wait_for(
             timeout=TIMEOUT_S * 1e3)
         set_value(page, "Cycle t [s]", 60)

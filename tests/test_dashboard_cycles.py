@@ -13,7 +13,13 @@ from pathlib import Path
 
 import pytest
 from conftest import REPO
-from test_dashboard import set_value
+from test_dashboard import (
+    LOAD_TIMEOUT_MS,
+    UPDATE_TIMEOUT_MS,
+    set_value,
+    wait_refused_toast,
+    watch_refused_toasts,
+)
 
 from recs_model import Parameters, catalogue
 from recs_model.cycles import evaluate_cycle, load_cycle
@@ -21,8 +27,6 @@ from recs_model.report import cycle_figures as cf
 
 pytestmark = pytest.mark.browser
 
-LOAD_TIMEOUT_MS = 60_000
-UPDATE_TIMEOUT_MS = 20_000
 STRATEGIES = list(catalogue.cycle_strategy_names())
 CYCLE_PLOTS = [f"cycle_{entry.name}" for entry in cf.CYCLE_PLOTS]
 TRACE_INPUT = "input[type=file][accept*='csv']"
@@ -121,6 +125,7 @@ def test_uploaded_trace_and_a_bad_one_that_keeps_the_table(dashboard, tmp_path):
 
     bad = tmp_path / "bad.csv"
     bad.write_text("time_s,speed_kmh\n0,0\n10,20\n5,30\n20,0\n", encoding="utf-8")
+    watch_refused_toasts(page)
     page.locator(TRACE_INPUT).set_input_files(str(bad))
     error = page.locator(".recs-cycle-status-error")
     error.wait_for(timeout=UPDATE_TIMEOUT_MS)
@@ -128,12 +133,7 @@ def test_uploaded_trace_and_a_bad_one_that_keeps_the_table(dashboard, tmp_path):
     assert "bad.csv: row 3" in text and "not after the previous row" in text
     assert "Uploaded" not in text
     # viser's "File uploaded successfully." toast of the refused trace goes at once
-    from playwright.sync_api import expect
-
-    toast = page.locator(".mantine-Notification-root", has_text="bad.csv")
-    toast.first.wait_for(state="attached", timeout=UPDATE_TIMEOUT_MS)
-    expect(toast.first).to_be_hidden(timeout=1500)
-    page.wait_for_timeout(300)
+    wait_refused_toast(page, "bad.csv")
     assert cycle_rows(page) == rows
     assert page.evaluate(CYCLE_STATE_JS)["rev"] == 1
 

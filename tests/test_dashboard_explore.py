@@ -16,14 +16,14 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 import pytest
-from conftest import LOCAL_HOSTS, REPO
+from conftest import LOCAL_HOSTS, REPO, WAIT_S
 from PIL import Image
 from test_dashboard import N_PLOTS, field_input, set_value, wait_loaded
 
 pytestmark = pytest.mark.browser
 
-LOAD_TIMEOUT_MS = 60_000
-RUN_TIMEOUT_MS = 30_000
+LOAD_TIMEOUT_MS = int(1.5 * WAIT_S * 1e3)
+RUN_TIMEOUT_MS = int(WAIT_S * 1e3)
 
 PLOT_META_JS = """() => {
   for (const e of document.querySelectorAll('.js-plotly-plot')) {
@@ -53,6 +53,7 @@ def set_axis(page, start: float, stop: float, n: int, axis: int = 1) -> None:
     set_value(page, f"To {axis}", stop)
     set_value(page, f"Points {axis}", n)
     page.keyboard.press("Escape")  # the Tab focused the next dropdown, which opened
+    page.locator("[role=listbox]").first.wait_for(state="hidden")  # ... and is closed
 
 
 def pick(page, label: str, option: str) -> None:
@@ -79,12 +80,14 @@ def test_a_sweep_shows_a_moving_progress_bar_then_its_plot(dashboard):
     page, record = dashboard
     open_explore_tab(page)
     set_axis(page, 20, 60, 200)
-    page.wait_for_timeout(200)
     page.evaluate(RECORD_PROGRESS_JS)
     run(page)
-    page.wait_for_function("window.__recsProgress.some(v => v !== null)", timeout=2000)
+    page.wait_for_function("window.__recsProgress.some(v => v !== null)",
+                           timeout=RUN_TIMEOUT_MS)
     meta = wait_plot(page, 1)
-    page.wait_for_timeout(200)
+    page.wait_for_function("(() => { const s = window.__recsProgress.filter(v => v !== null);"
+                           " return s.length > 0 && s[s.length - 1] === 100; })()",
+                           timeout=RUN_TIMEOUT_MS)  # the recorder saw the bar full
     values = page.evaluate("window.__recsProgress")
     shown = [v for v in values if v is not None]
     assert any(0 < v < 100 for v in shown), values
@@ -100,15 +103,15 @@ def test_changing_v0_during_a_run_cancels_it_and_reruns_with_the_new_v0(dashboar
     page, _ = dashboard
     open_explore_tab(page)
     set_axis(page, 20, 80, 900)
-    page.wait_for_timeout(200)
     run(page)
     page.wait_for_function(
         "(() => { const b = document.querySelector('[role=progressbar]'); "
-        "return b && Number(b.getAttribute('aria-valuenow')) >= 2; })()", timeout=5000)
+        "return b && Number(b.getAttribute('aria-valuenow')) >= 2; })()",
+        timeout=RUN_TIMEOUT_MS)
     assert page.evaluate(PLOT_META_JS) is None  # still running
     set_value(page, "V0 [km/h]", 50)
     page.get_by_text("restarted: the inputs changed").first.wait_for(timeout=RUN_TIMEOUT_MS)
-    meta = wait_plot(page, 1, timeout=45_000)  # the first run never drew: it was cancelled
+    meta = wait_plot(page, 1)  # the first run never drew: it was cancelled
     assert meta["current"] == {"scenario.v0_kmh": 50.0}
     assert "current: V0 [km/h] = 50" in page.locator(".recs-explore-result").inner_text()
     assert "restarted: the inputs changed" in explore_status(page)
@@ -127,7 +130,7 @@ def test_use_best_sets_v0_and_a_too_large_grid_is_refused(dashboard):
     set_axis(page, 20, 60, 5000)
     run(page)
     error = page.locator(".recs-explore-status-error")
-    error.wait_for(timeout=5000)
+    error.wait_for(timeout=RUN_TIMEOUT_MS)
     assert "RECS_MAX_SWEEP_POINTS = 2000" in error.inner_text()
     assert page.evaluate(PLOT_META_JS)["rev"] == 1  # the last result stays
 
@@ -220,7 +223,7 @@ def cut_off_the_network(context) -> list[str]:
     return attempted
 
 
-def settled_size(page, name: str, calm_ms: int = 300, timeout_s: float = 10.0) -> dict:
+def settled_size(page, name: str, calm_ms: int = 300, timeout_s: float = WAIT_S) -> dict:
     """The layout size of the shown plot ``name`` once it has stayed the same for
     ``calm_ms``: a plot is first laid out at plotly's default 450 px height and then resized
     to its container by viser, and the PNG is made at the size of the moment it is asked."""
@@ -242,7 +245,7 @@ def save_png(page, name: str):
     page.evaluate(TAG_PLOT_JS, name)
     element = page.locator(".js-plotly-plot[data-test-plot]")
     element.hover()
-    with page.expect_download(timeout=15_000) as info:
+    with page.expect_download(timeout=RUN_TIMEOUT_MS) as info:
         element.locator('[data-title="Download plot as a PNG"]').click()
     path = info.value.path()
     data = Path(path).read_bytes()

@@ -39,6 +39,8 @@ from recs_model.report import figures as rf
 
 # -- config ----------------------------------------------------------------------------
 
+IDLE_S = 30.0  # how long a worker may take to go idle on a loaded machine (ends early)
+
 
 def test_config_defaults_and_values():
     assert load_config({}) == Config(50, 0.0, 65536)
@@ -104,19 +106,20 @@ def test_merge_and_presets():
 
 def test_latest_value_wins_and_nothing_queues():
     seen = []
-    gate = threading.Event()
+    gate, running = threading.Event(), threading.Event()
 
     def slow(value):
         seen.append(value)
-        gate.wait(2.0)
+        running.set()
+        gate.wait(IDLE_S)
 
     worker = LatestWins(slow)
     worker.submit(0)
-    time.sleep(0.05)  # 0 is running now
+    assert running.wait(IDLE_S)  # 0 is running now
     for value in range(1, 50):
         worker.submit(value)
     gate.set()
-    assert worker.wait_idle(5.0)
+    assert worker.wait_idle(IDLE_S)
     worker.stop()
     assert seen == [0, 49]
 
@@ -127,7 +130,7 @@ def test_rate_limit_spaces_recomputes_and_keeps_the_last_value():
     for value in range(6):
         worker.submit(value)
         time.sleep(0.05)
-    assert worker.wait_idle(5.0)
+    assert worker.wait_idle(IDLE_S)
     worker.stop()
     times = [t for t, _ in starts]
     assert starts[-1][1] == 5
@@ -145,9 +148,9 @@ def test_worker_survives_an_exception():
 
     worker = LatestWins(flaky)
     worker.submit(1)
-    assert worker.wait_idle(2.0)
+    assert worker.wait_idle(IDLE_S)
     worker.submit(2)
-    assert worker.wait_idle(2.0)
+    assert worker.wait_idle(IDLE_S)
     worker.stop()
     assert seen == [2]
 
@@ -195,12 +198,12 @@ def test_a_3d_view_waits_for_other_sessions_numbers_and_no_longer():
             time.sleep(0.2)
             if meanwhile is not None:
                 meanwhile(release)
-            assert worker.wait_idle(5.0)
+            assert worker.wait_idle(IDLE_S)
         return seen[0]
 
     try:
         worker.submit(5.0)
-        assert worker.wait_idle(5.0) and seen == [((False, False), pytest.approx(0, abs=0.1))]
+        assert worker.wait_idle(IDLE_S) and seen == [((False, False), pytest.approx(0, abs=0.1))]
         (newer, busy), waited = view_waits(5.0, meanwhile=lambda release: release.set())
         assert (newer, busy) == (False, True) and 0.15 <= waited < 2.0  # woken when sent
         (newer, busy), waited = view_waits(5.0, meanwhile=lambda _: worker.submit(0.0))
@@ -380,12 +383,12 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         for v0 in range(31, 61):  # a slider dragged from 31 to 60 km/h
             session.worker.submit(_state(session, v0_kmh=float(v0)))
             time.sleep(0.005)
-        assert session.worker.wait_idle(10.0)
+        assert session.worker.wait_idle(IDLE_S)
         assert calls[-1] == 60.0 and len(calls) <= 4
         assert session.table.params.scenario.v0_kmh == 60.0
         # An invalid state keeps the last valid table and reports the field.
         session.worker.submit(_state(session, v0_kmh=60.0, distance_m=1.5))
-        assert session.worker.wait_idle(5.0)
+        assert session.worker.wait_idle(IDLE_S)
         assert session.table.params.scenario.distance_m == 27.38
         assert "scenario.distance_m" in session.status.content
         session.panels[FilesPanel]._export_zip(None)
@@ -415,7 +418,7 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
         session.worker.submit(_state(session, distance_m=first_m))
         time.sleep(0.02)
         session.worker.submit(_state(session, distance_m=second_m))
-        assert session.worker.wait_idle(10.0)
+        assert session.worker.wait_idle(IDLE_S)
 
     try:
         # two valid inputs in a row, the 3D view just sent: only the second one's is
@@ -463,7 +466,7 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
         session.worker.submit(_state(session, distance_m=first_m))
         time.sleep(0.3)  # the first one's numbers are sent; its 3D view waits
         session.worker.submit(_state(session, distance_m=second_m))
-        assert session.worker.wait_idle(10.0)
+        assert session.worker.wait_idle(IDLE_S)
         return started
 
     try:
@@ -495,11 +498,11 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
         session.worker.submit(_state(session, v0_kmh=41.0))
         time.sleep(0.05)  # computing now
         session.reject_input("R [Ω]: 'x' is not a number")
-        assert session.worker.wait_idle(10.0)
+        assert session.worker.wait_idle(IDLE_S)
         assert session.table.params.scenario.v0_kmh == 41.0  # the update was drawn ...
         assert "is not a number" in session.status.content  # ... under the refusal
         session.publisher.submit()  # the next input: its own status again
-        assert session.worker.wait_idle(10.0)
+        assert session.worker.wait_idle(IDLE_S)
         assert "is not a number" not in session.status.content
     finally:
         session.close()
@@ -556,7 +559,7 @@ def test_session_rate_limit(viser_server, monkeypatch):
         for v0 in (40.0, 41.0, 42.0, 43.0):
             session.worker.submit(_state(session, v0_kmh=v0))
             time.sleep(0.05)
-        assert session.worker.wait_idle(5.0)
+        assert session.worker.wait_idle(IDLE_S)
         assert starts[-1][1] == 43.0
         gaps = np.diff([t for t, _ in starts])
         assert np.all(gaps >= 0.29), gaps
@@ -659,9 +662,9 @@ def test_a_pause_inside_the_worker_ends_when_a_newer_value_arrives():
         worker.submit("first")
         time.sleep(0.3)
         worker.submit("second")  # cuts the first one's 5 s pause short
-        assert worker.wait_idle(5.0)
+        assert worker.wait_idle(IDLE_S)
         worker.submit("alone")  # nothing newer comes: the pause lasts its 0.2 s
-        assert worker.wait_idle(5.0)
+        assert worker.wait_idle(IDLE_S)
     finally:
         worker.stop()
     (cut, cut_s), (alone, alone_s) = waited

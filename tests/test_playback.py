@@ -56,7 +56,7 @@ def _type_time(session, time_s: float) -> None:
     session.stage._scrubbed(SimpleNamespace(client=object()))
 
 
-def _wait(predicate, timeout_s: float = 5.0) -> bool:
+def _wait(predicate, timeout_s: float = 30.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
@@ -72,10 +72,12 @@ def test_a_time_typed_while_playing_is_a_seek_and_the_playback_goes_on(session):
     session.stage._play_clicked(SimpleNamespace(client=object()))  # the Play button
     assert player.playing and session.stage.play_button.label == "Pause"
     assert _wait(lambda: player.time_s > 0.3)
+    typed = time.monotonic()
     _type_time(session, 5.0)
-    time.sleep(0.5)
+    assert _wait(lambda: player.time_s >= 5.2)
     assert player.playing, "typing a time paused the playback"
-    assert 5.2 <= player.time_s <= 6.2, player.time_s  # from 5 s on, not from ~0.8 s
+    # from 5 s on (not from ~0.8 s): as far past 5 s as the wall clock went since
+    assert 5.2 <= player.time_s <= 5.0 + (time.monotonic() - typed) + 0.1, player.time_s
     assert session.stage.play_button.label == "Pause"
     # the box keeps what the user typed while they may still be typing ...
     assert session.stage.time_slider.value == 5.0

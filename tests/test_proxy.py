@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import REPO, free_port, open_page, start_server
+from conftest import REPO, WAIT_S, free_port, open_page, start_server
 from test_dashboard import CASES, set_value, table_rows, wait_loaded, wait_update
 
 from app.cli import dashboard_answers
@@ -360,7 +360,7 @@ def test_two_replicas_behind_nginx(nginx, browser, tmp_path):
             contexts.append(context)
             state = wait_loaded(page)
             assert state["rev"] == 1
-            _wait(lambda n=n: sum(_opened(r) for r in replicas) == n, 20,
+            _wait(lambda n=n: sum(_opened(r) for r in replicas) == n, WAIT_S,
                   f"session {n} to be opened on a replica")
             (holder,) = [i for i, r in enumerate(replicas) if _opened(r) > holders.count(i)]
             holders.append(holder)
@@ -387,6 +387,11 @@ def test_two_replicas_behind_nginx(nginx, browser, tmp_path):
         assert table_rows(page_a) == rows_a45
 
         # Stop A's replica (SIGTERM): it stops cleanly, and B's session goes on working.
+        # (once A's tab keeps V0 = 45: the kept state follows the table in a later batch)
+        page_a.wait_for_function("""() => { const s = JSON.parse(
+            sessionStorage.getItem('recs-state') || 'null');
+            return s !== null && s.params.scenario.v0_kmh === 45; }""",
+                                 timeout=WAIT_S * 1e3)
         stopped = replicas[holders[0]]
         survivor = replicas[holders[1]]
         assert stopped.stop() == 0, evidence()
@@ -398,9 +403,11 @@ def test_two_replicas_behind_nginx(nginx, browser, tmp_path):
 
         # A's page reconnects through nginx, lands on the survivor in a new session, and
         # hands it the settings it kept (app/restore.py): V0 = 45 again, not the defaults
-        _wait(lambda: _opened(survivor) == 2, 30, "A's page to reconnect to the survivor")
-        page_a.locator(".recs-status-ok", has_text="V0 = 45 km/h").wait_for(timeout=60_000)
-        assert table_rows(page_a) == rows_a45
+        _wait(lambda: _opened(survivor) == 2, 2 * WAIT_S,
+              "A's page to reconnect to the survivor")
+        page_a.locator(".recs-status-ok", has_text="V0 = 45 km/h").wait_for(
+            timeout=2 * WAIT_S * 1e3)
+        _wait(lambda: table_rows(page_a) == rows_a45, WAIT_S, "A's restored table")
         assert table_rows(page_b) == rows_b50  # which leaves B's, now on the same replica
         assert not re.search(r"session \d+ closed", survivor.log()), \
             f"B's session was closed\n{evidence()}"
