@@ -145,11 +145,13 @@ def run_script(*args: str) -> subprocess.CompletedProcess:
                           text=True, check=False)
 
 
+@pytest.mark.slow
 def test_committed_files_are_current() -> None:
     result = run_script("--check")
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.slow
 def test_generator_is_deterministic(tmp_path: Path) -> None:
     for run in ("a", "b"):
         assert run_script("--out", str(tmp_path / run)).returncode == 0

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from recs_model.cache import cache_dir, numba_cache_dir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,6 +68,7 @@ def _configured(env_extra: dict[str, str], tmp_path: Path) -> tuple[dict, str]:
     return json.loads(proc.stdout.strip().splitlines()[-1]), proc.stderr
 
 
+@pytest.mark.slow
 def test_the_kernels_cache_in_the_chosen_folder_even_if_numba_came_first(tmp_path):
     out, _ = _configured({"RECS_CACHE_DIR": str(tmp_path / "c")}, tmp_path)
     folder = tmp_path / "c" / "numba"
@@ -80,6 +83,7 @@ def test_the_kernels_cache_in_the_chosen_folder_even_if_numba_came_first(tmp_pat
     assert Path(out["locator"]).is_relative_to(tmp_path / "xdg")
 
 
+@pytest.mark.slow
 def test_an_unwritable_folder_falls_back_to_a_private_temporary_one(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")

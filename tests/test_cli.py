@@ -16,6 +16,7 @@ def run(*args, check=True):
     return proc
 
 
+@pytest.mark.slow
 def test_cases_json_has_the_fixed_keys():
     data = json.loads(run("cases", "--format", "json").stdout)
     assert set(data) >= {"k_opt", "cases"}
@@ -25,11 +26,13 @@ def test_cases_json_has_the_fixed_keys():
     assert all(keys <= set(c) for c in data["cases"])
 
 
+@pytest.mark.slow
 def test_table_format_shows_the_paper_beside_the_model():
     out = run("cases").stdout
     assert "kopt" in out and "paper t1" in out and "18.99" in out
 
 
+@pytest.mark.slow
 def test_paper_columns_only_for_the_papers_scenario(tmp_path):
     path = tmp_path / "fast.json"
     path.write_text(json.dumps({"scenario": {"v0_kmh": 50, "distance_m": 60}}))
@@ -39,6 +42,7 @@ def test_paper_columns_only_for_the_papers_scenario(tmp_path):
     assert "paper" not in summary.splitlines()[0]
 
 
+@pytest.mark.slow
 def test_a_partial_config_takes_the_defaults(tmp_path):
     path = tmp_path / "partial.json"
     path.write_text(json.dumps({"motors": {"front": {"resistance_ohm": 0.4}}}))
@@ -47,6 +51,7 @@ def test_a_partial_config_takes_the_defaults(tmp_path):
     assert all(c["feasible"] for c in data["cases"])
 
 
+@pytest.mark.slow
 def test_an_infeasible_case_does_not_fail_the_table(tmp_path):
     path = tmp_path / "long.json"
     path.write_text(json.dumps({"scenario": {"distance_m": 60}}))
@@ -65,6 +70,7 @@ def test_an_infeasible_case_does_not_fail_the_table(tmp_path):
     ({"scenario": {"t1_trajectory3_s": -3}}, "scenario.t1_trajectory3_s"),
     ({"motors": {"front": {"colour": "red"}}}, "motors.front.colour"),
 ])
+@pytest.mark.slow
 def test_bad_config_is_one_line_exit_2(tmp_path, config, field):
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(config))
@@ -76,6 +82,7 @@ def test_bad_config_is_one_line_exit_2(tmp_path, config, field):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", [["cases"], ["export", "--out", "OUT"], ["cycle", "nedc"]])
 def test_set_changes_one_parameter_on_every_command(tmp_path, command):
     command = [str(tmp_path / "out") if c == "OUT" else c for c in command]
@@ -98,6 +105,7 @@ def test_set_changes_one_parameter_on_every_command(tmp_path, command):
     assert proc.returncode == 2 and "PATH=VALUE" in proc.stderr
 
 
+@pytest.mark.slow
 def test_missing_and_malformed_config(tmp_path):
     proc = run("cases", "--config", str(tmp_path / "nope.json"), check=False)
     assert proc.returncode == 2 and "cannot read" in proc.stderr
@@ -107,6 +115,7 @@ def test_missing_and_malformed_config(tmp_path):
     assert proc.returncode == 2 and "not valid JSON" in proc.stderr
 
 
+@pytest.mark.slow
 def test_export_reproduces_itself_from_its_parameters(tmp_path):
     config = tmp_path / "in.json"
     config.write_text(json.dumps({"scenario": {"v0_kmh": 40, "distance_m": 50}}))

@@ -146,6 +146,7 @@ def test_trajectory_3_sampled_is_reproduced_to_the_interpolation_error(h):
 # whole cycles
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(cycle_names()))
 def test_energy_balance_closes_over_the_cycle(results, name):
     """Over a cycle the motors drive as well as brake: W = −∫Pin dt is negative, and
@@ -329,6 +330,7 @@ def test_closed_loop_columns_are_none_unless_run():
     assert np.max(np.abs(samples["v_closed_loop_k_opt_mps"] - closed.v_cycle_mps)) < 0.01
 
 
+@pytest.mark.slow
 def test_cli_closed_loop(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "app.cli", "cycle", "hwfet", "--closed-loop",
                            "--format", "json", "--out", str(tmp_path)],

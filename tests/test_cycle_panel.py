@@ -172,6 +172,7 @@ def test_nothing_is_computed_until_the_tab_is_used(panel):
     assert panel.export_csv.disabled and panel.export_html.disabled
 
 
+@pytest.mark.slow
 def test_picking_a_cycle_computes_it_and_the_exports_are_the_clis(panel, udds):
     panel.cycle.value = "EPA UDDS"  # a server-side set (client None): not a pick
     assert panel.worker is None
@@ -231,6 +232,7 @@ def test_uploads_good_bad_and_too_big(panel):
     assert "EPA UDDS" in panel.cycle.options
 
 
+@pytest.mark.slow
 def test_a_newer_request_replaces_a_pending_one(panel, monkeypatch):
     calls = []
     gate = threading.Event()

@@ -41,6 +41,7 @@ def _motion(motions, name):
 # -- positions -----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_every_strategy_ends_at_the_cycle_distance(result):
     motions = cs.lane_motions(result)
     assert [m.name for m in motions] == [s.name for s in result.strategies]
@@ -310,6 +311,7 @@ def test_playing_at_a_compression_reaches_the_end_in_duration_over_factor(mode, 
     mode.leave()
 
 
+@pytest.mark.slow
 def test_a_new_result_while_playing_starts_the_cars_again(mode, short):
     mode.set_result(short)
     mode.enter(play=False)

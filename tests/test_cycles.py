@@ -335,6 +335,7 @@ def test_range_gain_and_range():
     assert evaluate_cycle(PARAMS, load_cycle("udds")).range_km("k_opt") is None
 
 
+@pytest.mark.slow
 def test_a_whole_wltc_is_fast():
     cycle = load_cycle("wltc")
     evaluate_cycle(PARAMS, cycle)
@@ -407,6 +408,7 @@ def test_load_trace_refuses_big_and_binary_files(tmp_path):
 # the CLI
 
 
+@pytest.mark.slow
 def test_cli_json_keys():
     data = json.loads(run("cycle", "udds", "--format", "json").stdout)
     assert {"cycle", "duration_s", "distance_km", "strategies"} <= set(data)
@@ -420,6 +422,7 @@ def test_cli_json_keys():
     assert data["strategies"][1]["k"] == pytest.approx(PARAMS.k_opt)
 
 
+@pytest.mark.slow
 def test_cli_table_and_csv():
     table = run("cycle", "hwfet", "--battery-kwh", "12").stdout
     assert "EPA HWFET" in table and "range [km]" in table
@@ -430,6 +433,7 @@ def test_cli_table_and_csv():
     assert [line.split(",")[0] for line in lines[1:]] == ["baseline", "k_opt", "optimal"]
 
 
+@pytest.mark.slow
 def test_cli_out_files_are_declared_offline_and_reproducible(tmp_path):
     trace = tmp_path / "short.csv"
     trace.write_text("time_s,speed_kmh\n0,0\n5,20\n8,35\n20,35\n26,10\n30,0\n32,0\n",
@@ -454,6 +458,7 @@ def test_cli_out_files_are_declared_offline_and_reproducible(tmp_path):
     ("time_s,speed_kmh\n0,0\n1,-4\n", "row 2"),
     ("time_s,speed\n0,0\n1,4\n", "header"),
 ])
+@pytest.mark.slow
 def test_cli_bad_trace_is_exit_2_naming_the_row(tmp_path, text, where):
     path = tmp_path / "bad.csv"
     path.write_text(text, encoding="utf-8")
@@ -464,6 +469,7 @@ def test_cli_bad_trace_is_exit_2_naming_the_row(tmp_path, text, where):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_cli_unknown_cycle_and_bad_arguments_are_exit_2():
     proc = run("cycle", "artemis", check=False)
     assert proc.returncode == 2

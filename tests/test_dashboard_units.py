@@ -301,6 +301,7 @@ def test_wheel_quaternions_roll_forward():
     assert rotated[0] > 0.09 and abs(rotated[1]) < 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("distance_m", [1.0, 27.38, 120.0, 500.0])
 @pytest.mark.parametrize("aspect", [0.6, 1.0, 2.0])
 def test_overview_camera_sees_every_lane_to_the_stop_line(distance_m, aspect):
@@ -366,6 +367,7 @@ def _state(session, **scenario):
     return ControlState(overrides=overrides, visible=session.controls.visible())
 
 
+@pytest.mark.slow
 def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
     import app.publish as app_publish
     import app.session as app_session
@@ -397,6 +399,7 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
         session.close()
 
 
+@pytest.mark.slow
 def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_server,
                                                                            monkeypatch):
     import app.publish as app_publish
@@ -446,6 +449,7 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
         session.close()
 
 
+@pytest.mark.slow
 def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_server,
                                                                          monkeypatch):
     # With other sessions' numbers in flight, a 3D view sent less than
@@ -483,6 +487,7 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
         session.close()
 
 
+@pytest.mark.slow
 def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_server,
                                                                        monkeypatch):
     import app.publish as app_publish
@@ -602,6 +607,7 @@ def test_server_exits_non_zero_on_a_bad_environment_variable():
     assert "RECS_MAX_UPLOAD_BYTES" in result.stderr
 
 
+@pytest.mark.slow
 def test_sigint_stops_the_server_cleanly():
     server = start_server()
     started = time.monotonic()
@@ -672,6 +678,7 @@ def test_a_pause_inside_the_worker_ends_when_a_newer_value_arrives():
     assert alone is False and alone_s >= 0.19
 
 
+@pytest.mark.slow
 def test_no_figure_or_export_writes_into_the_shared_plot_template():
     # every figure dict holds one resolved plotly_white template (recs_model.report.figures
     # .plot_template); a figure, export or study that wrote into it would restyle all others

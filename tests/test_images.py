@@ -60,6 +60,7 @@ def test_the_render_page_loads_nothing_from_the_network():
     ["sweep", "scenario.v0_kmh=20:40:2", "--out", "{out}", "--images", "svg"],
     ["export", "--out", "{out}", "--images", "pdf"],
 ])
+@pytest.mark.slow
 def test_no_chromium_is_one_line_and_exit_2(tmp_path, command):
     missing = tmp_path / "no-such-chromium"
     args = [a.replace("{out}", str(tmp_path / "out")) for a in command]
@@ -71,6 +72,7 @@ def test_no_chromium_is_one_line_and_exit_2(tmp_path, command):
     assert not (tmp_path / "out").exists()  # it failed before computing or writing
 
 
+@pytest.mark.slow
 def test_images_need_an_output_folder():
     proc = _recs("study", "bound", "--images", "png", check=False)
     assert proc.returncode == 2 and "--images" in proc.stderr and "--out" in proc.stderr

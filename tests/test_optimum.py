@@ -47,6 +47,7 @@ def exact_without_friction(problem):
     return traj, energy_along(coeffs, traj)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("problem", ["E", "F"])
 def test_without_friction_the_optimum_converges_as_h2_to_the_torque_split_closed_form(
         problem):

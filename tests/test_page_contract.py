@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from app.page import selectors as sel
 from app.panels.cycle import TAB_LABEL as CYCLE_TAB
 from app.panels.explore import TAB_LABEL as EXPLORE_TAB
@@ -48,6 +50,7 @@ def _wait_plots(page) -> None:
         arg=[sel.PLOT, sel.PLOT_FULL_LAYOUT], timeout=LOAD_TIMEOUT_MS)
 
 
+@pytest.mark.browser
 def test_every_selector_of_the_page_contract_matches_the_real_page(dashboard, tmp_path):
     page, record = dashboard
     _wait_plots(page)

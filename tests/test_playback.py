@@ -65,6 +65,7 @@ def _wait(predicate, timeout_s: float = 30.0) -> bool:
     return True
 
 
+@pytest.mark.slow
 def test_a_time_typed_while_playing_is_a_seek_and_the_playback_goes_on(session):
     player = session.stage.player
     assert player.duration_s > 7.0
@@ -72,12 +73,15 @@ def test_a_time_typed_while_playing_is_a_seek_and_the_playback_goes_on(session):
     session.stage._play_clicked(SimpleNamespace(client=object()))  # the Play button
     assert player.playing and session.stage.play_button.label == "Pause"
     assert _wait(lambda: player.time_s > 0.3)
-    typed = time.monotonic()
+    before, typed = player.time_s, time.monotonic()
     _type_time(session, 5.0)
-    assert _wait(lambda: player.time_s >= 5.2)
+    assert _wait(lambda: player.time_s >= 5.0)
+    now, wall = player.time_s, time.monotonic() - typed
     assert player.playing, "typing a time paused the playback"
-    # from 5 s on (not from ~0.8 s): as far past 5 s as the wall clock went since
-    assert 5.2 <= player.time_s <= 5.0 + (time.monotonic() - typed) + 0.1, player.time_s
+    # from 5 s on, not from ~0.8 s: it jumped (further than the wall clock went since),
+    # and went on from 5 s no faster than the wall clock
+    assert now - before > wall + 1.0 and now <= 5.0 + wall + 0.1, (before, now, wall)
+    assert _wait(lambda: player.time_s >= 5.2)
     assert session.stage.play_button.label == "Pause"
     # the box keeps what the user typed while they may still be typing ...
     assert session.stage.time_slider.value == 5.0
@@ -112,6 +116,7 @@ def test_scrubbing_past_the_end_plays_on_to_the_end(session):
     assert _wait(lambda: session.stage.play_button.label == "Play")
 
 
+@pytest.mark.slow
 def test_the_time_box_is_left_alone_while_it_has_the_focus(session):
     player = session.stage.player
     player.pause()

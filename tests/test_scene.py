@@ -92,6 +92,7 @@ def framed():
             for aspect, distance, lanes in GRID}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("aspect", "distance_m", "lanes"), GRID,
                          ids=[f"a{a}-X{x:g}-{len(n)}lanes" for a, x, n in GRID])
 def test_the_view_holds_the_road_its_start_and_stop_lines(framed, aspect, distance_m, lanes):
@@ -107,6 +108,7 @@ def test_the_view_holds_the_road_its_start_and_stop_lines(framed, aspect, distan
     assert max(xs.max() - xs.min(), ys.max() - ys.min()) > 1.7
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("aspect", "distance_m", "lanes"), GRID,
                          ids=[f"a{a}-X{x:g}-{len(n)}lanes" for a, x, n in GRID])
 def test_labels_never_overlap_each_other_or_a_vehicle(framed, aspect, distance_m, lanes):
@@ -154,6 +156,7 @@ def test_marks_are_multiples_of_their_spacing_short_of_the_stop_line(framed, dis
         assert mark.text == f"{x:g} m"
 
 
+@pytest.mark.slow
 def test_a_covered_part_of_the_canvas_is_left_free():
     # e.g. a panel over the right third and a banner over the top fifth of the canvas
     window = Rect(-1.0, -1.0, 0.35, 0.6)
@@ -404,6 +407,7 @@ def test_a_new_x_updates_the_road_in_place_on_a_real_viser_scene(viser_server):
         mark.text for mark in first.marks]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("aspect", "distance_m"), list(itertools.product(ASPECTS, DISTANCES_M)))
 def test_the_shared_framing_holds_the_road_with_its_labels_apart(aspect, distance_m):
     # framed for an X rounded up by under 4 %, the labels laid out for the exact X

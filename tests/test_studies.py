@@ -205,6 +205,7 @@ def test_every_study_has_rows_and_a_plot():
         json.dumps(result.to_dict())
 
 
+@pytest.mark.slow
 def test_cli_study_formats_files_and_errors(tmp_path):
     data = json.loads(_recs("study", "bound", "--format", "json").stdout)
     assert data["study"] == "bound" and [r["case"] for r in data["rows"]] == list("ABCDEF")

@@ -260,6 +260,7 @@ def test_parse_axis_reads_the_spec():
     (["vehicle.load_transfer=0:1:2"], "vehicle.load_transfer"),
     (["scenario.v0_kmh=10:60:200", "scenario.distance_m=10:80:200"], "scenario.v0_kmh"),
 ])
+@pytest.mark.slow
 def test_cli_bad_specs_exit_2_with_one_line_naming_the_path(args, path):
     proc = _recs("sweep", *args, check=False)
     assert proc.returncode == 2
@@ -268,6 +269,7 @@ def test_cli_bad_specs_exit_2_with_one_line_naming_the_path(args, path):
     assert proc.stdout == "" and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_cli_sweep_formats_and_files(tmp_path):
     config = tmp_path / "in.json"
     config.write_text(json.dumps({"scenario": {"k_baseline": 0.4}}))
@@ -291,6 +293,7 @@ def test_cli_sweep_formats_and_files(tmp_path):
     assert "scenario.distance_m" in table and "W sim [kWs]" in table
 
 
+@pytest.mark.slow
 def test_cli_sigint_stops_a_large_sweep_with_exit_130(tmp_path):
     err_path = tmp_path / "stderr"
     with open(err_path, "w") as err:
@@ -345,6 +348,7 @@ def _wait_for_port(port: int, procs, timeout: float) -> None:
     raise AssertionError(f"no dask scheduler on port {port} after {timeout} s")
 
 
+@pytest.mark.slow
 def test_a_sweep_on_a_dask_cluster_equals_the_local_one(tmp_path):
     pytest.importorskip("distributed", reason="dask.distributed is not installed (the "
                         "dask extra: pip install 'recs-explorer[dask]')")

@@ -115,6 +115,7 @@ def _discrete_optimum(coeffs, v0, t1, n, distance=None):
     return -(v @ q @ v + c @ v + h * n * coeffs.a0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0.5, PARAMS.k_opt])
 def test_direct_optimisation_does_not_beat_the_closed_form(k):
     coeffs, x, trajs = _traj_set(30 / 3.6, k)

@@ -25,6 +25,7 @@ def test_every_private_name_exists_in_the_installed_viser():
     assert viser_compat.missing_private_names() == []
 
 
+@pytest.mark.slow
 def test_the_name_check_can_fail(monkeypatch):
     monkeypatch.setattr(viser_compat, "PRIVATE_NAMES", (
         *viser_compat.PRIVATE_NAMES, ("viser._gui_api", "GuiApi._no_such_thing"),
@@ -129,6 +130,7 @@ def test_a_garbage_frame_closes_only_that_connection(server):
     assert bystander_closed is None
 
 
+@pytest.mark.slow
 def test_handles_share_their_property_hints_and_still_cast_and_send(server):
     from typing import get_type_hints
 
