@@ -294,25 +294,85 @@ def make_copy(root: Path) -> Path:
     return dest
 
 
-def run_tests(copy_dir: Path, tests: tuple[str, ...], timeout_s: float) -> tuple[str, float, str]:
-    """Run ``tests`` in ``copy_dir``: (passed|failed|timeout|error, seconds, last lines)."""
+PRELOAD = ("numpy", "scipy.optimize", "scipy.integrate", "scipy.interpolate", "pydantic",
+           "numba", "platformdirs", "hypothesis", "pytest", "_pytest.python")
+"""Imported once by the mutator: each mutant's test run is a fork of it with these in
+memory (not recs_model: that is imported afresh, mutated, in the fork)."""
+
+
+def _env(copy_dir: Path) -> dict[str, str]:
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPATH": str(copy_dir),
            "PYTHONHASHSEED": "0"}
     env.pop("RECS_REQUIRE_BROWSER", None)
+    return env
+
+
+def run_tests(copy_dir: Path, tests: tuple[str, ...], timeout_s: float,
+              fork: bool = True) -> tuple[str, float, str]:
+    """Run ``tests`` in ``copy_dir``: (passed|failed|timeout|error, seconds, last lines).
+
+    With ``fork`` (the default) in a fork of this process, which has the third-party
+    packages imported already (:data:`PRELOAD`): a mutant then costs its tests, not a
+    Python start and numpy's, scipy's, numba's and pydantic's imports again."""
     start = time.monotonic()
-    try:
-        proc = subprocess.run([*PYTEST, *tests], cwd=copy_dir, env=env, timeout=timeout_s,
-                              capture_output=True, text=True, stdin=subprocess.DEVNULL,
-                              start_new_session=True)
-    except subprocess.TimeoutExpired:
-        return "timeout", time.monotonic() - start, ""
+    if not fork:
+        try:
+            proc = subprocess.run([*PYTEST, *tests], cwd=copy_dir, env=_env(copy_dir),
+                                  timeout=timeout_s, capture_output=True, text=True,
+                                  stdin=subprocess.DEVNULL, start_new_session=True)
+        except subprocess.TimeoutExpired:
+            return "timeout", time.monotonic() - start, ""
+        code, output = proc.returncode, proc.stdout + proc.stderr
+    else:
+        log = tempfile.TemporaryFile(mode="w+")
+        pid = os.fork()
+        if pid == 0:  # the child: the copy's recs_model, its tests, its exit status
+            code = 3
+            try:
+                os.setsid()
+                os.dup2(log.fileno(), 1)
+                os.dup2(log.fileno(), 2)
+                os.chdir(copy_dir)
+                os.environ.clear()
+                os.environ.update(_env(copy_dir))
+                sys.dont_write_bytecode = True
+                sys.path.insert(0, str(copy_dir))
+                for name in [m for m in sys.modules if m.split(".")[0] in ("recs_model", "app")]:
+                    del sys.modules[name]
+                import pytest
+
+                code = int(pytest.main([*PYTEST[3:], *tests]))
+            except BaseException:  # whatever happens, the child exits
+                import traceback
+
+                traceback.print_exc()
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(code)
+        deadline = start + timeout_s
+        code = None
+        while code is None:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                code = os.waitstatus_to_exitcode(status)
+            elif time.monotonic() > deadline:
+                os.killpg(pid, 9)
+                os.waitpid(pid, 0)
+                log.close()
+                return "timeout", time.monotonic() - start, ""
+            else:
+                time.sleep(0.05)
+        log.seek(0)
+        output = log.read()
+        log.close()
     seconds = time.monotonic() - start
-    tail = " | ".join((proc.stdout + proc.stderr).strip().splitlines()[-2:])
-    if proc.returncode == 0:
+    tail = " | ".join(output.strip().splitlines()[-2:])
+    if code == 0:
         return "passed", seconds, tail
-    if proc.returncode == 1:
+    if code == 1:
         return "failed", seconds, tail
-    return "error", seconds, f"exit {proc.returncode}: {tail}"
+    return "error", seconds, f"exit {code}: {tail}"
 
 
 def main(argv=None) -> int:
@@ -328,7 +388,16 @@ def main(argv=None) -> int:
                         help="mutants run at once, each in a copy of its own (default 1)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     parser.add_argument("--json", type=Path, default=None, help="write the outcomes there")
+    parser.add_argument("--subprocess", action="store_true",
+                        help="each mutant's tests in a new Python (default: a fork of this "
+                        "one with numpy, scipy, numba, pydantic and pytest imported)")
     args = parser.parse_args(argv)
+    fork = not args.subprocess
+    if fork:
+        import importlib
+
+        for name in PRELOAD:
+            importlib.import_module(name)
 
     names = args.module or list(MODULES)
     plan: dict[str, list[Mutant]] = {}
@@ -375,7 +444,7 @@ def main(argv=None) -> int:
             original = target.read_text(encoding="utf-8")
             target.write_text(ast.unparse(ast.parse(original)) + "\n", encoding="utf-8")
             try:
-                status, seconds, tail = run_tests(copies[0], tests[name], 900)
+                status, seconds, tail = run_tests(copies[0], tests[name], 900, fork)
             finally:
                 target.write_text(original, encoding="utf-8")
             print(f"[baseline] {name}: {status} in {seconds:.1f} s ({', '.join(tests[name])})")
@@ -396,7 +465,7 @@ def main(argv=None) -> int:
                 target.write_text(mutated_source(sources[mutant.module], mutant),
                                   encoding="utf-8")
                 status, seconds, tail = run_tests(where, tests[mutant.module],
-                                                  budget[mutant.module])
+                                                  budget[mutant.module], fork)
             finally:
                 target.write_text(sources[mutant.module], encoding="utf-8")
                 free.put(where)

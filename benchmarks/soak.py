@@ -44,6 +44,21 @@ stopped and the prefix is removed; each server's log stays in /tmp.
    the servers must live, and a bystander session on the same server must be unaffected
    (with replicas, bystanders are opened until one lands on the victim's replica).
 
+``--ramp`` (issue 23.4) runs none of the phases above; it finds the capacity of the
+deployment on this machine instead: phase 1's live sessions, ``--ramp-seconds`` (60) at
+each step, at ``--ramp-start`` (2) sessions and then ``--ramp-factor`` (1.5) times as
+many per step, until the clients' p95 (change sent -> matching table received) crosses
+``--ramp-target-ms`` (250) or an input goes unanswered (no matching table within 10 s),
+or ``--ramp-max`` (120) sessions; then it bisects between the last step under the target
+and the first over it (``--ramp-refine`` steps, 2). Printed per step: sessions,
+verified updates, unanswered inputs, the clients' median and p95, the servers' p95; at
+the end the capacity, the most sessions whose p95 stayed under the target with every
+input answered, as the figure to set ``RECS_MAX_SESSIONS`` from (per replica: with
+``--replicas R`` the figure is the deployment's, R replicas together). ``--quick``
+makes it a smoke run (1, 2 and 4 sessions x 15 s, no refinement): it shows the ramp
+works, not the machine's capacity. Exit status 0 when a capacity was found (at least
+the first step under the target), 1 if not even that held.
+
 Traffic goes to 127.0.0.1 only; every loop is bounded in count and time. Exit status 0
 when every check passed.
 """
@@ -826,7 +841,26 @@ def main(argv=None) -> int:
                         "template, deploy/render.py), every session through nginx's port; "
                         "default 1: one server, reached directly")
     parser.add_argument("--skip", nargs="*", default=[], choices=["load", "cycles", "bad"])
+    ramp = parser.add_argument_group("capacity ramp (--ramp: instead of the phases)")
+    ramp.add_argument("--ramp", action="store_true",
+                      help="find the sessions at which the clients' p95 crosses the target")
+    ramp.add_argument("--ramp-start", type=int, default=2, metavar="N")
+    ramp.add_argument("--ramp-factor", type=float, default=1.5, metavar="F")
+    ramp.add_argument("--ramp-max", type=int, default=120, metavar="N")
+    ramp.add_argument("--ramp-seconds", type=float, default=60.0, metavar="S")
+    ramp.add_argument("--ramp-target-ms", type=float, default=RAMP_TARGET_CLIENT_P95_MS,
+                      metavar="MS")
+    ramp.add_argument("--ramp-refine", type=int, default=2, metavar="K",
+                      help="bisection steps between the last step under the target and "
+                      "the first over it (default 2)")
+    ramp.add_argument("--quick", action="store_true",
+                      help="with --ramp: a smoke run (1, 2, 4 sessions x 15 s)")
     args = parser.parse_args(argv)
+    if args.quick and args.ramp:
+        args.ramp_start, args.ramp_factor, args.ramp_max = 1, 2.0, 4
+        args.ramp_seconds, args.ramp_refine = 15.0, 0
+    if args.ramp and not (1 <= args.ramp_start <= args.ramp_max and args.ramp_factor > 1):
+        parser.error("--ramp: 1 <= --ramp-start <= --ramp-max and --ramp-factor > 1")
     if not 0 <= args.sweepers < args.sessions:
         parser.error("--sweepers: from 0 to one less than --sessions")
     if args.replicas < 1:
@@ -839,7 +873,8 @@ def main(argv=None) -> int:
                  f"{' or '.join(deploy_render.NGINX_PATHS)} (apt-get install -y nginx)")
         print(f"soak: --replicas {args.replicas} needs nginx, and {where}", file=sys.stderr)
         return 2
-    deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": str(max(50, args.sessions + 10)),
+    most = args.ramp_max if args.ramp else args.sessions
+    deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": str(max(50, most + 10)),
                                             "RECS_LOG_TIMING": "1"}, nginx)
     # The servers and nginx run in sessions of their own, so that neither Ctrl-C nor a
     # SIGTERM to the soak reaches them: the soak stops them in order, below, whatever
@@ -848,7 +883,7 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     ok = interrupted = False
     try:
-        ok = run_phases(args, deployment)
+        ok = run_ramp(args, deployment) if args.ramp else run_phases(args, deployment)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -876,6 +911,83 @@ def main(argv=None) -> int:
 
 def _interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
+
+
+RAMP_TARGET_CLIENT_P95_MS = 250.0  # issue 23.4: the clients' p95 a replica must keep
+
+
+def ramp_step(url: str, servers: list[Server], sessions: int, seconds: float) -> dict:
+    """One step of the ramp: ``sessions`` live sessions for ``seconds``; its figures."""
+    res = asyncio.run(phase_concurrent(url, sessions, seconds))
+    clients = [lat for _, lat in res["latencies"]]
+    c_med, c_p95 = _quantiles_ms(clients)
+    server_s = [d for server in servers for end, d in server_recomputes(server.log_text())
+                if end >= res["t0"]]
+    _, s_p95 = _quantiles_ms(server_s)
+    return {"sessions": sessions, "updates": len(clients), "unanswered": len(res["failures"]),
+            "client_median_ms": c_med, "client_p95_ms": c_p95, "server_p95_ms": s_p95,
+            "load": res["load"], "failures": res["failures"]}
+
+
+def run_ramp(args: argparse.Namespace, deployment: Deployment) -> bool:
+    """Start the deployment and ramp the sessions up (see the module's docstring); True
+    when a capacity was found."""
+    deployment.start()
+    servers, url = deployment.servers, deployment.url
+    target = args.ramp_target_ms
+    via = f" through nginx to {len(servers)} replicas" if len(servers) > 1 else ""
+    print(f"[ramp] live sessions{via}, {args.ramp_seconds:g} s per step, from "
+          f"{args.ramp_start} x{args.ramp_factor:g} up to {args.ramp_max}; target: "
+          f"clients' p95 <= {target:.0f} ms, every input answered"
+          + (" (--quick: a smoke run, not the capacity)" if args.quick else ""))
+    steps: dict[int, dict] = {}
+
+    def measure(n: int) -> bool:
+        step = steps[n] = ramp_step(url, servers, n, args.ramp_seconds)
+        good = step["unanswered"] == 0 and step["updates"] > 0 and \
+            step["client_p95_ms"] <= target
+        print(f"[ramp] {n:4d} sessions: {step['updates']:5d} updates, "
+              f"{step['unanswered']} unanswered; clients median "
+              f"{step['client_median_ms']:.0f} ms, p95 {step['client_p95_ms']:.0f} ms; "
+              f"servers' p95 {step['server_p95_ms']:.0f} ms; load "
+              f"{step['load'][0]:.1f} -> {step['load'][1]:.1f} on {os.cpu_count()} CPUs "
+              f"{'ok' if good else 'OVER'}", flush=True)
+        for line in step["failures"][:3]:
+            print("   ", line)
+        return good
+
+    good, bad, n = 0, None, args.ramp_start
+    while True:
+        if measure(n):
+            good = n
+            if n >= args.ramp_max:
+                break
+            n = min(args.ramp_max, max(n + 1, round(n * args.ramp_factor)))
+        else:
+            bad = n
+            break
+    for _ in range(args.ramp_refine):
+        if bad is None or bad - good <= 1:
+            break
+        mid = (good + bad) // 2 if good else max(1, bad // 2)
+        if measure(mid):
+            good = mid
+        else:
+            bad = mid
+    if not good:
+        print(f"[ramp] not even {min(steps)} sessions kept the clients' p95 under "
+              f"{target:.0f} ms on this machine now")
+        return False
+    p95 = steps[good]["client_p95_ms"]
+    beyond = "" if bad is None else (f"; {bad} sessions: p95 "
+                                     f"{steps[bad]['client_p95_ms']:.0f} ms, "
+                                     f"{steps[bad]['unanswered']} unanswered")
+    limit = "" if bad is not None else f" (the ramp's maximum, --ramp-max {args.ramp_max})"
+    print(f"[ramp] capacity: {good} sessions{limit} (clients' p95 {p95:.0f} ms{beyond}); "
+          f"set RECS_MAX_SESSIONS={good // len(servers) if len(servers) > 1 else good} "
+          f"per replica on this machine"
+          + (" -- a --quick smoke run, not a measurement" if args.quick else ""))
+    return True
 
 
 def run_phases(args: argparse.Namespace, deployment: Deployment) -> bool:
