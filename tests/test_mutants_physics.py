@@ -229,3 +229,73 @@ def test_tracking_failure_at_its_tolerances_exactly():
     for x_end, v_end in ((101.01, 0.0), (98.99, 0.0), (100.0, 1.01), (100.0, -1.01)):
         reason = tracking_failure_at(pc, x_end, v_end)
         assert reason.startswith("controller.pole_rad_s:") and "case A" in reason, reason
+
+
+def test_gentle_braking_below_one_metre_per_second_squared():
+    # a deceleration under 1 m/s² is reported as it is (the max with 0, not with more)
+    v0, x = 10 / 3.6, 100.0
+    traj = constant_deceleration(v0, x)
+    assert traj.alpha_per_s == 0.0 and traj.c_up_mps == 0.0 and traj.c_down_mps == 0.0
+    assert traj.max_deceleration() == pytest.approx(v0 * v0 / (2 * x), rel=1e-15)
+    assert traj.max_deceleration() < 1.0
+    _check_kinematics(traj, x)
+    gentle = optimal_fixed_distance(_coeffs(), v0, x, 2 * x / v0)
+    assert gentle.max_deceleration() < 1.0
+    _check_kinematics(gentle, x)
+
+
+def test_gain_over_baseline_of_a_base_under_one_joule():
+    gain_kws, gain_percent = gain_over_baseline(1.0, 0.5)
+    assert gain_kws == pytest.approx(0.5e-3) and gain_percent == pytest.approx(100.0)
+
+
+# -- the cycle energy (recs_model/cycles/energy.py) ------------------------------------
+
+
+def test_the_small_argument_series_of_tanh_ratio_minus_one():
+    from recs_model.cycles.energy import _tanh_ratio_minus_one
+
+    for x in (9e-3, 5e-3, 1e-3):
+        exact = -x**2 / 3 + 2 * x**4 / 15 - 17 * x**6 / 315 + 62 * x**8 / 2835
+        assert _tanh_ratio_minus_one(x) == pytest.approx(exact, rel=1e-12)
+        assert _tanh_ratio_minus_one(x) == pytest.approx(math.tanh(x) / x - 1.0, rel=1e-8)
+    for x in (0.011, 0.5, 3.0):
+        assert _tanh_ratio_minus_one(x) == pytest.approx(math.tanh(x) / x - 1.0, rel=1e-14)
+
+
+def test_an_optimal_phase_meets_its_three_conditions_with_small_coefficients():
+    from recs_model.cycles.energy import optimal_phase
+
+    # little viscous resistance: a2 well under 1 (the guard is a2 > 0, not a2 > 1)
+    params = PARAMS.updated({"resistance.viscous_n_s_per_m": 0.3})
+    coeffs = pin_coefficients(params, params.k_opt)
+    assert 0.0 < coeffs.a2 < 1.0
+    for va, vb, T, D in ((5.0, 12.0, 8.0, 70.0), (12.0, 0.0, 6.0, 30.0),
+                         (10.0, 10.0, 0.004, 0.04 + 1e-9)):
+        phase = optimal_phase(coeffs, va, vb, T, D)
+        assert float(phase.velocity(0.0)) == pytest.approx(va, rel=1e-9, abs=1e-9)
+        assert float(phase.velocity(T)) == pytest.approx(vb, rel=1e-9, abs=1e-9)
+        assert float(phase.position(T)) == pytest.approx(D, rel=1e-9)
+        lo, hi = phase.speed_range()
+        v = phase.velocity(np.linspace(0.0, T, 4001))
+        assert lo == pytest.approx(float(np.min(v)), abs=1e-6)
+        assert hi == pytest.approx(float(np.max(v)), abs=1e-6)
+
+
+def test_envelope_ratios_by_hand():
+    from recs_model.cycles.energy import envelope_ratios
+    from recs_model.physics.losses import motor_torques_nm
+
+    v, a, k = np.array([3.0, 12.0, 25.0]), np.array([-2.0, 0.5, -0.3]), 0.4
+    ratios = envelope_ratios(PARAMS, k, v, a)
+    tf, tr = motor_torques_nm(PARAMS, k, v, a)
+    omega = v / PARAMS.vehicle.wheel_radius_m
+    for axle, torque in (("front", tf), ("rear", tr)):
+        motor = getattr(PARAMS.motors, axle)
+        np.testing.assert_allclose(ratios[f"{axle} torque"],
+                                   np.abs(torque) / motor.max_torque_nm, rtol=1e-14)
+        np.testing.assert_allclose(ratios[f"{axle} power"],
+                                   np.abs(torque * omega) / motor.max_power_w, rtol=1e-14)
+        np.testing.assert_allclose(ratios[f"{axle} speed"],
+                                   omega / (motor.max_speed_rpm * 2 * math.pi / 60),
+                                   rtol=1e-14)
