@@ -299,3 +299,20 @@ def test_envelope_ratios_by_hand():
         np.testing.assert_allclose(ratios[f"{axle} speed"],
                                    omega / (motor.max_speed_rpm * 2 * math.pi / 60),
                                    rtol=1e-14)
+
+
+def test_a_summary_row_with_a_reason_is_the_infeasible_row_even_with_a_run():
+    from recs_model import catalogue, compare_cases
+    from recs_model.cases import plan_case, summary_row
+
+    table = compare_cases(PARAMS)
+    case = table["D"]
+    pc = plan_case(PARAMS, catalogue.case_spec("D"))
+    base = table["A"].summary.energy_j
+    ran = summary_row(PARAMS, pc, case.summary, "", base)
+    refused = summary_row(PARAMS, pc, case.summary, "vehicle.mass_kg: a reason", base)
+    assert refused == summary_row(PARAMS, pc, None, "vehicle.mass_kg: a reason", base)
+    assert refused != ran
+    # the run's row is the table's (the gain over A in kWs among its cells)
+    gain_kws, _ = gain_over_baseline(case.summary.energy_j, base)
+    assert gain_kws == pytest.approx(case.gain_kws, rel=1e-12)
