@@ -316,3 +316,41 @@ def test_a_summary_row_with_a_reason_is_the_infeasible_row_even_with_a_run():
     # the run's row is the table's (the gain over A in kWs among its cells)
     gain_kws, _ = gain_over_baseline(case.summary.energy_j, base)
     assert gain_kws == pytest.approx(case.gain_kws, rel=1e-12)
+
+
+def test_speed_range_finds_the_dip_or_bulge_of_a_symmetric_phase():
+    from recs_model.cycles.energy import optimal_phase
+
+    coeffs = _coeffs()
+    for distance in (60.0, 140.0):  # 10 m/s at both ends: slower, then faster in between
+        phase = optimal_phase(coeffs, 10.0, 10.0, 10.0, distance)
+        lo, hi = phase.speed_range()
+        v = phase.velocity(np.linspace(0.0, 10.0, 4001))
+        assert lo == pytest.approx(float(np.min(v)), abs=1e-6)
+        assert hi == pytest.approx(float(np.max(v)), abs=1e-6)
+        assert (lo < 9.0) if distance < 100 else (hi > 11.0)
+
+
+LAUNCH = "time_s,speed_kmh\n0,0\n10,20\n20,50\n40,50\n50,20\n60,0\n"
+
+
+def test_a_cycle_with_no_battery_or_a_negative_one_is_refused():
+    from recs_model.cycles import evaluate_cycle, parse_trace
+
+    cycle = parse_trace(LAUNCH, source="launch.csv")
+    for bad in (0.0, -0.5, math.nan, math.inf):
+        with pytest.raises(ValueError, match="battery_usable_kwh: must be > 0"):
+            evaluate_cycle(PARAMS, cycle, battery_usable_kwh=bad)
+
+
+def test_the_optimal_strategys_power_is_pin_wherever_it_moves():
+    from recs_model.cycles import evaluate_cycle, parse_trace
+
+    result = evaluate_cycle(PARAMS, parse_trace(LAUNCH, source="launch.csv"))
+    optimal = result.strategy("optimal")
+    assert result.profiles, "no phase was optimised"
+    v, power = result.v_optimal_mps, np.asarray(optimal.power_w)
+    slow = (v > 0.0) & (v <= 1.0)
+    assert np.any(slow), "no sample between standstill and 1 m/s"
+    assert np.all(power[v > 0.0] != 0.0)  # Pin > 0 or < 0 while moving, never 0
+    assert np.all(power[v == 0.0] == 0.0)
