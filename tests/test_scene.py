@@ -131,6 +131,7 @@ def test_labels_never_overlap_each_other_or_a_vehicle(framed, aspect, distance_m
         assert not a.overlaps(b), f"{key_a} overlaps {key_b}"
 
 
+@pytest.mark.slow  # the framing grid (the framed fixture): ~10-30 s
 def test_readouts_keep_the_lanes_order_and_their_leaders_reach_their_lanes(framed):
     pose, layout = framed[0.57, 27.38, 6]
     xs = [layout.readouts[name].rect.center[0] for name in SIX]
@@ -145,6 +146,7 @@ def test_readouts_keep_the_lanes_order_and_their_leaders_reach_their_lanes(frame
         assert np.all(line[:, 2] >= 0.0)  # on the ground, not under it
 
 
+@pytest.mark.slow  # the framing grid (the framed fixture): ~10-30 s
 @pytest.mark.parametrize("distance_m", DISTANCES_M)
 def test_marks_are_multiples_of_their_spacing_short_of_the_stop_line(framed, distance_m):
     _, layout = framed[0.57, distance_m, 6]
