@@ -75,7 +75,8 @@ class Session:
             gui, initial=status_html(*ok_message(table, None)))
         self.stage.add_controls(gui, publisher.show_status, self.page)
         publisher.controls = self.controls = Controls(
-            gui, Parameters(), publisher.submit, auto_t1_s=(table["B"].t1_s, table["C"].t1_s))
+            gui, Parameters(), publisher.submit, auto_t1_s=(table["B"].t1_s, table["C"].t1_s),
+            page=self.page)
         host = Host(client=client, config=config, stage=self.stage, page=self.page,
                     table=lambda: publisher.table, shown=self._shown_table,
                     load=publisher.load, redraw=publisher.redraw,

@@ -21,6 +21,10 @@ Every box of the channel is a :class:`Box` below, in the collapsed "Session" fol
     Typed by :func:`~app.page.scripts.focus_script`: ``"1"`` when the playback's time
     box gets the focus, ``"0"`` when it has lost it (told
     :data:`~app.page.scripts.BLUR_DELAY_MS` later).
+``"Number typed"`` (:data:`TYPED`)
+    Typed by :func:`~app.page.scripts.number_fields_script` when a parameter field is
+    committed (Enter, or the box lost the focus): ``{"path": "scenario.v0_kmh",
+    "text": "42.5", "n": 7}``, the text as typed (:meth:`app.panels.controls.Controls.typed`).
 
 The other way, from the server to the page, the folder holds the hidden element
 (:attr:`PageChannel.keep`) whose state :func:`~app.page.scripts.keeper_script` copies
@@ -32,7 +36,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .selectors import RESTORE_LABEL, TIME_FOCUS_LABEL, TIME_LABEL
+from .selectors import RESTORE_LABEL, TIME_FOCUS_LABEL, TIME_LABEL, TYPED_LABEL
 
 
 @dataclass(frozen=True)
@@ -49,7 +53,9 @@ RESTORE = Box(RESTORE_LABEL, "", "Filled by the page itself when the connection 
               "the settings of this tab, restored")
 TIME_FOCUS = Box(TIME_FOCUS_LABEL, "0", f"Set by the page itself: 1 while the {TIME_LABEL} "
                  "box has the focus, and the playback leaves it alone")
-BOXES = (RESTORE, TIME_FOCUS)
+TYPED = Box(TYPED_LABEL, "", "Set by the page itself: a parameter field's text, sent once "
+            "on Enter or when the field loses the focus")
+BOXES = (RESTORE, TIME_FOCUS, TYPED)
 """Every box, in the order of the folder (the kept-state element stands after the first)."""
 
 

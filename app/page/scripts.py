@@ -45,6 +45,20 @@ The time box's focus (:func:`focus_script`)
 See the function: the page tells the server, through the channel, while the playback's
 time box has the focus.
 
+Number fields committed on Enter or blur (:func:`number_fields_script`)
+-------------------------------------------------------------------------
+viser's number boxes (Mantine's ``NumberInput``, on react-number-format) send their value
+at every keystroke and filter what is typed: ``42.5`` typed into V0 (a slider of step 1,
+whose box allows no decimals) became 425, and the half-typed ``42`` was computed on the
+way; ``1.5e4`` lost its ``e``; on leaving the box Mantine clamps an out-of-range value
+to the bound and sends that, silently. :func:`number_fields_script` takes the keystrokes
+of the parameter fields (each followed by a :data:`~.selectors.FIELD_CLASS` element)
+away from React before it sees them: the browser edits the box as a plain text field,
+and on Enter or when the box loses the focus the page sends the text, once, through the
+channel (:data:`~.selectors.TYPED_LABEL`). The server parses and checks it against the
+field's bounds, then sets the widget (or keeps the old value and says why beside the
+field). Escape puts the text back; arrow keys still step an unedited box.
+
 The plots' time cursor (:func:`cursor_script`)
 ----------------------------------------------
 See :mod:`app.panels.results`: the playback moves each time plot's cursor by shifting
@@ -58,6 +72,8 @@ import json
 from .selectors import (
     CAMERA_KEYS,
     CANVAS,
+    FIELD_CLASS,
+    FIELD_PATH,
     INPUT,
     KEEP_CLASS,
     LABEL,
@@ -215,3 +231,78 @@ def cursor_script(time_s: float) -> str:
         "var xa=fl.xaxis,dx=xa.l2p(t)-xa.l2p(el.layout.shapes[0].x0);"
         "if(isFinite(dx))p.setAttribute('transform','translate('+dx.toFixed(1)+',0)');}})"
         f"({float(time_s):.4f});")
+
+
+def _field_input_js() -> str:
+    """JavaScript function ``fieldOf(input)``: the :data:`FIELD_CLASS` element that
+    follows ``input`` with no other input in between (the input is then a parameter
+    field), else null; and ``inputOf(marker)``, its way back."""
+    return (
+        "function fieldOf(t){if(!t||t.tagName!=='INPUT')return null;"
+        f"var ms=document.querySelectorAll('.{FIELD_CLASS}');"
+        "for(var i=0;i<ms.length;i++){var m=ms[i];"
+        "if(!(t.compareDocumentPosition(m)&Node.DOCUMENT_POSITION_FOLLOWING))continue;"
+        f"var all=[...document.querySelectorAll('{INPUT}')],next=all[all.indexOf(t)+1];"
+        "if(next&&(next.compareDocumentPosition(m)&Node.DOCUMENT_POSITION_FOLLOWING))"
+        "return null;return m;}return null;}"
+        "function inputOf(m){var all=[...document.querySelectorAll('" + INPUT + "')];"
+        "for(var i=all.length-1;i>=0;i--)if(all[i].compareDocumentPosition(m)&"
+        "Node.DOCUMENT_POSITION_FOLLOWING)return fieldOf(all[i])===m?all[i]:null;"
+        "return null;}")
+
+
+def number_fields_script(channel_label: str) -> str:
+    """JavaScript (idempotent, one set of listeners per page) that makes every parameter
+    field a text box committed on Enter or blur (see the module's docstring).
+
+    The committed text goes into the text box ``channel_label`` as the JSON
+    ``{"path": "scenario.v0_kmh", "text": "42.5", "n": 7}`` (``n`` counts, so that the
+    same text typed twice is two messages). Keys, ``input``, ``change``, paste and
+    composition events of a field stop at the document (capture phase), before React's
+    listeners on the page's root: React and react-number-format never see the edit.
+    """
+    label = json.dumps(channel_label)
+    stopped = json.dumps(["input", "beforeinput", "change", "keypress", "keyup", "paste",
+                          "cut", "drop", "compositionstart", "compositionupdate",
+                          "compositionend"])
+    return (
+        "(function(){if(window.__recsFields)return;var st=window.__recsFields={cur:null,n:0};"
+        + _field_input_js() +
+        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
+        f"function box(){{var l=[...document.querySelectorAll('{LABEL}')].find(function(x){{"
+        "return x.textContent.trim()===" + label + ";});"
+        f"while(l&&!l.querySelector('{INPUT}'))l=l.parentElement;"
+        f"return l&&l.querySelector('{INPUT}');}}"
+        "function ours(e){return !!st.cur&&e.target===st.cur.el;}"
+        "function commit(){var c=st.cur;if(!c||c.el.value===c.orig)return;c.orig=c.el.value;"
+        "var b=box();if(!b)return;set.call(b,JSON.stringify({path:c.path,text:c.el.value,"
+        "n:++st.n}));b.dispatchEvent(new Event('input',{bubbles:true}));}"
+        "document.addEventListener('focusin',function(e){var m=fieldOf(e.target);"
+        f"st.cur=m?{{el:e.target,path:m.getAttribute('{FIELD_PATH}'),orig:e.target.value}}"
+        ":null;},true);"
+        "document.addEventListener('focusout',function(e){if(ours(e)){commit();st.cur=null;}},"
+        "true);"
+        + stopped + ".forEach(function(type){document.addEventListener(type,function(e){"
+        "if(ours(e)&&!(type==='keyup'&&e.key==='Tab'))e.stopPropagation();},true);});"
+        "document.addEventListener('keydown',function(e){if(!ours(e))return;var c=st.cur;"
+        "if(e.key==='Enter'){e.preventDefault();e.stopPropagation();commit();return;}"
+        "if(e.key==='Escape'){e.stopPropagation();set.call(c.el,c.orig);return;}"
+        "if(e.key==='Tab')return;"
+        "if(e.key==='ArrowUp'||e.key==='ArrowDown'){if(c.el.value!==c.orig){"
+        "e.preventDefault();e.stopPropagation();return;}"
+        # an unedited box steps as viser's does; what it then shows is the new start
+        "setTimeout(function(){if(st.cur===c)c.orig=c.el.value;},0);return;}"
+        "e.stopPropagation();},true);})();")
+
+
+def field_text_script(path: str, text: str) -> str:
+    """JavaScript that shows ``text`` in the parameter field of ``path`` (the value the
+    server kept or took: React does not redraw a box whose value did not change), and
+    takes it as the text the field started from if it has the focus."""
+    return (
+        "(function(path,text){" + _field_input_js() +
+        f"var m=[...document.querySelectorAll('.{FIELD_CLASS}')].find(function(x){{"
+        f"return x.getAttribute('{FIELD_PATH}')===path;}});var el=m&&inputOf(m);if(!el)return;"
+        "Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set.call(el,text);"
+        "var st=window.__recsFields;if(st&&st.cur&&st.cur.el===el)st.cur.orig=text;})"
+        f"({json.dumps(path)},{json.dumps(text)});")

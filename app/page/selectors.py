@@ -63,3 +63,12 @@ TIME_LABEL = "t [s]"
 TIME_FOCUS_LABEL = "Time box in use"
 """Ours: the text box the page types "1"/"0" into while the time box has (had) the focus
 (:mod:`app.page.messages`)."""
+FIELD_CLASS = "recs-field"
+"""Ours: the (empty unless refused) element right after each parameter field, in viser's
+HTML widget; its ``data-path`` names the field's parameter, and it shows why a typed
+value was refused (:func:`app.page.scripts.number_fields_script`)."""
+FIELD_PATH = "data-path"
+"""Ours: the attribute of a :data:`FIELD_CLASS` element holding the parameter's path."""
+TYPED_LABEL = "Number typed"
+"""Ours: the text box the page types a committed number field's text into
+(:mod:`app.page.messages`)."""

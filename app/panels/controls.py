@@ -9,6 +9,8 @@ session merges it into its base parameters and lets pydantic validate the result
 
 from __future__ import annotations
 
+import html
+import json
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -19,6 +21,12 @@ from pydantic import BaseModel
 
 from recs_model import Parameters, catalogue
 from recs_model.params import LOSS_PRESETS, TIRE_PRESETS
+
+from ..page.messages import TYPED
+from ..page.scripts import field_text_script, number_fields_script
+from ..page.selectors import FIELD_CLASS, FIELD_PATH, TYPED_LABEL
+from ..page.viser_compat import run_script
+from ..wording import number_text, range_text, refused_value
 
 CUSTOM_PRESET = "custom"
 T1_PATHS = {2: ("scenario", "t1_trajectory2_s"), 3: ("scenario", "t1_trajectory3_s")}
@@ -59,14 +67,50 @@ class FieldSpec:
         return f"{self.symbol} [{self.unit}]"
 
     @property
+    def range(self) -> str:
+        """The accepted range with its unit, e.g. ``"[5, 120] km/h"``."""
+        return range_text(self.lower, self.upper, self.lower_open, self.upper_open,
+                          self.unit)
+
+    @property
     def hint(self) -> str:
         """Hover text: title, description and the accepted range."""
-        left = "(" if self.lower_open else "["
-        right = ")" if self.upper_open else "]"
         text = self.title
         if self.description:
             text += f": {self.description}"
-        return f"{text}. Range {left}{self.lower:g}, {self.upper:g}{right} {self.unit}."
+        return (f"{text}. Range {self.range}; type a value (decimals, 1.5e4) and press "
+                "Enter.")
+
+    def admits(self, value: float) -> bool:
+        """``value`` lies in the field's range."""
+        above = value > self.lower if self.lower_open else value >= self.lower
+        below = value < self.upper if self.upper_open else value <= self.upper
+        return math.isfinite(value) and above and below
+
+    def parse(self, text: str) -> tuple[float | None, str | None]:
+        """A typed text as a value of this field: ``(value, None)``, or ``(None,
+        why)`` for a text that is no number or out of range (nothing clamped).
+        A decimal comma is read as a point (``42,5``).
+
+        Examples
+        --------
+        >>> field_spec(("scenario", "v0_kmh")).parse(" 4.25e1 ")
+        (42.5, None)
+        >>> field_spec(("scenario", "v0_kmh")).parse("425")[1]
+        'out of range'
+        """
+        cleaned = text.strip().replace(" ", "")
+        if "," in cleaned and "." not in cleaned:
+            cleaned = cleaned.replace(",", ".")
+        try:
+            value = float(cleaned)
+        except ValueError:
+            return None, "not a number"
+        if not math.isfinite(value):
+            return None, "not a number"
+        if not self.admits(value):
+            return None, "out of range"
+        return value, None
 
     def step(self, default: float) -> float:
         """A widget step about 1/100 of the range, fine enough to hold ``default``."""
@@ -206,10 +250,14 @@ class Controls:
     """
 
     def __init__(self, gui, defaults: Parameters, on_change: Callable[[], None],
-                 auto_t1_s: tuple[float, float]) -> None:
+                 auto_t1_s: tuple[float, float], page=None) -> None:
         self._gui = gui
         self._on_change = on_change
         self._numbers: dict[tuple[str, ...], Any] = {}
+        self._notes: dict[tuple[str, ...], Any] = {}
+        if page is not None:  # typed values arrive through the page's channel
+            page.on(TYPED, self.typed)
+            run_script(gui, number_fields_script(TYPED_LABEL))
         self._auto: dict[int, Any] = {}
         self._auto_t1_s = {2: auto_t1_s[0], 3: auto_t1_s[1]}
         values = defaults.model_dump()
@@ -307,7 +355,70 @@ class Controls:
             handle = self._gui.add_number(spec.label, value, min=lower, max=upper,
                                           step=step, hint=spec.hint, disabled=disabled)
         handle.on_update(self._tire_edited if tire else self._user_event)
+        # the field's marker, right after it: the page finds the field by it, and it
+        # says why a typed value was refused
+        self._notes[path] = self._gui.add_html(self._note_html(path, ""))
         return handle
+
+    @staticmethod
+    def _note_html(path: tuple[str, ...], message: str) -> str:
+        style = (' style="color:#c92a2a;font-size:0.75em;line-height:1.3;'
+                 'padding:0 0.75em 0.5em 0.75em"' if message else "")
+        return (f'<div class="{FIELD_CLASS}" {FIELD_PATH}="{".".join(path)}"{style}>'
+                f"{html.escape(message)}</div>")
+
+    def field_message(self, path: tuple[str, ...]) -> str:
+        """The message shown beside the field of ``path`` ("" if none)."""
+        content = self._notes[path].content
+        return html.unescape(content.split(">", 1)[1].rsplit("</div>", 1)[0])
+
+    def _say(self, path: tuple[str, ...], message: str) -> None:
+        self._notes[path].content = self._note_html(path, message)
+
+    # -- typed values (the page's channel) ------------------------------------------
+    def typed(self, message: str) -> None:
+        """A field's text as committed on the page (Enter or blur), from the channel:
+        take it if it is a number in the field's range, else keep the value in force and
+        say why beside the field. Nothing is clamped."""
+        try:
+            data = json.loads(message)
+            path, text = tuple(str(data["path"]).split(".")), str(data["text"])
+        except (ValueError, TypeError, KeyError, AttributeError):
+            return
+        handle = self._numbers.get(path)
+        if handle is None or handle.disabled:
+            return
+        spec = field_spec(path)
+        value, why = spec.parse(text)
+        current = float(handle.value)
+        if value is None:
+            self._say(path, refused_value(spec.title, spec.symbol, text, current, spec.range,
+                                          spec.unit, why == "not a number"))
+            run_script(self._gui, field_text_script(".".join(path), number_text(current)))
+            return
+        self._say(path, "")
+        if value == current:
+            run_script(self._gui, field_text_script(".".join(path), number_text(current)))
+            return
+        self._show_value(handle, value)
+        if path[0] == "tire":
+            self.preset.value = matching_preset(
+                {name: self._numbers[("tire", name)].value for name in TIRE_FIELDS})
+        self._on_change()
+
+    @staticmethod
+    def _show_value(handle, value: float) -> None:
+        """Set a widget to ``value`` exactly: its box shows every decimal of it, and
+        its bounds widen to hold it (a box clamps what lies outside them)."""
+        text = number_text(value)
+        digits = len(text.split(".")[1]) if "." in text else 0
+        if digits > handle.precision:
+            handle.precision = min(digits, 10)
+        if value < handle.min:
+            handle.min = value
+        if value > handle.max:
+            handle.max = value
+        handle.value = value
 
     # -- callbacks (viser thread pool) ---------------------------------------------
     def _user_event(self, event) -> None:
@@ -386,7 +497,9 @@ class Controls:
                 handle.disabled = value is None
                 if value is None:
                     continue
-            handle.value = float(value)
+            self._show_value(handle, float(value))
+        for path in self._notes:
+            self._say(path, "")
         self.preset.value = matching_preset(values["tire"])
         for path, box in self._toggles.items():
             box.value = bool(get_path(values, path))
@@ -415,6 +528,9 @@ class Controls:
         lo, hi = min(lo, math.floor(x)), max(hi, math.ceil(x))
         if (slider.min, slider.max) != (lo, hi):
             slider.min, slider.max = lo, hi
+            slider.hint = (f"{spec.hint} The slider spans {number_text(lo)}–"
+                           f"{number_text(hi)} {spec.unit} here (from the shortest stop the "
+                           "tires allow); the box takes any value of the range.")
 
     def show_k_opt(self, k_opt: float) -> None:
         """Display kopt (eq. 19) of the motor constants in force."""
