@@ -52,27 +52,3 @@ def in_user_words(message: str) -> str:
 
     return PATH_PATTERN.sub(replace, message)
 
-
-def number_text(value: float) -> str:
-    """A field's value as its box shows it: plain digits, no exponent below 10^15
-    (``15000``, ``42.5``, ``0.333``)."""
-    if value == int(value) and abs(value) < 1e15:
-        return str(int(value))
-    return f"{value:.10g}" if "e" not in f"{value:.10g}" else repr(value)
-
-
-def range_text(lower: float, upper: float, lower_open: bool, upper_open: bool,
-               unit: str) -> str:
-    """``"[5, 120] km/h"``; a bound the value may not take in round brackets."""
-    left, right = ("(" if lower_open else "["), (")" if upper_open else "]")
-    unit = "" if unit in ("", "–", "-") else f" {unit}"
-    return f"{left}{number_text(lower)}, {number_text(upper)}{right}{unit}"
-
-
-def refused_value(title: str, symbol: str, typed: str, kept: float, allowed: str,
-                  unit: str, not_a_number: bool) -> str:
-    """Why a typed value was refused, for beside its field (the value kept said)."""
-    unit = "" if unit in ("", "–", "-") else f" {unit}"
-    reason = "is not a number" if not_a_number else "is out of range"
-    return (f"“{typed.strip()[:24]}” {reason}: {title} ({symbol}) takes a number in "
-            f"{allowed}. Kept {number_text(kept)}{unit}.")

@@ -14,8 +14,7 @@ import re
 import pytest
 from conftest import open_page
 
-from app.panels.controls import field_spec
-from app.wording import number_text
+from app.panels.controls import field_spec, number_text
 from recs_model import Parameters
 
 pytestmark = pytest.mark.browser
