@@ -7,6 +7,9 @@ Measures, on the real page:
 * update latency: from a key press on the V0 slider (one step, 1 km/h) to the frame in
   which the new table *and* every shown plot are drawn, over ``--changes`` changes
   (median and 95th percentile);
+* typed values: from the Enter that commits a V0 typed into its box (jumps across
+  20–60 km/h, decimals among them) to the frame in which the new table and every plot
+  are drawn, over ``--typed`` values (median and 95th percentile, the same targets);
 * data per update: websocket bytes the browser received for one change;
 * dragging (``--drag``): the V0 slider's thumb dragged across its whole range for 2 s
   with the mouse; the updates drawn meanwhile (frames shown) and the lag from the last
@@ -25,6 +28,7 @@ Usage::
     python benchmarks/latency.py --playing      # with the playback running meanwhile
     python benchmarks/latency.py --slider "X [m]"   # another slider's steps
     python benchmarks/latency.py --drag         # also drag V0 across its range
+    python benchmarks/latency.py --typed 0      # without the typed values
 
 It is not a test: it prints the figures against the targets and exits 0 unless the page
 failed to load (use ``--strict`` to exit 1 when a target is missed).
@@ -179,8 +183,47 @@ def field_box(page, label: str):
         "input").first
 
 
+TYPED_V0_KMH = (20.0, 60.0)
+
+
+def typed_values(count: int) -> list[float]:
+    """``count`` V0 values that jump across :data:`TYPED_V0_KMH`, every one different
+    from the one before, a third of them with decimals."""
+    low, high = TYPED_V0_KMH
+    out: list[float] = []
+    for i in range(count):
+        fraction = (i * 0.618034) % 1.0  # golden-ratio steps: spread, never repeating
+        value = low + (high - low) * fraction
+        out.append(round(value, 1) if i % 3 == 0 else float(round(value)))
+        if len(out) > 1 and out[-1] == out[-2]:
+            out[-1] += 1.0
+    return out
+
+
+def typed(page, count: int, frames: list) -> tuple[list[float], list[int]]:
+    """Type ``count`` V0 values into its box, each committed with Enter; the latency
+    from the Enter to its results drawn [ms] and the bytes received, per value."""
+    box = field_box(page, "V0 [km/h]")
+    latencies, sizes = [], []
+    for value in typed_values(count):
+        box.click()
+        box.press("Control+a")
+        box.press_sequentially(f"{value:g}", delay=20)
+        rev = page.evaluate("window.__recs.rev")
+        sent = time.perf_counter()
+        box.press("Enter")
+        page.wait_for_function(f"window.__recs.drawn[{rev + 1}] !== undefined",
+                               timeout=30_000)
+        done = time.perf_counter()
+        marks = page.evaluate("window.__recs")
+        latencies.append(marks["drawn"][str(rev + 1)] - marks["keydown"])
+        sizes.append(sum(n for t, n in frames if sent <= t <= done))
+        page.wait_for_timeout(150)  # a person between two values
+    return latencies, sizes
+
+
 def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 [km/h]",
-        drags: int = 0) -> dict:
+        drags: int = 0, typed_count: int = 0) -> dict:
     """Drive the page and return the measurements."""
     from playwright.sync_api import sync_playwright
 
@@ -223,6 +266,7 @@ def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 
             sizes.append(sum(n for _, n in received))
             page.wait_for_timeout(150)  # a person between two key presses
         changes_until = time.time()
+        typed_ms, typed_sizes = typed(page, typed_count, frames) if typed_count else ([], [])
         dragged = []
         for _ in range(drags):
             page.wait_for_timeout(500)
@@ -234,7 +278,8 @@ def run(url: str, changes: int, playing: bool, chromium: str, slider: str = "V0 
         browser.close()
     return {"interactive_s": first["interactive"] / 1e3, "complete_s": first["complete"] / 1e3,
             "load_bytes": load_bytes, "latencies_ms": latencies, "sizes": sizes,
-            "drags": dragged, "slider": slider, "changes_until": changes_until,
+            "drags": dragged, "slider": slider, "typed_ms": typed_ms,
+            "typed_sizes": typed_sizes, "changes_until": changes_until,
             "console_errors": console_errors}
 
 
@@ -260,6 +305,18 @@ def report(result: dict, playing: bool) -> bool:
         ("data per update, median / max", f"{statistics.median(kb):.0f} / {max(kb):.0f} kB",
          max(kb) <= TARGETS["update_kb"], f"≤ {TARGETS['update_kb']:g} kB"),
     ]
+    if result.get("typed_ms"):
+        typed_ms = result["typed_ms"]
+        t_median, t_p95 = statistics.median(typed_ms), percentile(typed_ms, 0.95)
+        low, high = TYPED_V0_KMH
+        rows.extend([
+            (f"typed V0, Enter to drawn, median of {len(typed_ms)} ({low:g}–{high:g} km/h)",
+             f"{t_median:.0f} ms", t_median <= TARGETS["median_ms"],
+             f"≤ {TARGETS['median_ms']:g} ms"),
+            ("typed V0, 95th percentile", f"{t_p95:.0f} ms", t_p95 <= TARGETS["p95_ms"],
+             f"≤ {TARGETS['p95_ms']:g} ms"),
+            ("typed V0, min / max", f"{min(typed_ms):.0f} / {max(typed_ms):.0f} ms", None, ""),
+        ])
     total, compute = result.get("server_ms", ([], []))
     if total:
         besides = [a - b for a, b in zip(total, compute, strict=True)]
@@ -299,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--url", help="a running dashboard (default: start one)")
     parser.add_argument("--changes", type=int, default=40, help="V0 changes to time (≥ 30)")
+    parser.add_argument("--typed", type=int, default=30,
+                        help="V0 values to type and commit with Enter (0: none)")
     parser.add_argument("--playing", action="store_true", help="keep the playback running")
     parser.add_argument("--slider", default="V0 [km/h]", help="the slider to step")
     parser.add_argument("--drag", type=int, nargs="?", const=3, default=0, metavar="N",
@@ -313,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
         url = args.url
     try:
         result = run(url, max(args.changes, 1), args.playing, args.chromium, args.slider,
-                     args.drag)
+                     args.drag, args.typed)
     finally:
         if process is not None:
             process.send_signal(signal.SIGTERM)

@@ -232,6 +232,12 @@ class CaseResult:
     optimum : OptimumResult or None
         For a numerical optimum (E*, F*): the solver's result; ``sim`` is then the
         optimum on its grid (no slip), and ``energy_j`` its loss-model energy.
+    comparable : bool
+        False where the case does not do what the others do (F*, whose problem leaves
+        the distance free, stopping past X): it then has no gain.
+    gain_note : str
+        Why the gain in percent (or any gain) is not given though the case ran ("" where
+        it is given).
     """
 
     spec: CaseSpec
@@ -245,6 +251,8 @@ class CaseResult:
     gain_kws: float | None = None
     warnings: tuple[str, ...] = ()
     optimum: OptimumResult | None = None
+    comparable: bool = True
+    gain_note: str = ""
 
     @property
     def name(self) -> str:
@@ -308,6 +316,12 @@ class CaseTable:
         aside): only then are the paper's Table III–IV values comparable. Derived once
         per table (every column list asks, several times per dashboard update)."""
         return self.params.model_dump(exclude={"simulation"}) == _paper_setup()
+
+    @functools.cached_property
+    def kinetic_j(self) -> float:
+        """The kinetic energy at V0 of the body and the wheels [J]
+        (:func:`kinetic_energy_j`)."""
+        return kinetic_energy_j(self.params)
 
     @property
     def infeasible(self) -> tuple[CaseResult, ...]:
@@ -384,20 +398,53 @@ def tracking_failure_at(pc: PlannedCase, x_end: float, v_end: float) -> str:
             f"{x_ref:.2f} m at rest); the speed controller or the tires cannot hold this car")
 
 
-def gain_over_baseline(energy_j: float, base_energy_j: float | None
-                       ) -> tuple[float | None, float | None]:
+MIN_BASE_SHARE = 0.01
+"""Below this share of the kinetic energy recovered by the baseline case, a gain in
+percent over it is not given (+1328 % of almost nothing misleads): the gain in kWs is."""
+
+
+def kinetic_energy_j(params: Parameters) -> float:
+    """The kinetic energy at V0 of the body and the four wheels, ½ M_eq V0² [J] (eq. 9's
+    equivalent mass)."""
+    return 0.5 * params.vehicle.equivalent_mass_kg * params.scenario.v0_mps ** 2
+
+
+def gain_over_baseline(energy_j: float, base_energy_j: float | None,
+                       kinetic_j: float | None = None) -> tuple[float | None, float | None]:
     """The gain of a simulated energy over the baseline case's: (gain [kWs], gain [%]).
 
     Both are None where the baseline is infeasible (``base_energy_j`` None); the
     percentage is None also where the baseline regenerates nothing (a percentage of a
-    base ≤ 0 misleads).
+    base ≤ 0 misleads) or, given ``kinetic_j`` (:func:`kinetic_energy_j`), less than
+    :data:`MIN_BASE_SHARE` of the kinetic energy (see :func:`gain_note`).
+
+    Examples
+    --------
+    >>> gain_over_baseline(30e3, 20e3, kinetic_j=100e3)
+    (10.0, 50.0)
+    >>> gain_over_baseline(30e3, 0.5e3, kinetic_j=100e3)
+    (29.5, None)
     """
     if base_energy_j is None:
         return None, None
     gain_kws = (energy_j - base_energy_j) / 1000.0
-    gain_percent = (100.0 * (energy_j / base_energy_j - 1.0) if base_energy_j > 0.0
-                    else None)
+    small = kinetic_j is not None and base_energy_j < MIN_BASE_SHARE * kinetic_j
+    gain_percent = (100.0 * (energy_j / base_energy_j - 1.0)
+                    if base_energy_j > 0.0 and not small else None)
     return gain_kws, gain_percent
+
+
+def gain_note(base_energy_j: float | None, kinetic_j: float) -> str:
+    """Why no gain in percent is given over a baseline of ``base_energy_j`` [J] ("" where
+    one is)."""
+    if base_energy_j is None:
+        return f"no gain: case {catalogue.BASELINE_CASE} could not be done"
+    if base_energy_j <= 0.0 or base_energy_j < MIN_BASE_SHARE * kinetic_j:
+        share = 100.0 * base_energy_j / kinetic_j
+        return (f"gain in % not given: case {catalogue.BASELINE_CASE} recovers {share:.2g} % "
+                f"of the kinetic energy (under {100 * MIN_BASE_SHARE:g} %), a percentage "
+                "of it misleads; the gain in kWs stands")
+    return ""
 
 
 def summary_row(params: Parameters, pc: PlannedCase, summary: RunSummary | None,
@@ -422,10 +469,13 @@ def summary_row(params: Parameters, pc: PlannedCase, summary: RunSummary | None,
     if reason or summary is None:
         case = CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory, reason=reason)
     else:
-        gain_kws, gain_percent = gain_over_baseline(summary.energy_j, base_energy_j)
+        kinetic_j = kinetic_energy_j(params)
+        gain_kws, gain_percent = gain_over_baseline(summary.energy_j, base_energy_j,
+                                                    kinetic_j)
         case = CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
                           energy_j=reference_energy_j(params, pc.k, pc.trajectory),
-                          summary=summary, gain_kws=gain_kws, gain_percent=gain_percent)
+                          summary=summary, gain_kws=gain_kws, gain_percent=gain_percent,
+                          gain_note=gain_note(base_energy_j, kinetic_j))
     table = CaseTable(params=params, k_opt=params.k_opt, cases=(case,))
     return catalogue.row(case, table, catalogue.sweep_columns() if columns is None
                          else columns)
@@ -484,12 +534,14 @@ def _optimum_cases(params: Parameters) -> list[CaseResult]:
         if params.losses.any:
             notes.append("the inverter, iron and mechanical losses are not in the optimum")
         x = params.scenario.distance_m
+        comparable = True
         if res.distance_m > x * (1.0 + STOP_RTOL):
+            comparable = False
             notes.append(f"stops {res.distance_m - x:.1f} m past X: F's problem leaves the "
                          "distance free")
         out.append(CaseResult(spec=spec, k=None, trajectory=None, energy_j=res.energy_j,
                               sim=sim, summary=RunSummary.from_sim(sim), optimum=res,
-                              warnings=tuple(notes)))
+                              warnings=tuple(notes), comparable=comparable))
     return out
 
 
@@ -532,6 +584,9 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
             planned = tuple(dataclasses.replace(p, reason=reason) if p is pc else p
                             for p in planned)
     base = sim_of.get(catalogue.BASELINE_CASE)
+    base_energy_j = None if base is None else base.energy_j
+    kinetic_j = kinetic_energy_j(params)
+    note = gain_note(base_energy_j, kinetic_j)
     cases = []
     for pc in planned:
         sim = sim_of.get(pc.name)
@@ -539,19 +594,24 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
             cases.append(CaseResult(spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
                                     reason=pc.reason))
             continue
-        gain_kws, gain_percent = gain_over_baseline(
-            sim.energy_j, None if base is None else base.energy_j)
+        gain_kws, gain_percent = gain_over_baseline(sim.energy_j, base_energy_j, kinetic_j)
         cases.append(CaseResult(
             spec=pc.spec, k=pc.k, trajectory=pc.trajectory,
             energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
             summary=RunSummary.from_sim(sim),
-            gain_percent=gain_percent, gain_kws=gain_kws,
+            gain_percent=gain_percent, gain_kws=gain_kws, gain_note=note,
             warnings=_motor_notes(params, sim)))
     if optimum:
         for case in _optimum_cases(params):
-            if case.sim is not None and base is not None:
-                gain_kws, gain_percent = gain_over_baseline(case.sim.energy_j, base.energy_j)
-                case = dataclasses.replace(case, gain_kws=gain_kws, gain_percent=gain_percent)
+            if case.sim is not None and not case.comparable:
+                case = dataclasses.replace(case, gain_note=(
+                    "no gain: it stops past X (its problem leaves the distance free), so it "
+                    "does not do what the other cases do"))
+            elif case.sim is not None and base is not None:
+                gain_kws, gain_percent = gain_over_baseline(case.sim.energy_j,
+                                                            base_energy_j, kinetic_j)
+                case = dataclasses.replace(case, gain_kws=gain_kws, gain_percent=gain_percent,
+                                           gain_note=note)
             cases.append(case)
     k_best = None
     if not reference and (params.vehicle.load_transfer or params.losses.inverter

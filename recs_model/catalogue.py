@@ -336,6 +336,48 @@ def _envelope_use(axle: str) -> Callable[[Any, Any], Any]:
 
 _CLI_APP = frozenset({"cli", "app"})
 
+
+def _kinetic_share(case, table):
+    """The simulated energy as a share of the kinetic energy at V0 [%]."""
+    summary = case.summary
+    kinetic = getattr(table, "kinetic_j", None)
+    if summary is None or not kinetic:
+        return None
+    return 100.0 * summary.energy_j / kinetic
+
+
+def _stop_error(case, table):
+    """Where the run stopped minus X [m] (+: past the stop line)."""
+    summary = case.summary
+    return None if summary is None else summary.distance_m - table.params.scenario.distance_m
+
+
+def _model(case, _t):
+    """What computed the case's run: the closed loop (slip, tires) or the optimum's own
+    model (no slip, full grip), which differ."""
+    if case.summary is None:
+        return None
+    return "optimum: no slip, full grip" if case.optimum is not None else \
+        "closed loop: slip and tires"
+
+
+def _best(case, table):
+    """True on the case of the closed loop (A–F: the optima E*, F* are another model)
+    that recovers most."""
+    runs = [c for c in table.cases if c.summary is not None and c.comparable
+            and c.optimum is None]
+    if case.summary is None or case.optimum is not None or len(runs) < 2:
+        return False
+    return case is max(runs, key=lambda c: c.summary.energy_j)
+
+
+def _energy_note(case, _t):
+    """Why W ref is negative, where it is ("" otherwise)."""
+    if case.energy_j is None or case.energy_j >= 0.0:
+        return ""
+    return ("W ref < 0: along this reference the copper loss exceeds the braking power "
+            "the motors take in, so the battery gives energy (the loss model, eq. 14)")
+
 COLUMNS: tuple[Column, ...] = (
     Column("case", "", "case", lambda c, _t: c.name, views=_CLI_APP),
     Column("k", "–", "k", lambda c, _t: c.k, display=".3f", views=_CLI_APP),
@@ -350,7 +392,17 @@ COLUMNS: tuple[Column, ...] = (
     Column("sim_distance_m", "m", "X sim", _run("distance_m"), views=_CLI_APP),
     Column("gain_percent", "%", "gain", lambda c, _t: c.gain_percent, display="+.2f",
            views=_CLI_APP),
-    Column("gain_kws", "kWs", "gain", lambda c, _t: c.gain_kws, display="+.2f"),
+    Column("gain_kws", "kWs", "gain", lambda c, _t: c.gain_kws, display="+.2f",
+           views=frozenset({"app"})),
+    Column("share_of_kinetic_percent", "%", "of KE", _kinetic_share, display=".1f",
+           views=frozenset({"app"})),
+    Column("stop_error_m", "m", "X err", _stop_error, display="+.2f",
+           views=frozenset({"app"})),
+    Column("comparable", "", "comparable", lambda c, _t: c.comparable),
+    Column("gain_note", "", "gain note", lambda c, _t: c.gain_note),
+    Column("model", "", "model", _model),
+    Column("best", "", "best", _best),
+    Column("energy_note", "", "W ref note", _energy_note),
     Column("copper_loss_kws", "kWs", "copper", _run_kws("copper_loss_j")),
     Column("slip_loss_kws", "kWs", "slip", _run_kws("slip_loss_j")),
     Column("resistance_loss_kws", "kWs", "resistance", _run_kws("resistance_loss_j")),

@@ -26,7 +26,7 @@ from collections.abc import Iterable
 
 import orjson
 
-from recs_model import CaseTable
+from recs_model import CaseTable, catalogue
 from recs_model.report import figures as rf
 
 from ..page.scripts import cursor_script
@@ -146,11 +146,13 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
     colors = rf.case_colors()
     pinned_energy = ({c.name: c.sim.energy_j for c in pinned.cases if c.feasible}
                      if pinned is not None else None)
-    head = "".join(f"<th>{html.escape(col.header)}</th>"
+    head = "".join(f"<th title='{html.escape(HEADER_HINTS.get(col.name, ''), quote=True)}'>"
+                   f"{html.escape(col.header)}</th>"
                    + ("<th>Δ pinned [kWs]</th>" if col.name == "sim_energy_kws"
                       and pinned_energy is not None else "") for col in columns)
     rows = []
     notes = []
+    gain_notes = []
     for case, values in zip(table.cases, table.rows("app"), strict=True):
         cells = []
         for col in columns:
@@ -159,6 +161,12 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                 text = (f"<span style='display:inline-block;width:10px;height:10px;"
                         f"border-radius:2px;background:{colors[case.name]};"
                         f"margin-right:5px'></span><b>{case.name}</b>")
+                if catalogue.column("best").value(case, table):
+                    text += (" <span class='recs-best' title='recovers most of the cases "
+                             "A–F (closed loop)' style='color:#b8860b'>★ best</span>")
+                if case.optimum is not None and case.feasible:
+                    text += ("<br><span class='recs-model' style='font-size:10px;color:#777'"
+                             ">no slip, full grip</span>")
             elif col.name == "warnings":
                 text = (f"<span title='{html.escape('; '.join(value), quote=True)}'>"
                         f"⚠ {len(value)}</span>") if value else "–"
@@ -169,21 +177,37 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                     delta = ("–" if before is None or case.sim is None
                              else f"{(case.sim.energy_j - before) / 1000.0:+.2f}")
                     text += f"</td><td class='recs-delta'>{delta}"
-            elif col.name == "gain_percent" and value is None and case.gain_kws is not None:
-                text = f"{case.gain_kws:+.2f} kWs"  # a percentage of a base ≤ 0 misleads
+            elif col.name in ("gain_percent", "gain_kws") and value is None and case.feasible:
+                why = case.gain_note or "no gain"
+                text = (f"<span class='recs-no-gain' title='{html.escape(why, quote=True)}'>"
+                        "—</span>")
+                if case.gain_note and case.gain_note not in gain_notes and case.comparable:
+                    gain_notes.append(case.gain_note)
             else:
                 text = html.escape(col.format(value))
             cells.append(f"<td>{text}</td>")
+        line = []
         if not case.feasible:
             style = " class='recs-infeasible' style='opacity:0.45;font-style:italic'"
-            notes.append(f"<li><b>{case.name}</b> not computed: "
-                         f"{html.escape(in_user_words(case.reason))}</li>")
+            line.append(f"not computed: {in_user_words(case.reason)}")
         elif case.name not in shown:
             style = " style='opacity:0.4'"
         else:
             style = ""
         rows.append(f"<tr data-case='{case.name}'{style}>{''.join(cells)}</tr>")
-        notes.extend(f"<li><b>{case.name}</b>: {html.escape(w)}</li>" for w in case.warnings)
+        line.extend(case.warnings)
+        if not case.comparable:
+            line.append("not comparable, no gain")
+        if case.optimum is not None and case.feasible:
+            line.append("the optimum's model: no slip, full grip (not the closed loop)")
+        energy_note = catalogue.column("energy_note").value(case, table)
+        if energy_note:
+            line.append(energy_note)
+        if line:  # one compact line per case
+            notes.append(f"<li class='recs-note' data-case='{case.name}'><b>{case.name}</b>: "
+                         f"{html.escape('; '.join(line))}</li>")
+    notes = [f"<li class='recs-note'><b>gain %</b>: {html.escape(n)}</li>"
+             for n in gain_notes] + notes
     cell = "padding:3px 5px;text-align:right;border-bottom:1px solid #e3e5e8"
     warnings = (f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
                 f"color:#8a5a00'>{''.join(notes)}</ul>") if notes else ""
@@ -205,6 +229,27 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
         f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
         f"{warnings}</div></div>")
 
+
+HEADER_HINTS = {
+    "k": "rear share of the braking force (0 front only, 1 rear only)",
+    "traj": "1 constant deceleration, 2 optimal for t1 and X, 3 optimal for t1",
+    "energy_kws": "regenerated energy along the reference on the paper's loss model; "
+                  "negative where the copper loss exceeds the braking power",
+    "sim_energy_kws": "regenerated energy of the closed loop (slip and tires)",
+    "sim_distance_m": "where the closed loop stopped",
+    "gain_percent": "over case A, in percent; — where A recovers under 1 % of the "
+                    "kinetic energy or the case is not comparable",
+    "gain_kws": "over case A, in kWs",
+    "share_of_kinetic_percent": "W sim as a share of the kinetic energy at V0 "
+                                "(body and wheels)",
+    "stop_error_m": "where the run stopped minus X (+: past the stop line)",
+    "friction_energy_kws": "energy taken by the friction brakes",
+    "envelope_use_front": "peak front motor torque over its limit min(Tmax, Pmax/ω); "
+                          "100 %: the envelope was reached",
+    "envelope_use_rear": "peak rear motor torque over its limit min(Tmax, Pmax/ω); "
+                         "100 %: the envelope was reached",
+}
+"""The table's header tooltips, by column name."""
 
 SLOT_DEFAULTS = ("energy_bar", "velocity", "power")
 """The plots shown at first, one per slot; each slot's dropdown picks any plot of
