@@ -9,6 +9,7 @@ mode-bar button saves with the network cut off.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -48,9 +49,15 @@ def open_explore_tab(page) -> None:
     page.get_by_role("tab", name="Explore").click()
 
 
+def range_label(page, word: str, axis: int) -> str:
+    """The label of an axis's range box: ``"From 1 [km/h]"`` (its unit follows the path)."""
+    pattern = re.compile(rf"^\s*{word} {axis}( \[.*\])?\s*$")
+    return page.locator("label").filter(has_text=pattern).first.inner_text().strip()
+
+
 def set_axis(page, start: float, stop: float, n: int, axis: int = 1) -> None:
-    set_value(page, f"From {axis}", start)
-    set_value(page, f"To {axis}", stop)
+    set_value(page, range_label(page, "From", axis), start)
+    set_value(page, range_label(page, "To", axis), stop)
     set_value(page, f"Points {axis}", n)
     page.keyboard.press("Escape")  # the Tab focused the next dropdown, which opened
 
@@ -94,24 +101,6 @@ def test_a_sweep_shows_a_moving_progress_bar_then_its_plot(dashboard):
     assert "Best of case F" in result and " at V0 [km/h] = " in result
     assert "done" in explore_status(page)
     assert record.page_errors == []
-
-
-def test_changing_v0_during_a_run_cancels_it_and_reruns_with_the_new_v0(dashboard):
-    page, _ = dashboard
-    open_explore_tab(page)
-    set_axis(page, 20, 80, 900)
-    page.wait_for_timeout(200)
-    run(page)
-    page.wait_for_function(
-        "(() => { const b = document.querySelector('[role=progressbar]'); "
-        "return b && Number(b.getAttribute('aria-valuenow')) >= 2; })()", timeout=5000)
-    assert page.evaluate(PLOT_META_JS) is None  # still running
-    set_value(page, "V0 [km/h]", 50)
-    page.get_by_text("restarted: the inputs changed").first.wait_for(timeout=RUN_TIMEOUT_MS)
-    meta = wait_plot(page, 1, timeout=45_000)  # the first run never drew: it was cancelled
-    assert meta["current"] == {"scenario.v0_kmh": 50.0}
-    assert "current: V0 [km/h] = 50" in page.locator(".recs-explore-result").inner_text()
-    assert "restarted: the inputs changed" in explore_status(page)
 
 
 def test_use_best_sets_v0_and_a_too_large_grid_is_refused(dashboard):
@@ -161,8 +150,9 @@ def test_sweep_exports_are_byte_for_byte_what_recs_sweep_out_writes(dashboard, t
     csv = download(page, "Export sweep CSV")
     page_html = download(page, "Export sweep plots (HTML)")
     out = recs_out(tmp_path, "sweep", "scenario.v0_kmh=20:60:3", "scenario.distance_m=20:40:2")
-    # the panel names its files as the CLI does
-    assert (csv.suggested_filename, page_html.suggested_filename) == ("sweep.csv", "sweep.html")
+    # the panel's files are the CLI's, named after the swept ranges
+    assert (csv.suggested_filename, page_html.suggested_filename) == (
+        "sweep_V0-20-60kmh-3_X-20-40m-2.csv", "sweep_V0-20-60kmh-3_X-20-40m-2.html")
     csv_bytes = Path(csv.path()).read_bytes()
     assert csv_bytes == (out / "sweep.csv").read_bytes()
     assert len(csv_bytes.decode().splitlines()) == 1 + 3 * 2 * 6  # header, points × cases
@@ -173,7 +163,7 @@ def test_sweep_exports_are_byte_for_byte_what_recs_sweep_out_writes(dashboard, t
 def test_study_exports_are_byte_for_byte_what_recs_study_out_writes(dashboard, tmp_path):
     page, _ = dashboard
     open_explore_tab(page)
-    pick(page, "Explore", "k")
+    pick(page, "Explore", "Energy against the baseline k")
     run(page)
     wait_plot(page, 1)
     csv = download(page, "Export sweep CSV")
@@ -274,7 +264,7 @@ def test_every_plots_own_png_button_saves_a_png_offline(dashboard):
         assert_a_drawn_plot(image, size, name)
         assert filename.endswith(".png"), filename
     open_explore_tab(page)
-    pick(page, "Explore", "t1")
+    pick(page, "Explore", "Energy against the braking time t1")
     run(page)
     wait_plot(page, 1)
     image, size, _ = save_png(page, "explore")

@@ -46,7 +46,7 @@ def test_a_sweep_spec_gives_run_sweeps_arguments():
     np.testing.assert_allclose(axes[0].values, np.linspace(20, 60, 9))
     assert options == {"max_points": 2000}
     assert spec.n_points() == 27
-    assert "scenario.v0_kmh=20:60:9" in spec.title
+    assert "Initial speed V0 [km/h] 20–60 (9 points)" in spec.title  # in words
 
 
 def test_points_over_the_budget_are_refused_naming_the_variable():
@@ -78,7 +78,7 @@ def test_result_line_best_point_and_the_marked_current_point():
     assert "current: V0 [km/h] = 30" in line
     spec = ep.explore_figure(result, 7).spec
     assert spec["layout"]["meta"] == {"recs": "explore", "rev": 7,
-                                      "current": {"scenario.v0_kmh": 30.0}}
+                                      "current": {"scenario.v0_kmh": 30.0}, "case": "F"}
     assert spec["layout"]["shapes"][-1]["x0"] == 30.0
     assert ep.best_row(result, "F")[0]["scenario.v0_kmh"] == 40.0
 
@@ -95,7 +95,7 @@ def test_a_swept_path_the_model_derives_has_no_current_point():
 
 
 def test_path_labels_are_the_dashboards_and_unique():
-    assert ep.path_label("scenario.v0_kmh") == "V0 [km/h] (scenario.v0_kmh)"
+    assert ep.path_label("scenario.v0_kmh") == "Initial speed V0 [km/h]"  # the path: hint
     assert len(ep.PATH_OF_LABEL) == len(ep.SWEEP_PATHS)
 
 

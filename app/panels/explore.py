@@ -24,8 +24,18 @@ worker thread (one per panel, started by the first Run)
     session leave (``benchmarks/soak.py --sweepers`` measures it). The worker itself
     (planning and rows, in Python, holding the GIL) keeps its normal priority.
 
-When the session's parameters change (:meth:`ExplorePanel.parameters_changed`), a
-running sweep is cancelled and started again for the new parameters.
+When the session's parameters change (:meth:`ExplorePanel.parameters_changed`), the
+result shown (or the run in progress, once done) is marked stale: the status says the
+controls changed since, and the button reads "Run again". Nothing restarts by itself
+(a 2000-point grid is the user's call). Cancel stops a run between two chunks.
+
+While it runs, the status line gives the percentage, the points done of the total and
+the time left (from the rate so far). A two-parameter result is one heat map at the
+tab's full width, of the case picked in "Case" (re-picked without running again), with
+the swept quantities and the objective in words and units on its axes and in its hover.
+"Use best" loads the best grid point by the objective picked in "Best by" (energy
+recovered, gain over A in kWs or in %) for that case. Exports carry the swept ranges in
+their names (``sweep_V0-20-60kmh-9_X-20-60m-9.csv``); their contents are the CLI's.
 """
 
 from __future__ import annotations
@@ -50,6 +60,7 @@ from ..config import Config, sweep_slots
 from ..wording import label_of
 from ..worker import LatestWins
 from .base import Host, StatusLine, guarded, send_download, status_html
+from .controls import field_spec
 from .results import PLOT_CONFIG, FigureJson
 
 logger = logging.getLogger(__name__)
@@ -72,15 +83,83 @@ DEFAULT_RANGES = {"scenario.v0_kmh": (20.0, 60.0, 9), "scenario.distance_m": (20
                   "vehicle.mass_kg": (1200.0, 2400.0, 7)}
 CASES = tuple(s.name for s in catalogue.CASES if not s.optimum)
 HINT = ("Pick a study or a sweep and press Run: it is computed for the parameters of the "
-        "controls (a change of them cancels a running sweep and starts it again).")
+        "controls (a change of them afterwards marks the result stale: Run again).")
+RUN = "Run"
+RUN_AGAIN = "Run again"
+STALE = ("The controls changed since this run: the result is for the earlier parameters. "
+         "Press Run again to compute it for the current ones.")
+STUDY_TITLES = {"k": "Energy against the baseline k",
+                "t1": "Energy against the braking time t1",
+                "gain_map": "Gain of F over A across V0 and X",
+                "resistances": "Winding resistances and kopt",
+                "bound": "The physical bound and each case's share"}
+"""The studies named in words, by their code name (``recs study NAME``)."""
+STUDY_OF_TITLE = {title: name for name, title in STUDY_TITLES.items()}
+OBJECTIVES = {"energy recovered [kWs]": "sim_energy_kws",
+              "gain over A [kWs]": "gain_kws",
+              "gain over A [%]": "gain_percent"}
+""""Best by": the objective of "Use best", by its label."""
+OBJECTIVE_WORDS = {"sim_energy_kws": ("Energy recovered", "kWs"),
+                   "gain_kws": ("Gain over A", "kWs"), "gain_percent": ("Gain over A", "%")}
+
+
+def study_title(name: str) -> str:
+    """A study's name in words (its code name where it has none)."""
+    return STUDY_TITLES.get(name, name)
+
+
+def unit_of(path: str) -> str:
+    """The unit of a sweep path's field ("" for a ratio)."""
+    unit = field_spec(tuple(path.split("."))).unit
+    return "" if unit in ("", "–", "-") else unit
 
 
 def path_label(path: str) -> str:
-    """The dropdown label of a sweep path, e.g. ``"V0 [km/h] (scenario.v0_kmh)"``."""
-    return f"{label_of(path) or path} ({path})"
+    """The dropdown label of a sweep path, in words with its unit, e.g.
+    ``"Initial speed V0 [km/h]"`` (the path is in the dropdown's hint)."""
+    spec = field_spec(tuple(path.split(".")))
+    first = spec.symbol.split()[0]
+    title = spec.title if first in spec.title.split() else f"{spec.title} {first}"
+    parts = path.split(".")
+    if parts[0] == "motors":
+        title = f"{parts[1].capitalize()} motor {title[0].lower()}{title[1:]}"
+    unit = unit_of(path)
+    return f"{title} [{unit}]" if unit else title
 
 
 PATH_OF_LABEL = {path_label(p): p for p in SWEEP_PATHS}
+
+
+def axis_words(path: str) -> str:
+    """A swept path for an axis title or a hover: ``"Initial speed V0 [km/h]"``."""
+    return path_label(path) if path in SWEEP_PATHS else (label_of(path) or path)
+
+
+def export_name(spec: ExploreSpec, name: str) -> str:
+    """The CLI's file ``name`` (``sweep.csv``) renamed after what was swept:
+    ``sweep_V0-20-60kmh-9_X-20-60m-9.csv``; a study's files keep their names."""
+    if spec.study is not None or not name.startswith("sweep."):
+        return name
+    parts = []
+    for path, start, stop, n in spec.axes:
+        symbol = field_spec(tuple(path.split("."))).symbol
+        where = path.split(".")[1][0] if path.startswith("motors.") else ""
+        unit = unit_of(path).replace("/", "").replace(" ", "")
+        unit = "".join(ch for ch in unit if ch.isascii() and ch.isalnum())
+        parts.append(f"{symbol}{where}-{start:g}-{stop:g}{unit}-{n}")
+    stem = "_".join(parts).replace(" ", "")
+    stem = "".join(ch for ch in stem if ch.isascii() and (ch.isalnum() or ch in "-_."))
+    return f"sweep_{stem}.{name.split('.', 1)[1]}"
+
+
+def progress_text(title: str, done: int, total: int, elapsed_s: float) -> str:
+    """``"… 45 %: 274 of 609 points, about 6 s left"``."""
+    percent = 100.0 * done / max(total, 1)
+    text = f"Running the {title}: {percent:.0f} %, {done} of {total} points"
+    if 0 < done < total and elapsed_s > 0.2:
+        left = elapsed_s / done * (total - done)
+        text += f", about {left:.0f} s left" if left >= 1.5 else ", under 2 s left"
+    return text + " …"
 
 
 @dataclass(frozen=True)
@@ -94,12 +173,15 @@ class ExploreSpec:
     study: str | None = None
     axes: tuple[tuple[str, float, float, int], ...] = ()
     case: str = "F"
+    objective: str = "sim_energy_kws"
 
     @property
     def title(self) -> str:
+        """What runs, in words: ``sweep of Initial speed V0 [km/h] 20–60 (9 points)``."""
         if self.study is not None:
-            return f"study {self.study}"
-        return "sweep of " + " × ".join(f"{p}={a:g}:{b:g}:{n}" for p, a, b, n in self.axes)
+            return f"study “{study_title(self.study)}”"
+        return "sweep of " + " × ".join(
+            f"{axis_words(p)} {a:g}–{b:g} ({n} points)" for p, a, b, n in self.axes)
 
     def n_points(self) -> int | None:
         """Grid points of a sweep (None for a study: the study knows)."""
@@ -139,15 +221,19 @@ def sweep_of(result: SweepResult | StudyResult) -> SweepResult | None:
     return result if isinstance(result, SweepResult) else result.sweep
 
 
-def best_row(result: SweepResult | StudyResult, case: str) -> tuple[dict | None, str]:
-    """The best grid row (largest sim energy) of ``case`` (or of the sweep's first case
-    if it has no ``case``) and the case used."""
+def best_row(result: SweepResult | StudyResult, case: str, objective: str = COLUMN
+             ) -> tuple[dict | None, str]:
+    """The best grid row of ``case`` by ``objective`` (a summary column: the largest
+    value; default the energy recovered) — of the sweep's first case if it has no
+    ``case`` — and the case used."""
     sweep = sweep_of(result)
     if sweep is None or not sweep.axes:
         return None, case
     if case not in sweep.cases:
         case = sweep.cases[0]
-    return sweep.best(case, COLUMN), case
+    if objective not in sweep.columns:
+        objective = COLUMN
+    return sweep.best(case, objective), case
 
 
 def current_point(result: SweepResult | StudyResult) -> dict[str, float]:
@@ -175,15 +261,21 @@ def _fmt_point(point: dict) -> str:
     return ", ".join(f"{label_of(p) or p} = {v:g}" for p, v in point.items())
 
 
-def result_line(result: SweepResult | StudyResult, case: str) -> str:
-    """``Best of case F (sim energy): 123.4 kWs at V0 [km/h] = 60; current: V0 … = 40``."""
-    row, case = best_row(result, case)
+def result_line(result: SweepResult | StudyResult, case: str,
+                objective: str = COLUMN) -> str:
+    """``Best of case F by energy recovered: 123.4 kWs at V0 [km/h] = 60; current: V0 …
+    = 40``."""
+    row, case = best_row(result, case, objective)
     current = current_point(result)
     parts = []
     if row is not None:
         sweep = sweep_of(result)
+        if objective not in sweep.columns:
+            objective = COLUMN
         at = {a.path: row[a.path] for a in sweep.axes}
-        parts.append(f"Best of case {case} ({COLUMN}): {row[COLUMN]:.3f} kWs at "
+        words, unit = OBJECTIVE_WORDS.get(objective, (objective, ""))
+        parts.append(f"Best of case {case} by {words[0].lower()}{words[1:]}"
+                     f"{' in %' if unit == '%' else ''}: {row[objective]:.3f} {unit} at "
                      f"{_fmt_point(at)}")
     elif isinstance(result, StudyResult) and result.summary:
         parts.append(result.summary[0])
@@ -223,16 +315,76 @@ def _mark_current(spec: dict, result, current: dict[str, float]) -> None:
                                                      "line": {"color": "black", "width": 1}}})
 
 
-def explore_figure(result: SweepResult | StudyResult, rev: int) -> FigureJson:
-    """The CLI's figure of ``result`` (``sweep.html`` / ``study_NAME.html``) with the
-    current point marked, ``layout.meta = {"recs": "explore", "rev", "current"}``."""
-    spec = sweep_spec(result, COLUMN) if isinstance(result, SweepResult) else study_spec(result)
+def map_spec(result: SweepResult, case: str, column: str = COLUMN) -> dict:
+    """A two-parameter sweep as one heat map of ``case`` at the tab's full width: the
+    swept quantities and ``column`` in words and units on the axes, the colour bar and
+    the hover; infeasible cells blank, said in the hover of none."""
+    ax, ay = result.axes
+    if case not in result.cases:
+        case = result.cases[0]
+    grid = result.grid(case, column)  # shape (len x, len y): the first axis slowest
+    words, unit = OBJECTIVE_WORDS.get(column, (column, ""))
+    z = [[None if math.isnan(grid[i, j]) else float(grid[i, j]) for i in range(len(ax.values))]
+         for j in range(len(ay.values))]
+    x_words, y_words = axis_words(ax.path), axis_words(ay.path)
+    label = catalogue.case_spec(case).label
+    return {
+        "data": [{"type": "heatmap", "x": list(ax.values), "y": list(ay.values), "z": z,
+                  "colorscale": "Viridis", "name": case, "hoverongaps": False,
+                  "colorbar": {"title": {"text": f"{words} [{unit}]", "side": "right"},
+                               "thickness": 12},
+                  "hovertemplate": (f"{x_words} = %{{x:.4g}}<br>{y_words} = %{{y:.4g}}<br>"
+                                    f"{words} = %{{z:.4g}} {unit}<extra>case {case}</extra>")}],
+        "layout": {"title": {"text": f"{words} of case {label} (blank: infeasible)"},
+                   "xaxis": {"title": {"text": x_words}},
+                   "yaxis": {"title": {"text": y_words}},
+                   "height": 430, "template": rf.plot_template()},
+    }
+
+
+def _in_words(spec: dict, result: SweepResult | StudyResult) -> None:
+    """The CLI figure's code names in words: the axis titles of swept paths, the
+    objective's column name."""
+    sweep = sweep_of(result)
+    layout = spec.get("layout", {})
+    names = {}
+    if sweep is not None:
+        for axis in sweep.axes:
+            names[axis.label] = axis_words(axis.path)
+            names[axis.path] = axis_words(axis.path)
+    for key, value in list(layout.items()):
+        if key.startswith(("xaxis", "yaxis")) and isinstance(value, dict):
+            title = value.get("title", {})
+            text = title.get("text") if isinstance(title, dict) else None
+            if text in names:
+                title["text"] = names[text]
+    title = layout.get("title", {})
+    if isinstance(title, dict) and isinstance(title.get("text"), str):
+        text = title["text"]
+        for code, words in sorted(names.items(), key=lambda kv: -len(kv[0])):
+            text = text.replace(code, words)
+        title["text"] = text
+
+
+def explore_figure(result: SweepResult | StudyResult, rev: int, case: str = "F"
+                   ) -> FigureJson:
+    """The Explore figure: for a two-parameter sweep one heat map of ``case``
+    (:func:`map_spec`); otherwise the CLI's figure (``sweep.html`` / ``study_NAME.html``)
+    with its labels in words; the current point marked; ``layout.meta = {"recs":
+    "explore", "rev", "current", "case"}``."""
+    if isinstance(result, SweepResult) and len(result.axes) == 2:
+        spec = map_spec(result, case)
+    else:
+        spec = sweep_spec(result, COLUMN) if isinstance(result, SweepResult) \
+            else study_spec(result)
+        _in_words(spec, result)
     current = current_point(result)
     _mark_current(spec, result, current)
     rf.merge(spec.setdefault("layout", {}), {
-        "meta": {"recs": "explore", "rev": rev, "current": current},
+        "meta": {"recs": "explore", "rev": rev, "current": current, "case": case},
         "margin": {"l": 56, "r": 12, "t": 56, "b": 44},
         "title": {"font": {"size": 13}, "x": 0.02, "xanchor": "left"}})
+    spec["layout"].pop("width", None)  # the tab's full width
     spec["config"] = PLOT_CONFIG
     return FigureJson(spec)
 
@@ -281,35 +433,52 @@ class ExplorePanel:
         self._wanted: ExploreSpec | None = None  # the spec asked for last
         self._result: SweepResult | StudyResult | None = None
         self._result_case = "F"
+        self._result_spec: ExploreSpec | None = None
+        self._stale = False
         self._rev = 0
         self._plot = None
         self.tab = panel.add_tab(TAB_LABEL)
-        kinds = (*study_names(), SWEEP_1, SWEEP_2)
+        kinds = (*(study_title(name) for name in study_names()), SWEEP_1, SWEEP_2)
         labels = tuple(PATH_OF_LABEL)
         with self.tab:
             self.kind = gui.add_dropdown(
                 "Explore", kinds, initial_value=SWEEP_1,
-                hint="A built-in study (" + "; ".join(f"{k}: {v}" for k, v in
-                                                       STUDY_HELP.items()) + ") or a sweep")
+                hint="A built-in study (" + "; ".join(
+                    f"{study_title(k)}: {v} (recs study {k})" for k, v in STUDY_HELP.items())
+                + ") or a sweep of one or two parameters")
             self.kind.on_update(self._kind_changed)
             self.axis_widgets = []
             for i, path in enumerate(("scenario.v0_kmh", "scenario.distance_m")):
                 start, stop, n = DEFAULT_RANGES[path]
+                unit = unit_of(path)
                 widgets = {
-                    "path": gui.add_dropdown(f"Parameter {i + 1}", labels,
-                                             initial_value=path_label(path)),
-                    "start": gui.add_number(f"From {i + 1}", initial_value=start),
-                    "stop": gui.add_number(f"To {i + 1}", initial_value=stop),
-                    "n": gui.add_number(f"Points {i + 1}", initial_value=n, min=1, step=1),
+                    "path": gui.add_dropdown(
+                        f"Parameter {i + 1}", labels, initial_value=path_label(path),
+                        hint="The swept parameter; its path in the JSON config and `recs "
+                        "sweep`: " + ", ".join(f"{path_label(p)} = {p}" for p in SWEEP_PATHS)),
+                    "start": gui.add_number(self._range_label("From", i, unit),
+                                            initial_value=start, hint=f"First value [{unit}]"),
+                    "stop": gui.add_number(self._range_label("To", i, unit),
+                                           initial_value=stop, hint=f"Last value [{unit}]"),
+                    "n": gui.add_number(f"Points {i + 1}", initial_value=n, min=1, step=1,
+                                        hint="Grid points from the first value to the last"),
                 }
                 widgets["path"].on_update(functools.partial(self._path_changed, i))
                 self.axis_widgets.append(widgets)
             self.case = gui.add_dropdown("Case", CASES, initial_value="F",
-                                         hint="The case whose best point is reported "
-                                         "and loaded by Use best")
+                                         hint="The case whose best point is reported and "
+                                         "loaded by Use best, and whose map is drawn")
             self.case.on_update(self._case_changed)
-            self.run = gui.add_button("Run", hint="Run it for the parameters of the controls")
+            self.objective = gui.add_dropdown(
+                "Best by", tuple(OBJECTIVES), initial_value=next(iter(OBJECTIVES)),
+                hint="What Use best maximises for the case: the energy recovered, or the "
+                "gain over case A in kWs or in %")
+            self.objective.on_update(self._case_changed)
+            self.run = gui.add_button(RUN, hint="Run it for the parameters of the controls")
             self.run.on_click(self._run_clicked)
+            self.cancel = gui.add_button("Cancel", disabled=True,
+                                         hint="Stop the run (the last result stays)")
+            self.cancel.on_click(self._cancel_clicked)
             self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
             self.status = StatusLine(gui, STATUS_CLASS, status_html(HINT, "ok", STATUS_CLASS))
             self.result_html = gui.add_html("")
@@ -348,8 +517,10 @@ class ExplorePanel:
         """The widgets as an :class:`ExploreSpec` (not yet checked)."""
         kind = self.kind.value
         case = self.case.value
+        objective = OBJECTIVES[self.objective.value]
         if kind not in (SWEEP_1, SWEEP_2):
-            return ExploreSpec(study=kind, case=case)
+            return ExploreSpec(study=STUDY_OF_TITLE.get(kind, kind), case=case,
+                               objective=objective)
         count = 1 if kind == SWEEP_1 else 2
         axes = []
         for widgets in self.axis_widgets[:count]:
@@ -359,7 +530,7 @@ class ExplorePanel:
                                  f"number, not {n:g}")
             axes.append((PATH_OF_LABEL[widgets["path"].value], float(widgets["start"].value),
                          float(widgets["stop"].value), int(n)))
-        return ExploreSpec(axes=tuple(axes), case=case)
+        return ExploreSpec(axes=tuple(axes), case=case, objective=objective)
 
     def request(self, spec: ExploreSpec) -> None:
         """Run ``spec`` on the worker, cancelling the run in progress (latest wins)."""
@@ -382,17 +553,22 @@ class ExplorePanel:
         worker.submit((spec, cancel, None))
 
     def parameters_changed(self) -> None:
-        """The session's inputs changed: cancel a running sweep and start it again with
-        the new parameters (a no-op when nothing runs)."""
+        """The session's inputs changed: the result shown, or the one being computed,
+        is for the earlier parameters. Mark it stale ("Run again"); restart nothing."""
         with self._lock:
-            spec = self._wanted
-            if self._running is None or spec is None or self._closed:
+            if self._closed or (self._result is None and self._running is None):
                 return
-            if self._cancel is not None:
-                self._cancel.set()
-            cancel = self._cancel = threading.Event()
-            worker = self._worker
-        worker.submit((spec, cancel, "the inputs changed"))
+            self._stale = True
+            shown = self._result is not None and self._running is None
+        self.run.label = RUN_AGAIN
+        if shown:
+            self._show_status(STALE, "warn")
+
+    @property
+    def stale(self) -> bool:
+        """The controls changed since the result shown (or being computed) started."""
+        with self._lock:
+            return self._stale
 
     def close(self) -> None:
         with self._lock:
@@ -404,6 +580,10 @@ class ExplorePanel:
             worker.stop()
 
     # -- callbacks ---------------------------------------------------------------------
+    @staticmethod
+    def _range_label(word: str, i: int, unit: str) -> str:
+        return f"{word} {i + 1} [{unit}]" if unit else f"{word} {i + 1}"
+
     def _show_axes(self) -> None:
         kind = self.kind.value
         count = 0 if kind not in (SWEEP_1, SWEEP_2) else (1 if kind == SWEEP_1 else 2)
@@ -421,18 +601,43 @@ class ExplorePanel:
         start, stop, n = DEFAULT_RANGES[path]
         widgets = self.axis_widgets[i]
         widgets["start"].value, widgets["stop"].value, widgets["n"].value = start, stop, n
+        unit = unit_of(path)
+        widgets["start"].label = self._range_label("From", i, unit)
+        widgets["stop"].label = self._range_label("To", i, unit)
 
     @_guarded
     def _case_changed(self, _event) -> None:
+        """Another case or objective: the result line, "Use best" and a 2-D map follow
+        (no new run)."""
         result = self.result
-        if result is not None:
+        if result is None:
+            return
+        with self._lock:
             self._result_case = self.case.value
-            self.result_html.content = self._result_html(result, self._rev)
+            rev = self._rev
+        objective = OBJECTIVES[self.objective.value]
+        with self.client.atomic():
+            self.result_html.content = self._result_html(result, rev)
+            self.use_best.disabled = best_row(result, self._result_case, objective)[0] is None
+            sweep = sweep_of(result)
+            if (self._plot is not None and isinstance(result, SweepResult)
+                    and len(sweep.axes) == 2):
+                self._plot.figure = explore_figure(result, rev, self._result_case)
+
+    @_guarded
+    def _cancel_clicked(self, _event) -> None:
+        with self._lock:
+            cancel = self._cancel if self._running is not None else None
+        if cancel is not None:
+            cancel.set()
 
     @_guarded
     def _run_clicked(self, _event) -> None:
         try:
             spec = self.spec_from_widgets()
+            with self._lock:
+                self._stale = False
+            self.run.label = RUN
             self.request(spec)
         except ValueError as err:
             self._show_status(f"{err} — the result shown is the last valid one.", "error")
@@ -442,7 +647,7 @@ class ExplorePanel:
         result = self.result
         if result is None:
             return
-        row, _case = best_row(result, self._result_case)
+        row, _case = best_row(result, self._result_case, OBJECTIVES[self.objective.value])
         if row is None:
             self._show_status("No best point to use: no feasible point.", "error")
             return
@@ -455,9 +660,11 @@ class ExplorePanel:
         result = self.result
         if result is None:
             return
+        spec = self._result_spec
         for name, text in export_files(result).items():
             if name.endswith(suffix):
-                send_download(self.client, name, text.encode("utf-8"))
+                shown = name if spec is None else export_name(spec, name)
+                send_download(self.client, shown, text.encode("utf-8"))
 
     @_guarded
     def _export_csv(self, _event) -> None:
@@ -504,16 +711,19 @@ class ExplorePanel:
                             getattr(self.client, "client_id", "?"), 1e3 * (started - asked),
                             self._slots.running, self._slots.limit)
         outcome = "failed"
+        self.cancel.disabled = False
         try:
-            note = f" (restarted: {why})" if why else ""
-            self._show_status(f"Running the {spec.title}{note} …", "busy")
+            self._show_status(f"Running the {spec.title} …", "busy")
             last = [0.0]
 
             def progress(done: int, total: int) -> None:
                 now = time.perf_counter()
-                if done == total or now - last[0] > 0.1:
+                if done == total or now - last[0] > 0.25:
                     last[0] = now
-                    self._set_progress(max(2.0, 100.0 * done / max(total, 1)))
+                    with self.client.atomic():
+                        self._set_progress(max(2.0, 100.0 * done / max(total, 1)))
+                        self._show_status(progress_text(spec.title, done, total,
+                                                        now - started), "busy")
 
             try:
                 with background():  # the live sliders of every session come first
@@ -527,7 +737,8 @@ class ExplorePanel:
             except SweepCancelled as err:
                 outcome = "cancelled"
                 if not self._closed:
-                    self._show_status(f"{spec.title}: cancelled after {err.done} of "
+                    self._set_progress(None)
+                    self._show_status(f"Cancelled the {spec.title} after {err.done} of "
                                       f"{err.total} points; the result shown is the last "
                                       "one.", "warn")
                 return
@@ -538,6 +749,7 @@ class ExplorePanel:
                 return
             outcome = "done"
         finally:
+            self.cancel.disabled = True
             self._slots.release()
             timing_logger.debug("explore %s: %s %s in %.1f ms",
                                 getattr(self.client, "client_id", "?"), spec.title, outcome,
@@ -549,28 +761,32 @@ class ExplorePanel:
             self._rev += 1
             rev = self._rev
             self._result = result
+            self._result_spec = spec
             self._result_case = spec.case
-        figure = explore_figure(result, rev)
+            stale = self._stale
+        figure = explore_figure(result, rev, spec.case)
         content = self._result_html(result, rev)
         with self.client.atomic():
             self._set_progress(100.0)
-            self._show_status(f"{spec.title}: done in {elapsed:.1f} s for the current "
-                              "parameters" + (f" (restarted: {why})" if why else "") + ".",
-                              "ok")
+            done = f"The {spec.title}: done in {elapsed:.1f} s"
+            if stale:
+                self._show_status(f"{done}. {STALE}", "warn")
+            else:
+                self._show_status(f"{done} for the current parameters.", "ok")
             self.result_html.content = content
             if self._plot is None:
                 with self.tab:
                     self._plot = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
             else:
                 self._plot.figure = figure
-            self.use_best.disabled = best_row(result, spec.case)[0] is None
+            self.use_best.disabled = best_row(result, spec.case, spec.objective)[0] is None
             self.export_csv.disabled = False
             self.export_html.disabled = False
 
     def _result_html(self, result, rev: int) -> str:
+        line = result_line(result, self._result_case, OBJECTIVES[self.objective.value])
         return (f"<div class='{RESULT_CLASS}' data-rev='{rev}' style='font-size:12px;"
-                f"padding:0 8px 4px 8px'>{html.escape(result_line(result, self._result_case))}"
-                "</div>")
+                f"padding:0 8px 4px 8px'>{html.escape(line)}</div>")
 
     def _set_progress(self, value: float | None) -> None:
         if value is None:

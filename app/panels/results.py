@@ -146,8 +146,7 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
     colors = rf.case_colors()
     pinned_energy = ({c.name: c.sim.energy_j for c in pinned.cases if c.feasible}
                      if pinned is not None else None)
-    head = "".join(f"<th title='{html.escape(HEADER_HINTS.get(col.name, ''), quote=True)}'>"
-                   f"{html.escape(col.header)}</th>"
+    head = "".join(f"<th>{html.escape(col.header)}</th>"
                    + ("<th>Δ pinned [kWs]</th>" if col.name == "sim_energy_kws"
                       and pinned_energy is not None else "") for col in columns)
     rows = []
@@ -208,9 +207,14 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                          f"{html.escape('; '.join(line))}</li>")
     notes = [f"<li class='recs-note'><b>gain %</b>: {html.escape(n)}</li>"
              for n in gain_notes] + notes
+    legend = "; ".join(f"<b>{html.escape(col.header)}</b> {html.escape(COLUMN_LEGEND[col.name])}"
+                       for col in columns if col.name in COLUMN_LEGEND)
     cell = "padding:3px 5px;text-align:right;border-bottom:1px solid #e3e5e8"
     warnings = (f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
                 f"color:#8a5a00'>{''.join(notes)}</ul>") if notes else ""
+    if legend:
+        warnings += (f"<div class='recs-legend' style='margin-top:4px;font-size:10px;"
+                     f"color:#666'>{legend}</div>")
     banner = (f"<div class='recs-stale' style='margin:0 0 4px 0;padding:4px 6px;"
               f"border-radius:4px;background:#fdecea;color:#9b1c1c;font-weight:600'>"
               f"{html.escape(stale)}</div>") if stale else ""
@@ -230,26 +234,14 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
         f"{warnings}</div></div>")
 
 
-HEADER_HINTS = {
-    "k": "rear share of the braking force (0 front only, 1 rear only)",
-    "traj": "1 constant deceleration, 2 optimal for t1 and X, 3 optimal for t1",
-    "energy_kws": "regenerated energy along the reference on the paper's loss model; "
-                  "negative where the copper loss exceeds the braking power",
-    "sim_energy_kws": "regenerated energy of the closed loop (slip and tires)",
-    "sim_distance_m": "where the closed loop stopped",
-    "gain_percent": "over case A, in percent; — where A recovers under 1 % of the "
-                    "kinetic energy or the case is not comparable",
-    "gain_kws": "over case A, in kWs",
-    "share_of_kinetic_percent": "W sim as a share of the kinetic energy at V0 "
-                                "(body and wheels)",
-    "stop_error_m": "where the run stopped minus X (+: past the stop line)",
-    "friction_energy_kws": "energy taken by the friction brakes",
-    "envelope_use_front": "peak front motor torque over its limit min(Tmax, Pmax/ω); "
-                          "100 %: the envelope was reached",
-    "envelope_use_rear": "peak rear motor torque over its limit min(Tmax, Pmax/ω); "
-                         "100 %: the envelope was reached",
+COLUMN_LEGEND = {
+    "gain_kws": "over case A (— for a case not comparable)",
+    "share_of_kinetic_percent": "W sim over the kinetic energy at V0 (body and wheels)",
+    "stop_error_m": "stop minus X (+: past the line)",
+    "envelope_use_rear": "(front and rear use) peak motor torque over its limit "
+                         "min(Tmax, Pmax/ω), 100 % = the envelope reached",
 }
-"""The table's header tooltips, by column name."""
+"""The legend under the table, by column name (the columns a header cannot explain)."""
 
 SLOT_DEFAULTS = ("energy_bar", "velocity", "power")
 """The plots shown at first, one per slot; each slot's dropdown picks any plot of
