@@ -25,6 +25,10 @@ Every box of the channel is a :class:`Box` below, in the collapsed "Session" fol
     Typed by :func:`~app.page.scripts.number_fields_script` when a parameter field is
     committed (Enter, or the box lost the focus): ``{"path": "scenario.v0_kmh",
     "text": "42.5", "n": 7}``, the text as typed (:meth:`app.panels.controls.Controls.typed`).
+``"Page event"`` (:data:`EVENT`)
+    Typed by :func:`~app.page.scripts.page_events_script`: ``{"event": "tab", "label":
+    "Drive cycle", "n": 3}`` when a tab is clicked, ``{"event": "repick", "label":
+    "Cycle", "n": 4}`` when a dropdown's shown option is picked again.
 
 The other way, from the server to the page, the folder holds the hidden element
 (:attr:`PageChannel.keep`) whose state :func:`~app.page.scripts.keeper_script` copies
@@ -36,7 +40,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .selectors import RESTORE_LABEL, TIME_FOCUS_LABEL, TIME_LABEL, TYPED_LABEL
+from .selectors import (
+    EVENT_LABEL,
+    RESTORE_LABEL,
+    TIME_FOCUS_LABEL,
+    TIME_LABEL,
+    TYPED_LABEL,
+)
 
 
 @dataclass(frozen=True)
@@ -55,7 +65,9 @@ TIME_FOCUS = Box(TIME_FOCUS_LABEL, "0", f"Set by the page itself: 1 while the {T
                  "box has the focus, and the playback leaves it alone")
 TYPED = Box(TYPED_LABEL, "", "Set by the page itself: a parameter field's text, sent once "
             "on Enter or when the field loses the focus")
-BOXES = (RESTORE, TIME_FOCUS, TYPED)
+EVENT = Box(EVENT_LABEL, "", "Set by the page itself: a tab opened, or a dropdown's option "
+            "picked again")
+BOXES = (RESTORE, TIME_FOCUS, TYPED, EVENT)
 """Every box, in the order of the folder (the kept-state element stands after the first)."""
 
 

@@ -59,6 +59,13 @@ channel (:data:`~.selectors.TYPED_LABEL`). The server parses and checks it again
 field's bounds, then sets the widget (or keeps the old value and says why beside the
 field). Escape puts the text back; arrow keys still step an unedited box.
 
+A tab opened, an option picked again (:func:`page_events_script`)
+-----------------------------------------------------------------
+viser tells the server neither that a tab was opened nor that the option already
+selected in a dropdown was picked again (Mantine's ``Select`` does not change, viser
+sends nothing). :func:`page_events_script` tells both through the channel, so that the
+drive-cycle tab runs its cycle when it is opened or the cycle re-picked.
+
 The plots' time cursor (:func:`cursor_script`)
 ----------------------------------------------
 See :mod:`app.panels.results`: the playback moves each time plot's cursor by shifting
@@ -77,7 +84,10 @@ from .selectors import (
     INPUT,
     KEEP_CLASS,
     LABEL,
+    LISTBOX,
+    LISTBOX_OF,
     NOTIFICATION,
+    OPTION,
     PLOT,
     PLOT_FULL_LAYOUT,
     PLOT_SHAPE_PATH,
@@ -306,3 +316,28 @@ def field_text_script(path: str, text: str) -> str:
         "Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set.call(el,text);"
         "var st=window.__recsFields;if(st&&st.cur&&st.cur.el===el)st.cur.orig=text;})"
         f"({json.dumps(path)},{json.dumps(text)});")
+
+
+def page_events_script(channel_label: str) -> str:
+    """JavaScript (idempotent, one listener per page) that types ``{"event": "tab",
+    "label": TAB'S TEXT, "n": …}`` into the text box ``channel_label`` when a tab is
+    clicked, and ``{"event": "repick", "label": DROPDOWN'S LABEL, "n": …}`` when the
+    option a dropdown already shows is clicked again (a new option is viser's own
+    update)."""
+    label = json.dumps(channel_label)
+    return (
+        "(function(){if(window.__recsEvents)return;var st=window.__recsEvents={n:0};"
+        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
+        f"function box(){{var l=[...document.querySelectorAll('{LABEL}')].find(function(x){{"
+        "return x.textContent.trim()===" + label + ";});"
+        f"while(l&&!l.querySelector('{INPUT}'))l=l.parentElement;"
+        f"return l&&l.querySelector('{INPUT}');}}"
+        "function send(ev,name){var b=box();if(!b)return;set.call(b,JSON.stringify("
+        "{event:ev,label:name,n:++st.n}));b.dispatchEvent(new Event('input',{bubbles:true}));}"
+        "document.addEventListener('click',function(e){var t=e.target;if(!t.closest)return;"
+        f"var tab=t.closest('{TAB}');if(tab){{send('tab',tab.textContent.trim());return;}}"
+        f"var o=t.closest('{OPTION}'),lb=o&&o.closest('{LISTBOX}');if(!lb||!lb.id)return;"
+        f"var inp=document.querySelector('[{LISTBOX_OF}=\\''+CSS.escape(lb.id)+'\\']');"
+        "if(!inp||o.textContent.trim()!==inp.value)return;"
+        f"var lab=inp.id&&document.querySelector('{LABEL}[for=\\''+CSS.escape(inp.id)+'\\']');"
+        "if(lab)send('repick',lab.textContent.trim());},true);})();")

@@ -72,3 +72,14 @@ FIELD_PATH = "data-path"
 TYPED_LABEL = "Number typed"
 """Ours: the text box the page types a committed number field's text into
 (:mod:`app.page.messages`)."""
+OPTION = "[role=option]"
+"""Mantine: an option of an open ``Select`` (viser's dropdown), in a listbox."""
+LISTBOX = "[role=listbox]"
+"""Mantine: the list of a ``Select``'s options; its ``id`` is what the select's input
+names in :data:`LISTBOX_OF`."""
+LISTBOX_OF = "aria-controls"
+"""Mantine: the attribute of a ``Select``'s input naming its listbox's ``id``; viser
+gives the input the widget's id, which its ``<label for>`` names."""
+EVENT_LABEL = "Page event"
+"""Ours: the text box the page types a tab opened or a dropdown option picked again
+into (:mod:`app.page.messages`)."""

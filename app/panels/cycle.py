@@ -22,12 +22,17 @@ worker thread (one per panel, started by the first request)
 
 When the session's parameters change, :meth:`CyclePanel.parameters_changed` recomputes
 the cycle asked for last (if any) on the worker, latest-wins as well.
+
+Opening the tab runs the cycle shown in the dropdown if none was computed yet, and
+picking the shown cycle again runs it again (the page tells both through its channel,
+:func:`~app.page.scripts.page_events_script`: viser tells neither).
 """
 
 from __future__ import annotations
 
 import functools
 import html
+import json
 import logging
 import threading
 import time
@@ -48,7 +53,9 @@ from recs_model.report import figures as rf
 from recs_model.report.export import cycle_html_text, cycle_samples_csv_text
 from recs_model.units import KMH_PER_MPS
 
-from ..page.scripts import hide_upload_toast_script
+from ..page.messages import EVENT
+from ..page.scripts import hide_upload_toast_script, page_events_script
+from ..page.selectors import EVENT_LABEL
 from ..page.viser_compat import run_script
 from ..scene.cycle import CycleScene
 from ..worker import LatestWins
@@ -260,7 +267,7 @@ class CyclePanel:
 
     def __init__(self, client, panel, params_provider: Callable[[], Parameters | None], *,
                  max_upload_bytes: int, min_interval_s: float = 0.0,
-                 stage: Stage | None = None) -> None:
+                 stage: Stage | None = None, page=None) -> None:
         self.client = client
         self._gui = gui = client.gui
         self._params_provider = params_provider
@@ -302,12 +309,16 @@ class CyclePanel:
                 self.scene3d.add_controls(gui)
             self.status = StatusLine(gui, STATUS_CLASS)
             self.table = gui.add_html(hint_html())
+        if page is not None:  # the tab opened, the cycle re-picked: from the page
+            page.on(EVENT, self.page_event)
+            run_script(gui, page_events_script(EVENT_LABEL))
 
     @classmethod
     def build(cls, host: Host) -> CyclePanel:
         """The tab in a session, with the 3D mode on the session's stage."""
         return cls(host.client, host.tabs, params_provider=host.params,
-                   max_upload_bytes=host.config.max_upload_bytes, stage=host.stage)
+                   max_upload_bytes=host.config.max_upload_bytes, stage=host.stage,
+                   page=host.page)
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -360,6 +371,25 @@ class CyclePanel:
             self.scene3d.close()
 
     # -- callbacks (viser thread pool) ---------------------------------------------------
+    def page_event(self, text: str) -> None:
+        """A message of the page (:data:`~app.page.messages.EVENT`): the tab opened runs
+        the cycle shown if none was computed yet; the cycle picked again runs it."""
+        try:
+            data = json.loads(text)
+            event, label = data["event"], data["label"]
+        except (ValueError, TypeError, KeyError):
+            return
+        if event == "tab" and label == TAB_LABEL:
+            with self._lock:
+                idle = self._wanted is None
+            if not idle:
+                return
+        elif not (event == "repick" and label == self.cycle.label):
+            return
+        cycle = self._options.get(self.cycle.value)
+        if cycle is not None:
+            self.request(cycle, f"Computing {cycle.title} …")
+
     @_guarded
     def _picked(self, event) -> None:
         if event.client is None:  # our own update (after an upload)
