@@ -98,7 +98,7 @@ def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server
         trace = tmp_path / "launch.csv"
         trace.write_text(TRACE, encoding="utf-8")
         page.locator(TRACE_INPUT).set_input_files(str(trace))
-        wait_cycle(page, 1)
+        wait_cycle(page, 2)  # (1: the cycle shown, run on opening the tab)
         compression = page.get_by_label("Time compression", exact=True)
         assert compression.input_value() == "×1"  # 60 s of trace in a minute
         compression.click()
@@ -184,7 +184,7 @@ def test_changing_a_control_gives_the_view_back(dashboard, tmp_path):
     trace = tmp_path / "launch.csv"
     trace.write_text(TRACE, encoding="utf-8")
     page.locator(TRACE_INPUT).set_input_files(str(trace))
-    wait_cycle(page, 1)
+    wait_cycle(page, 2)  # (1: the cycle shown, run on opening the tab)
     start = len(messages)
     page.get_by_role("button", name="Play cycle in 3D").click()
     _wait(page, lambda: _visibility(messages[start:], "/road") == [False], "hidden")

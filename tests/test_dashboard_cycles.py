@@ -40,9 +40,11 @@ CYCLE_STATE_JS = """() => {
 
 
 def open_cycle_tab(page) -> None:
-    """Wait for the session to be built, then show the "Drive cycle" tab."""
+    """Wait for the session to be built, then show the "Drive cycle" tab, and wait for
+    the cycle it shows, which opening it runs, to be drawn (revision 1)."""
     page.locator(".recs-table").wait_for(timeout=LOAD_TIMEOUT_MS)
     page.get_by_role("tab", name="Drive cycle").click()
+    wait_cycle(page, 1)
 
 
 def pick_cycle(page, title: str) -> None:
@@ -81,10 +83,9 @@ def cycle_status(page) -> str:
 
 def test_picking_udds_shows_its_table_and_plots(dashboard):
     page, record = dashboard
-    open_cycle_tab(page)
-    assert page.locator(".recs-cycle-table tbody tr").count() == 0  # nothing computed yet
+    open_cycle_tab(page)  # it runs the cycle shown (issue 19.8)
     pick_cycle(page, "EPA UDDS")
-    state = wait_cycle(page, 1)
+    state = wait_cycle(page, 2)
     assert set(state["plots"]) == set(CYCLE_PLOTS)
     rows = cycle_rows(page)
     assert list(rows) == STRATEGIES
@@ -112,7 +113,7 @@ def test_uploaded_trace_and_a_bad_one_that_keeps_the_table(dashboard, tmp_path):
     good.write_text("time_s,speed_kmh\n0,0\n10,20\n20,50\n40,50\n50,20\n60,0\n",
                     encoding="utf-8")
     page.locator(TRACE_INPUT).set_input_files(str(good))
-    wait_cycle(page, 1)
+    wait_cycle(page, 2)
     rows = cycle_rows(page)
     assert list(rows) == STRATEGIES
     assert "launch (launch.csv): 60 s" in page.locator(".recs-cycle-table").inner_text()
@@ -135,14 +136,14 @@ def test_uploaded_trace_and_a_bad_one_that_keeps_the_table(dashboard, tmp_path):
     expect(toast.first).to_be_hidden(timeout=1500)
     page.wait_for_timeout(300)
     assert cycle_rows(page) == rows
-    assert page.evaluate(CYCLE_STATE_JS)["rev"] == 1
+    assert page.evaluate(CYCLE_STATE_JS)["rev"] == 2
 
 
 def test_exported_cycle_files_are_byte_for_byte_the_cli(dashboard, tmp_path):
     page, _ = dashboard
     open_cycle_tab(page)
     pick_cycle(page, "EPA UDDS")
-    wait_cycle(page, 1)
+    wait_cycle(page, 2)
     with page.expect_download() as csv_download:
         page.get_by_role("button", name="Export cycle CSV").click()
     with page.expect_download() as html_download:
@@ -159,11 +160,11 @@ def test_new_parameters_recompute_the_shown_cycle(dashboard):
     page, _ = dashboard
     open_cycle_tab(page)
     pick_cycle(page, "EPA HWFET")
-    wait_cycle(page, 1)
+    wait_cycle(page, 2)
     before = cycle_rows(page)
     assert before["baseline"]["k"] == "0.500"
     set_value(page, "k (rear share) [–]", 0.7)  # the baseline k of the controls
-    wait_cycle(page, 2)
+    wait_cycle(page, 3)
     after = cycle_rows(page)
     assert after["baseline"]["k"] == "0.700"
     expected = evaluate_cycle(Parameters.model_validate({"scenario": {"k_baseline": 0.7}}),
