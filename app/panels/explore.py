@@ -396,6 +396,18 @@ def export_files(result: SweepResult | StudyResult) -> dict[str, str]:
     return study_export_files(result)
 
 
+def _besides(params: Parameters, spec: ExploreSpec) -> dict:
+    """``params`` without the paths ``spec`` sweeps (what a sweep's result depends on)."""
+    data = params.model_dump()
+    for path, *_ in spec.axes:
+        *groups, name = path.split(".")
+        node = data
+        for group in groups:
+            node = node[group]
+        node[name] = None
+    return data
+
+
 _guarded = guarded("explore panel", "the result shown is the last valid one")
 
 
@@ -434,6 +446,7 @@ class ExplorePanel:
         self._result: SweepResult | StudyResult | None = None
         self._result_case = "F"
         self._result_spec: ExploreSpec | None = None
+        self._run_params: Parameters | None = None
         self._stale = False
         self._rev = 0
         self._plot = None
@@ -553,10 +566,19 @@ class ExplorePanel:
         worker.submit((spec, cancel, None))
 
     def parameters_changed(self) -> None:
-        """The session's inputs changed: the result shown, or the one being computed,
-        is for the earlier parameters. Mark it stale ("Run again"); restart nothing."""
+        """The session's inputs changed: where the result shown, or the one being
+        computed, is for other parameters than the swept ones ("Use best" changes only
+        those), mark it stale ("Run again"); restart nothing."""
+        params = self._params_provider()
         with self._lock:
             if self._closed or (self._result is None and self._running is None):
+                return
+            if self._running is not None:
+                base, spec = self._run_params, self._running
+            else:
+                base, spec = self._result.params, self._result_spec
+            if (params is not None and base is not None and spec is not None
+                    and spec.study is None and _besides(params, spec) == _besides(base, spec)):
                 return
             self._stale = True
             shown = self._result is not None and self._running is None
@@ -685,6 +707,7 @@ class ExplorePanel:
             return
         with self._lock:
             self._running = spec
+            self._run_params = params
         try:
             self._run(spec, cancel, params, why)
         finally:
