@@ -13,9 +13,19 @@ from recs_model.cli import UsageError, build_parser, run
 
 
 def cmd_serve(args) -> int:
-    """Run the dashboard until SIGINT or SIGTERM (:func:`app.server.serve`)."""
+    """Run the dashboard until SIGINT or SIGTERM (:func:`app.server.serve`); with
+    ``--set PATH=VALUE …`` every session opens at that scenario (:mod:`app.scenario`)."""
+    import os
+
+    from .scenario import START_VARIABLE, parse_changes
     from .server import serve
 
+    items = list(args.assign or [])
+    if items:
+        _changes, problems = parse_changes(items)
+        if problems:
+            raise UsageError("--set: " + "; ".join(problems))
+        os.environ[START_VARIABLE] = "\n".join(items)
     return serve(host=args.host, port=args.port)
 
 
@@ -52,6 +62,10 @@ def add_app_commands(sub) -> None:
     p = sub.add_parser("serve", help="run the dashboard")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--set", dest="assign", action="append", metavar="PATH=VALUE",
+                   help="open every session at this scenario, e.g. --set "
+                   "scenario.v0_kmh=50 (repeatable; a page's URL query "
+                   "?scenario.v0_kmh=50&scenario.distance_m=40 does the same)")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("health", help="check that a dashboard answers (exit 0) or not (2)")

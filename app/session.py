@@ -15,12 +15,13 @@ entry in :data:`LEFT` or :data:`TABS`.
 
 from __future__ import annotations
 
+import json
 import time
 
 from recs_model import Parameters
 
 from .config import Config
-from .page.messages import PageChannel
+from .page.messages import EVENT, PageChannel
 from .page.scripts import focus_script, keeper_script, page_fixes_script, restore_script
 from .page.selectors import TIME_FOCUS_LABEL, TIME_LABEL
 from .page.viser_compat import run_script
@@ -31,6 +32,7 @@ from .panels.explore import ExplorePanel
 from .panels.files import FilesPanel
 from .panels.results import ResultViews
 from .publish import Publisher, default_start, ok_message
+from .scenario import parse_changes, query_items, refused_message, start_items
 from .scene.stage import Stage
 
 LEFT: tuple[type[Panel], ...] = (FilesPanel,)
@@ -77,10 +79,11 @@ class Session:
         publisher.controls = self.controls = Controls(
             gui, Parameters(), publisher.submit, auto_t1_s=(table["B"].t1_s, table["C"].t1_s),
             page=self.page)
-        host = Host(client=client, config=config, stage=self.stage, page=self.page,
-                    table=lambda: publisher.table, shown=self._shown_table,
-                    load=publisher.load, redraw=publisher.redraw,
-                    show_status=publisher.show_status)
+        self.host = host = Host(client=client, config=config, stage=self.stage,
+                                page=self.page, table=lambda: publisher.table,
+                                shown=self._shown_table, load=publisher.load,
+                                redraw=publisher.redraw, show_status=publisher.show_status)
+        self.page.on(EVENT, self._page_event)
         self.panels: dict[type[Panel], Panel] = {cls: cls.build(host) for cls in LEFT}
         self.page.add_folder(gui)
         state = publisher.first(table)
@@ -105,9 +108,30 @@ class Session:
         # a reconnected tab hands back its settings; from now on the tab keeps them
         run_script(gui, keeper_script() + restore_script())
         run_script(gui, focus_script(TIME_LABEL, TIME_FOCUS_LABEL))
+        self._start_at(start_items(), "recs serve --set")  # (none: the paper's defaults)
         publisher.submit()  # anything changed while the session was being built
         # Start paused at t = 0: a session costs nothing until someone presses Play.
         self.stage.player.seek(0.0)
+
+    def _start_at(self, items: list[str], where: str) -> None:
+        """Load the scenario of ``items`` (``PATH=VALUE``) on top of the defaults; the
+        ones refused are said in one message and keep their defaults."""
+        if not items:
+            return
+        changes, problems = parse_changes(items)
+        if changes:
+            self.host.load(Parameters().updated(changes))
+        if problems:
+            self.publisher.reject_input(refused_message(problems, where))
+
+    def _page_event(self, text: str) -> None:
+        """The page's URL query (once per page): its scenario (see :mod:`app.scenario`)."""
+        try:
+            data = json.loads(text)
+        except ValueError:
+            return
+        if isinstance(data, dict) and data.get("event") == "query":
+            self._start_at(query_items(str(data.get("label", ""))), "The page's address")
 
     def _shown_table(self):
         shown = self.publisher.shown

@@ -28,7 +28,8 @@ Every box of the channel is a :class:`Box` below, in the collapsed "Session" fol
 ``"Page event"`` (:data:`EVENT`)
     Typed by :func:`~app.page.scripts.page_events_script`: ``{"event": "tab", "label":
     "Drive cycle", "n": 3}`` when a tab is clicked, ``{"event": "repick", "label":
-    "Cycle", "n": 4}`` when a dropdown's shown option is picked again.
+    "Cycle", "n": 4}`` when a dropdown's shown option is picked again, and once per page
+    ``{"event": "query", "label": "?scenario.v0_kmh=50", …}`` (:mod:`app.scenario`).
 
 The other way, from the server to the page, the folder holds the hidden element
 (:attr:`PageChannel.keep`) whose state :func:`~app.page.scripts.keeper_script` copies

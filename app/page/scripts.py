@@ -323,7 +323,8 @@ def page_events_script(channel_label: str) -> str:
     "label": TAB'S TEXT, "n": …}`` into the text box ``channel_label`` when a tab is
     clicked, and ``{"event": "repick", "label": DROPDOWN'S LABEL, "n": …}`` when the
     option a dropdown already shows is clicked again (a new option is viser's own
-    update)."""
+    update); and once per page ``{"event": "query", "label": "?scenario.v0_kmh=50…"}``
+    where the page's URL has a query."""
     label = json.dumps(channel_label)
     return (
         "(function(){if(window.__recsEvents)return;var st=window.__recsEvents={n:0};"
@@ -340,4 +341,7 @@ def page_events_script(channel_label: str) -> str:
         f"var inp=document.querySelector('[{LISTBOX_OF}=\\''+CSS.escape(lb.id)+'\\']');"
         "if(!inp||o.textContent.trim()!==inp.value)return;"
         f"var lab=inp.id&&document.querySelector('{LABEL}[for=\\''+CSS.escape(inp.id)+'\\']');"
-        "if(lab)send('repick',lab.textContent.trim());},true);})();")
+        "if(lab)send('repick',lab.textContent.trim());},true);"
+        # the URL's query, once per page (a reconnect's session keeps the page's state)
+        "if(location.search.length>1)(function q(k){if(box())send('query',location.search);"
+        "else if(k<150)setTimeout(function(){q(k+1);},100);})(0);})();")

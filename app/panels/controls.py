@@ -232,6 +232,31 @@ def matching_preset(values: Mapping[str, float]) -> str:
     return CUSTOM_PRESET
 
 
+def field_note_html(path: tuple[str, ...], message: str) -> str:
+    """The element after a number field: the page's script finds the field by it
+    (:data:`~app.page.selectors.FIELD_CLASS`, the path in
+    :data:`~app.page.selectors.FIELD_PATH`), and it shows ``message`` (why a typed value
+    was refused; empty: nothing, no height)."""
+    style = (' style="color:#c92a2a;font-size:0.75em;line-height:1.3;'
+             'padding:0 0.75em 0.5em 0.75em"' if message else "")
+    return (f'<div class="{FIELD_CLASS}" {FIELD_PATH}="{".".join(path)}"{style}>'
+            f"{html.escape(message)}</div>")
+
+
+def show_value(handle, value: float) -> None:
+    """Set a number widget to ``value`` exactly: its box shows every decimal of it, and
+    its bounds widen to hold it (a box clamps what lies outside them)."""
+    text = number_text(value)
+    digits = len(text.split(".")[1]) if "." in text else 0
+    if digits > handle.precision:
+        handle.precision = min(digits, 10)
+    if handle.min is not None and value < handle.min:
+        handle.min = value
+    if handle.max is not None and value > handle.max:
+        handle.max = value
+    handle.value = value
+
+
 @dataclass(frozen=True)
 class ControlState:
     """A snapshot of every widget: parameter overrides, the visible cases, and whether
@@ -387,10 +412,7 @@ class Controls:
 
     @staticmethod
     def _note_html(path: tuple[str, ...], message: str) -> str:
-        style = (' style="color:#c92a2a;font-size:0.75em;line-height:1.3;'
-                 'padding:0 0.75em 0.5em 0.75em"' if message else "")
-        return (f'<div class="{FIELD_CLASS}" {FIELD_PATH}="{".".join(path)}"{style}>'
-                f"{html.escape(message)}</div>")
+        return field_note_html(path, message)
 
     def field_message(self, path: tuple[str, ...]) -> str:
         """The message shown beside the field of ``path`` ("" if none)."""
@@ -433,17 +455,8 @@ class Controls:
 
     @staticmethod
     def _show_value(handle, value: float) -> None:
-        """Set a widget to ``value`` exactly: its box shows every decimal of it, and
-        its bounds widen to hold it (a box clamps what lies outside them)."""
-        text = number_text(value)
-        digits = len(text.split(".")[1]) if "." in text else 0
-        if digits > handle.precision:
-            handle.precision = min(digits, 10)
-        if value < handle.min:
-            handle.min = value
-        if value > handle.max:
-            handle.max = value
-        handle.value = value
+        show_value(handle, value)
+
 
     # -- callbacks (viser thread pool) ---------------------------------------------
     def _user_event(self, event) -> None:

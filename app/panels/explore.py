@@ -57,10 +57,13 @@ from recs_model.studies import STUDY_HELP, StudyResult, run_study, study_names
 from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 
 from ..config import Config, sweep_slots
+from ..page.messages import TYPED
+from ..page.scripts import field_text_script
+from ..page.viser_compat import run_script
 from ..wording import label_of
 from ..worker import LatestWins
 from .base import Host, StatusLine, guarded, send_download, status_html
-from .controls import field_spec
+from .controls import field_note_html, field_spec, number_text, show_value
 from .results import PLOT_CONFIG, FigureJson
 
 logger = logging.getLogger(__name__)
@@ -430,7 +433,7 @@ class ExplorePanel:
     """
 
     def __init__(self, client, panel, params_provider: Callable[[], Parameters | None],
-                 config: Config, apply_params: Callable[[dict], None]) -> None:
+                 config: Config, apply_params: Callable[[dict], None], page=None) -> None:
         self.client = client
         self._gui = gui = client.gui
         self._params_provider = params_provider
@@ -450,6 +453,7 @@ class ExplorePanel:
         self._stale = False
         self._rev = 0
         self._plot = None
+        self._notes: dict[tuple[str, str], object] = {}
         self.tab = panel.add_tab(TAB_LABEL)
         kinds = (*(study_title(name) for name in study_names()), SWEEP_1, SWEEP_2)
         labels = tuple(PATH_OF_LABEL)
@@ -469,13 +473,19 @@ class ExplorePanel:
                         f"Parameter {i + 1}", labels, initial_value=path_label(path),
                         hint="The swept parameter; its path in the JSON config and `recs "
                         "sweep`: " + ", ".join(f"{path_label(p)} = {p}" for p in SWEEP_PATHS)),
-                    "start": gui.add_number(self._range_label("From", i, unit),
-                                            initial_value=start, hint=f"First value [{unit}]"),
-                    "stop": gui.add_number(self._range_label("To", i, unit),
-                                           initial_value=stop, hint=f"Last value [{unit}]"),
-                    "n": gui.add_number(f"Points {i + 1}", initial_value=n, min=1, step=1,
-                                        hint="Grid points from the first value to the last"),
                 }
+                widgets["start"] = gui.add_number(self._range_label("From", i, unit),
+                                                  initial_value=start,
+                                                  hint=f"First value [{unit}]")
+                self._note(gui, "start", i)
+                widgets["stop"] = gui.add_number(self._range_label("To", i, unit),
+                                                 initial_value=stop,
+                                                 hint=f"Last value [{unit}]")
+                self._note(gui, "stop", i)
+                widgets["n"] = gui.add_number(f"Points {i + 1}", initial_value=n, min=1,
+                                              step=1, hint="Grid points from the first "
+                                              "value to the last")
+                self._note(gui, "n", i)
                 widgets["path"].on_update(functools.partial(self._path_changed, i))
                 self.axis_widgets.append(widgets)
             self.case = gui.add_dropdown("Case", CASES, initial_value="F",
@@ -508,12 +518,55 @@ class ExplorePanel:
                                               "CLI's --out")
             self.export_html.on_click(self._export_html)
         self._show_axes()
+        if page is not None:  # typed range values, committed on Enter or blur
+            page.on(TYPED, self.typed)
+
+    def _note(self, gui, key: str, i: int) -> None:
+        self._notes[(key, str(i))] = gui.add_html(field_note_html(("explore", key, str(i)),
+                                                                  ""))
+
+    def typed(self, message: str) -> None:
+        """A range box's text as committed on the page (see
+        :meth:`app.panels.controls.Controls.typed`): a number (a whole one ≥ 1 for the
+        points), else the value stays and the reason shows beside the box."""
+        import json
+
+        try:
+            data = json.loads(message)
+            group, key, i = str(data["path"]).split(".")
+            text = str(data["text"])
+        except (ValueError, TypeError, KeyError, AttributeError):
+            return
+        if group != "explore" or (key, i) not in self._notes:
+            return
+        handle = self.axis_widgets[int(i)][key]
+        cleaned = text.strip().replace(",", ".") if "." not in text else text.strip()
+        try:
+            value = float(cleaned)
+            ok = math.isfinite(value) and (key != "n" or (value.is_integer() and value >= 1))
+        except ValueError:
+            value, ok = None, False
+        note = self._notes[(key, i)]
+        path = ("explore", key, i)
+        if not ok:
+            what = "a whole number ≥ 1" if key == "n" else "a number"
+            note.content = field_note_html(path, f"“{text.strip()[:24]}” refused: "
+                                           f"{handle.label} takes {what}. Kept "
+                                           f"{number_text(float(handle.value))}.")
+            run_script(self._gui, field_text_script(".".join(path),
+                                                    number_text(float(handle.value))))
+            return
+        note.content = field_note_html(path, "")
+        if value == float(handle.value):
+            run_script(self._gui, field_text_script(".".join(path), number_text(value)))
+            return
+        show_value(handle, value)
 
     @classmethod
     def build(cls, host: Host) -> ExplorePanel:
         """The tab in a session: "Use best" loads into the session's controls."""
         return cls(host.client, host.tabs, params_provider=host.params, config=host.config,
-                   apply_params=host.apply)
+                   apply_params=host.apply, page=host.page)
 
     # -- state -------------------------------------------------------------------------
     @property

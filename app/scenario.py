@@ -1,0 +1,73 @@
+"""A scenario given from outside the page: ``recs serve --set PATH=VALUE …`` and the
+page's URL query (``/?scenario.v0_kmh=50&scenario.distance_m=40``).
+
+Both are lists of ``PATH=VALUE`` assignments on top of the paper's defaults, read as
+the CLI's ``--set`` reads them (:func:`recs_model.cli.parse_assignment`). A session
+starts at ``recs serve``'s scenario (passed to the server's sessions in the
+environment variable :data:`START_VARIABLE`); a page whose URL carries a query then
+loads the query's on top. An assignment that the parameters refuse is left out and said
+in one message: the defaults stay for it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping
+from urllib.parse import parse_qsl
+
+from recs_model import Parameters
+from recs_model.cli import UsageError, parse_assignment
+from recs_model.params import describe_validation_error
+
+from .wording import in_user_words
+
+START_VARIABLE = "RECS_START_SET"
+"""The environment variable holding ``recs serve --set``'s assignments, one a line."""
+
+
+def parse_changes(items: Iterable[str], base: Parameters | None = None
+                  ) -> tuple[dict[str, object], list[str]]:
+    """``PATH=VALUE`` items as ``({path: value}, problems)``: every item the parameters
+    accept, one by one and together, and a message per item they refuse.
+
+    Examples
+    --------
+    >>> parse_changes(["scenario.v0_kmh=50", "scenario.distance_m=abc"])[0]
+    {'scenario.v0_kmh': 50}
+    """
+    base = Parameters() if base is None else base
+    changes: dict[str, object] = {}
+    problems: list[str] = []
+    for item in items:
+        if not item.strip():
+            continue
+        try:
+            path, value = parse_assignment(item)
+            base.updated({**changes, path: value})
+        except UsageError as err:
+            problems.append(str(err).removeprefix("--set: "))
+            continue
+        except (ValueError, KeyError, TypeError) as err:
+            problems.append(in_user_words(describe_validation_error(err))
+                            if isinstance(err, ValueError) else f"{item}: {err}")
+            continue
+        changes[path] = value
+    return changes, problems
+
+
+def query_items(search: str) -> list[str]:
+    """A URL query (``?a=1&b=2``) as ``PATH=VALUE`` items."""
+    return [f"{key}={value}" for key, value in parse_qsl(search.lstrip("?"),
+                                                          keep_blank_values=True)]
+
+
+def start_items(env: Mapping[str, str] | None = None) -> list[str]:
+    """``recs serve --set``'s items, from :data:`START_VARIABLE`."""
+    env = os.environ if env is None else env
+    return [line for line in env.get(START_VARIABLE, "").splitlines() if line.strip()]
+
+
+def refused_message(problems: list[str], where: str) -> str:
+    """One message for every refused assignment."""
+    return (f"{where}: {'; '.join(problems)} — the defaults are kept for "
+            f"{'it' if len(problems) == 1 else 'them'}.")

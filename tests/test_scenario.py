@@ -1,0 +1,42 @@
+"""A scenario from outside the page (issue 19.7): ``recs serve --set`` and the URL query,
+parsed as the CLI's ``--set``; refused assignments said in one message, defaults kept."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.cli import main
+from app.scenario import (
+    START_VARIABLE,
+    parse_changes,
+    query_items,
+    refused_message,
+    start_items,
+)
+
+
+def test_a_query_is_the_clis_set():
+    items = query_items("?scenario.v0_kmh=50&scenario.distance_m=40")
+    assert items == ["scenario.v0_kmh=50", "scenario.distance_m=40"]
+    assert parse_changes(items) == ({"scenario.v0_kmh": 50, "scenario.distance_m": 40}, [])
+
+
+def test_bad_values_are_left_out_and_said_in_one_message():
+    changes, problems = parse_changes(query_items(
+        "?scenario.v0_kmh=500&scenario.distance_m=40&nope.x=1"))
+    assert changes == {"scenario.distance_m": 40}
+    assert len(problems) == 2 and "V0 [km/h] (scenario.v0_kmh)" in problems[0]
+    message = refused_message(problems, "The page's address")
+    assert message.count("defaults are kept") == 1 and "nope" in message
+
+
+def test_serve_set_is_checked_before_the_server_starts(capsys):
+    assert main(["serve", "--set", "scenario.v0_kmh=500"]) == 2
+    assert "scenario.v0_kmh" in capsys.readouterr().err
+    assert start_items({START_VARIABLE: "scenario.v0_kmh=50\n\n"}) == ["scenario.v0_kmh=50"]
+
+
+def test_serve_help_lists_set(capsys):
+    with pytest.raises(SystemExit):
+        main(["serve", "--help"])
+    assert "--set PATH=VALUE" in capsys.readouterr().out
