@@ -150,3 +150,29 @@ def test_a_609_point_map_takes_at_most_1_5_times_recs_sweep(page):
     cli_s = time.perf_counter() - started
     print(f"609 points: dashboard {app_s:.1f} s (click to map drawn), recs sweep {cli_s:.1f} s")
     assert app_s <= 1.5 * cli_s, (app_s, cli_s)
+
+
+def test_range_boxes_take_decimals_and_scientific_and_refuse_text(page):
+    label = range_label(page, "From", 1)
+    commit(page, label, 2.25e1)  # typed as "22.5"
+    uid = page.locator("label").filter(has_text=label).first.get_attribute("for")
+    box = page.locator(f'[id="{uid}"]')
+    box.click()
+    box.press("Control+a")
+    box.press_sequentially("1.5e1", delay=20)
+    box.press("Enter")
+    page.wait_for_function("(el) => el.value === '15'", arg=box.element_handle(),
+                           timeout=RUN_TIMEOUT_MS)
+    points_uid = page.locator("label").filter(has_text="Points 1").first.get_attribute("for")
+    points = page.locator(f'[id="{points_uid}"]')
+    points.click()
+    points.press("Control+a")
+    points.press_sequentially("abc", delay=20)
+    points.press("Tab")
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('.recs-field')].some(m => "
+        "m.getAttribute('data-path') === 'explore.n.0' "
+        "&& m.textContent.includes('whole number'))",
+        timeout=RUN_TIMEOUT_MS)
+    page.wait_for_function("(el) => el.value === '9'", arg=points.element_handle(),
+                           timeout=RUN_TIMEOUT_MS)
