@@ -51,3 +51,4 @@ def in_user_words(message: str) -> str:
         return f"{label} ({path})" if label else path
 
     return PATH_PATTERN.sub(replace, message)
+

@@ -63,3 +63,23 @@ TIME_LABEL = "t [s]"
 TIME_FOCUS_LABEL = "Time box in use"
 """Ours: the text box the page types "1"/"0" into while the time box has (had) the focus
 (:mod:`app.page.messages`)."""
+FIELD_CLASS = "recs-field"
+"""Ours: the (empty unless refused) element right after each parameter field, in viser's
+HTML widget; its ``data-path`` names the field's parameter, and it shows why a typed
+value was refused (:func:`app.page.scripts.number_fields_script`)."""
+FIELD_PATH = "data-path"
+"""Ours: the attribute of a :data:`FIELD_CLASS` element holding the parameter's path."""
+TYPED_LABEL = "Number typed"
+"""Ours: the text box the page types a committed number field's text into
+(:mod:`app.page.messages`)."""
+OPTION = "[role=option]"
+"""Mantine: an option of an open ``Select`` (viser's dropdown), in a listbox."""
+LISTBOX = "[role=listbox]"
+"""Mantine: the list of a ``Select``'s options; its ``id`` is what the select's input
+names in :data:`LISTBOX_OF`."""
+LISTBOX_OF = "aria-controls"
+"""Mantine: the attribute of a ``Select``'s input naming its listbox's ``id``; viser
+gives the input the widget's id, which its ``<label for>`` names."""
+EVENT_LABEL = "Page event"
+"""Ours: the text box the page types a tab opened or a dropdown option picked again
+into (:mod:`app.page.messages`)."""
