@@ -447,7 +447,8 @@ def main(argv=None) -> int:
                 status, seconds, tail = run_tests(copies[0], tests[name], 900, fork)
             finally:
                 target.write_text(original, encoding="utf-8")
-            print(f"[baseline] {name}: {status} in {seconds:.1f} s ({', '.join(tests[name])})", flush=True)
+            print(f"[baseline] {name}: {status} in {seconds:.1f} s "
+                  f"({', '.join(tests[name])})", flush=True)
             if status != "passed":
                 print(f"    {tail}")
                 return 2

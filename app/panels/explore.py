@@ -59,7 +59,7 @@ from recs_model.sweep import SweepCancelled, SweepResult, make_axis, run_sweep
 from ..config import Config, sweep_slots
 from ..page.messages import TYPED
 from ..page.scripts import field_text_script
-from ..page.viser_compat import run_script
+from ..page.viser_compat import client_address, run_script
 from ..wording import label_of
 from ..worker import LatestWins
 from .base import Host, StatusLine, guarded, send_download, status_html
@@ -778,7 +778,8 @@ class ExplorePanel:
                               "busy")
 
         asked = time.perf_counter()
-        if not self._slots.acquire(cancel, queued):
+        key = client_address(self.client)  # one client's sweeps wait behind each other
+        if not self._slots.acquire(cancel, queued, key=key):
             return
         started = time.perf_counter()
         # benchmarks/soak.py reads this line and the one at the end: the wait for a slot,
@@ -826,7 +827,7 @@ class ExplorePanel:
             outcome = "done"
         finally:
             self.cancel.disabled = True
-            self._slots.release()
+            self._slots.release(key=key)
             timing_logger.debug("explore %s: %s %s in %.1f ms",
                                 getattr(self.client, "client_id", "?"), spec.title, outcome,
                                 1e3 * (time.perf_counter() - started))
