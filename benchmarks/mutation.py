@@ -118,7 +118,9 @@ class Mutant:
     function: str
 
     def label(self) -> str:
-        return f"{MODULES[self.module].path}:{self.line} ({self.function}): {self.change}"
+        col = self.key[2] + 1  # the column where the mutated node starts (1-based)
+        return (f"{MODULES[self.module].path}:{self.line}:{col} ({self.function}): "
+                f"{self.change}")
 
 
 @dataclass
@@ -447,7 +449,8 @@ def main(argv=None) -> int:
                 status, seconds, tail = run_tests(copies[0], tests[name], 900, fork)
             finally:
                 target.write_text(original, encoding="utf-8")
-            print(f"[baseline] {name}: {status} in {seconds:.1f} s ({', '.join(tests[name])})", flush=True)
+            print(f"[baseline] {name}: {status} in {seconds:.1f} s "
+                  f"({', '.join(tests[name])})", flush=True)
             if status != "passed":
                 print(f"    {tail}")
                 return 2
