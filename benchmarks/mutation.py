@@ -118,7 +118,9 @@ class Mutant:
     function: str
 
     def label(self) -> str:
-        return f"{MODULES[self.module].path}:{self.line} ({self.function}): {self.change}"
+        col = self.key[2] + 1  # the column where the mutated node starts (1-based)
+        return (f"{MODULES[self.module].path}:{self.line}:{col} ({self.function}): "
+                f"{self.change}")
 
 
 @dataclass
