@@ -152,8 +152,9 @@ def table_rows(page) -> dict[str, dict[str, str]]:
       const text = (e) => e.innerText.trim();
       return [[...table.querySelectorAll('thead th')].map(text),
               [...table.querySelectorAll('tbody tr')].map(
-                  r => [...r.querySelectorAll('td')].map(text))]; }""")
-    return {cells[0]: dict(zip(headers, cells, strict=True)) for cells in rows}
+                  r => [r.dataset.case, [...r.querySelectorAll('td')].map(text)])]; }""")
+    # keyed by the row's case (its data-case; the cell also holds the best-case marker)
+    return {case: dict(zip(headers, cells, strict=True)) for case, cells in rows}
 
 
 def status_text(page) -> str:
