@@ -174,10 +174,12 @@ def restore_script() -> str:
         f"if(e.target.closest&&e.target.closest('{TAB}'))user=true;}},true);"
         # the panel's tabs arrive one by one and the first is selected as each arrives:
         # open the kept one until it stays open for a while (or the user picks a tab)
-        "if(t)(function open(){if(user)return;var tab=[...document.querySelectorAll("
+        # (on a busy machine the tabs may take long to arrive: wait up to 60 s for them,
+        # then hold the kept one open for 15 s)
+        "var w=0;if(t)(function open(){if(user)return;var tab=[...document.querySelectorAll("
         f"'{TAB}')].find(function(e){{return e.textContent===t;}});"
         f"if(tab&&tab.getAttribute('{TAB_SELECTED}')!=='true')tab.click();"
-        "if(m++<60)setTimeout(open,tab?250:100);})();"
+        "if(tab?m++<60:w++<600)setTimeout(open,tab?250:100);})();"
         "var n=0;(function put(){"
         f"var lab=[...document.querySelectorAll('{LABEL}')].find(function(l){{"
         "return l.textContent.trim()===" + json.dumps(RESTORE_LABEL) + ";});"
