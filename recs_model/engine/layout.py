@@ -70,6 +70,11 @@ def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
     return y0
 
 
+def hold_steps(params: Parameters) -> int:
+    """Steps of the standstill after a run (at most ``hold_dt_s`` each, over ``hold_s``)."""
+    return math.ceil(params.simulation.hold_s / params.simulation.hold_dt_s - 1e-9)
+
+
 def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
     """Steps on [0, t1] (at most ``dt_s``) and after it (at most ``hold_dt_s``).
 
@@ -78,8 +83,7 @@ def step_counts(params: Parameters, traj: Trajectory) -> tuple[int, int]:
     """
     dt = params.simulation.dt_s
     n1 = max(params.simulation.min_braking_steps, math.ceil(traj.t1_s / dt - 1e-9))
-    n2 = math.ceil(params.simulation.hold_s / params.simulation.hold_dt_s - 1e-9)
-    return n1, n2
+    return n1, hold_steps(params)
 
 
 def reference_steps(params: Parameters, time_s, v_ref_mps) -> np.ndarray:
@@ -191,7 +195,7 @@ def pack_tabulated(runs) -> Packed:
         p[i] = parameter_vector(params, k)
         y0[i, kern.S_V] = v[0]
         y0[i, kern.S_WF] = y0[i, kern.S_WR] = v[0] / params.vehicle.wheel_radius_m
-        n2[i] = math.ceil(sim.hold_s / sim.hold_dt_s - 1e-9)
+        n2[i] = hold_steps(params)
         hold[i] = sim.hold_s
         start[i], count[i], stride[i] = offset, len(t), every
         ref_t.append(t)
