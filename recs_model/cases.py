@@ -373,6 +373,16 @@ def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     return tuple(found)
 
 
+def _road_notes(params: Parameters, pc: PlannedCase) -> tuple[str, ...]:
+    """Where the road load leaves eq. 14's form: the closed-form optima of trajectories
+    2 and 3 are then optimal for the road load without its V² term (the run and its
+    energies count the whole road load)."""
+    if pc.spec.trajectory == 1 or params.quadratic_n_s2_per_m2 == 0.0:
+        return ()
+    return ("reference optimal for the road load without its V² term (closed form of "
+            "eq. 14); the run counts the whole road load; --optimum solves with it",)
+
+
 STOP_RTOL = 0.01
 """A simulated case must stop within 1 % of its reference distance, at under 1 % of V0."""
 
@@ -600,7 +610,7 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
             energy_j=reference_energy_j(params, pc.k, pc.trajectory), sim=sim,
             summary=RunSummary.from_sim(sim),
             gain_percent=gain_percent, gain_kws=gain_kws, gain_note=note,
-            warnings=_motor_notes(params, sim)))
+            warnings=_motor_notes(params, sim) + _road_notes(params, pc)))
     if optimum:
         for case in _optimum_cases(params):
             if case.sim is not None and not case.comparable:

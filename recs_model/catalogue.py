@@ -180,6 +180,8 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("slip_loss_j", "J", "Eslip", "Cumulative tire slip loss", state="slip_loss"),
     Signal("resistance_loss_j", "J", "Eres", "Cumulative driving-resistance loss",
            state="resistance_loss"),
+    Signal("potential_energy_j", "J", "Epot", "Cumulative potential energy gained on the "
+           "grade, M g sin θ ∫V dt (negative downhill)", state="potential_energy"),
     Signal("f_friction_front_n", "N", "Fb,f", "Friction-brake force of one front wheel, "
            "referred to the tire (negative braking)", output="friction_force_front"),
     Signal("f_friction_rear_n", "N", "Fb,r", "Friction-brake force of one rear wheel",

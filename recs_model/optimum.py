@@ -103,7 +103,7 @@ DEFAULT_INTERVALS = 100
 """Default number of trapezoidal intervals N (h ≈ 0.066 s for the paper's E)."""
 
 _P_NAMES = ("mass", "equivalent_mass", "radius", "j_front", "j_rear", "c_front", "c_rear",
-            "f0", "b",
+            "f0", "b", "c_quad", "grade",
             "d_peak", "hg", "lf", "lr", "p_front", "p_rear", "v0", "distance", "t1",
             "t_scale_front", "t_scale_rear", "b_scale", "e_scale", "reg")
 _P = {name: i for i, name in enumerate(_P_NAMES)}
@@ -239,7 +239,8 @@ def _expressions(w, p, n: int, problem: str):
     m, r = q["mass"], q["radius"]
     meq = q["equivalent_mass"]
     omega = v / r
-    a = (2.0 * (tf + tr) / r - 2.0 * (bf + br) - q["f0"] - q["b"] * v) / meq
+    a = (2.0 * (tf + tr) / r - 2.0 * (bf + br) - q["f0"] - q["b"] * v - q["c_quad"] * v * v
+         - q["grade"]) / meq
     fxf = (tf - r * bf - q["j_front"] * a / r) / r
     fxr = (tr - r * br - q["j_rear"] * a / r) / r
     nf, nr = wheel_loads_n(m, q["lf"], q["lr"], q["hg"], a)
@@ -417,7 +418,8 @@ def _setup(params: Parameters, problem: str, t1: float, t1_field: str, n: int,
         "j_front": veh.wheel_inertia_front_kgm2, "j_rear": veh.wheel_inertia_rear_kgm2,
         "c_front": mot.front.loss_coefficient, "c_rear": mot.rear.loss_coefficient,
         "f0": params.rolling_force_n,
-        "b": params.resistance.viscous_n_s_per_m, "d_peak": params.tire.d_peak,
+        "b": params.viscous_n_s_per_m, "c_quad": params.quadratic_n_s2_per_m2,
+        "grade": params.grade_force_n, "d_peak": params.tire.d_peak,
         "hg": veh.cg_height_m if load_transfer else 0.0, "lf": veh.lf_m, "lr": veh.lr_m,
         "p_front": mot.front.max_power_w, "p_rear": mot.rear.max_power_w, "v0": v0,
         "distance": sc.distance_m, "t1": t1, "reg": FRICTION_REGULARISATION, **scales,
@@ -452,8 +454,20 @@ def shortest_stop(params: Parameters) -> tuple[float, float]:
     veh = params.vehicle
     m = veh.mass_kg
     c = params.tire.d_peak * veh.weight_n + params.rolling_force_n
-    b = params.resistance.viscous_n_s_per_m
+    b = params.viscous_n_s_per_m
     v0 = params.scenario.v0_mps
+    if params.quadratic_n_s2_per_m2 > 0.0 or params.grade_force_n != 0.0:
+        # air drag or a grade: x_min = ∫ M V dV / F(V), t_min = ∫ M dV / F(V) over
+        # [0, V0] with F = D M g + FDR(V) + M g sin θ (Gauss–Legendre, 64 nodes: the
+        # integrand is smooth and positive, so the rule is exact to rounding here)
+        nodes, weights = np.polynomial.legendre.leggauss(64)
+        v = 0.5 * v0 * (nodes + 1.0)
+        force = (params.tire.d_peak * veh.weight_n + params.driving_resistance_n(v)
+                 + params.grade_force_n)
+        if np.any(force <= 0.0):
+            return math.inf, math.inf
+        half = 0.5 * v0 * weights
+        return float(np.sum(half * m * v / force)), float(np.sum(half * m / force))
     if b * v0 < 1e-9 * c:
         return 0.5 * m * v0**2 / c, m * v0 / c
     u = b * v0 / c
@@ -657,7 +671,8 @@ def _result(params: Parameters, problem: str, setup: _Setup, n: int, load_transf
         normal_load_front_n=nodes["nf"], normal_load_rear_n=nodes["nr"],
         power_w=nodes["pin"], energy_j=energy, friction_energy_j=friction,
         copper_loss_j=copper, resistance_loss_j=resistance,
-        balance_defect_j=kinetic - (energy + copper + friction + resistance),
+        balance_defect_j=kinetic - (energy + copper + friction + resistance
+                                    + params.grade_force_n * _trapz(v, h)),
         distance_m=_trapz(v, h), success=success, message=message, iterations=iterations,
         solve_time_s=elapsed, feasible=True, reason="", n_intervals=n,
         load_transfer=load_transfer, friction_brakes=friction_brakes)
@@ -744,12 +759,16 @@ def torque_split_coefficients(params: Parameters):
     cr = params.motors.rear.loss_coefficient
     ce = cf * cr / (cf + cr)
     meq = params.vehicle.equivalent_mass_kg
-    b = params.resistance.viscous_n_s_per_m
-    f0 = params.rolling_force_n
+    b = params.viscous_n_s_per_m
+    f0 = params.rolling_force_n + params.grade_force_n
+    c = params.quadratic_n_s2_per_m2
     q = ce * r * r
+    # a road load C V² adds, as in physics.losses: a21 = q Meq C, a3 = C (1 + q b),
+    # a4 = q C²/2, and q F0 C to a2 (F0 here includes the grade force)
     return PinCoefficients(k=math.nan, a20=0.5 * q * meq**2, a11=meq + q * meq * b,
-                           a10=q * meq * f0, a2=b + 0.5 * q * b * b, a1=f0 + q * f0 * b,
-                           a0=0.5 * q * f0 * f0)
+                           a10=q * meq * f0, a2=b + 0.5 * q * b * b + q * f0 * c,
+                           a1=f0 + q * f0 * b, a0=0.5 * q * f0 * f0, a21=q * meq * c,
+                           a3=c * (1.0 + q * b), a4=0.5 * q * c * c)
 
 
 __all__ = ["DEFAULT_INTERVALS", "OptimumResult", "as_sim_result", "build_nlp", "default_t1_s",

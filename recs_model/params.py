@@ -216,6 +216,70 @@ class Resistance(_Frozen):
                                      json_schema_extra=_unit("N s/m", "b"))
 
 
+RoadModel = Literal["physical", "coefficients"]
+ROAD_MODELS: tuple[str, ...] = ("physical", "coefficients")
+
+AIR_DENSITY_KG_M3 = 1.204
+"""Dry air at 20 °C and 101.325 kPa [kg/m³] (ISO 2533 / SAE J1263's reference state)."""
+
+
+class Road(_Frozen):
+    """The road load beyond the paper's eq. 13: air drag, a coast-down fit, and the grade.
+
+    ``model="physical"``: F = μ0 N + b V + ½ ρ CdA V² with μ0 and b from ``resistance``
+    (the paper's eq. 13 when CdA = 0, the default). ``model="coefficients"``: the
+    coast-down form F = A + B V + C V² that EPA publishes for every certified car
+    (target coefficients; B may be negative, a fit). Both plus the grade force
+    M g sin θ, θ = atan(grade/100). Rolling resistance and A act only while the car
+    moves, and so does the grade force: at standstill the brakes hold the car (both are
+    smoothed to zero at rest, ``simulation.rolling_smoothing_mps``).
+    """
+
+    model: RoadModel = Field("physical", title="Road-load model",
+                             description="physical: μ0 N + b V + ½ ρ CdA V²; coefficients: "
+                             "A + B V + C V² (a coast-down fit, EPA's target coefficients)")
+    drag_area_m2: float = Field(0.0, ge=0.0, le=5.0, title="Drag area CdA",
+                                description="Drag coefficient times frontal area (physical "
+                                "model; 0: no air, the paper's test)",
+                                json_schema_extra=_unit("m²", "CdA"))
+    air_density_kg_m3: float = Field(AIR_DENSITY_KG_M3, ge=0.5, le=1.5, title="Air density ρ",
+                                     description="Density of the air (physical model; 1.204 "
+                                     "kg/m³ at 20 °C, sea level)",
+                                     json_schema_extra=_unit("kg/m³", "ρ"))
+    a_n: float = Field(0.0, ge=0.0, le=5000.0, title="Road-load A",
+                       description="Speed-independent road load (coefficients model)",
+                       json_schema_extra=_unit("N", "A"))
+    b_n_per_mps: float = Field(0.0, ge=-200.0, le=500.0, title="Road-load B",
+                               description="Speed-proportional road load (coefficients model; "
+                               "may be negative: a fit)", json_schema_extra=_unit("N s/m", "B"))
+    c_n_per_mps2: float = Field(0.0, ge=0.0, le=5.0, title="Road-load C",
+                                description="Road load per speed squared, mostly air "
+                                "(coefficients model)", json_schema_extra=_unit("N s²/m²", "C"))
+    grade_percent: float = Field(0.0, ge=-30.0, le=30.0, title="Grade",
+                                 description="Road gradient, rise over run (positive uphill)",
+                                 json_schema_extra=_unit("%", "grade"))
+
+    @property
+    def grade_angle_rad(self) -> float:
+        """Inclination θ = atan(grade/100) [rad]."""
+        return math.atan(self.grade_percent / 100.0)
+
+
+Blending = Literal["paper", "max_return"]
+BLENDINGS: tuple[str, ...] = ("paper", "max_return")
+
+
+class Braking(_Frozen):
+    """How a braking force is shared between the motors and the friction brakes."""
+
+    blending: Blending = Field("paper", title="Brake blending",
+                               description="paper: the motors brake up to their envelope, "
+                               "whatever the electrical return (Tables III–V); max_return: each "
+                               "motor regenerates at most the torque of largest electrical "
+                               "return, T* = (ω − k_v)/(2 c), so no motor draws battery power "
+                               "to brake; friction takes the rest")
+
+
 TirePreset = Literal["dry", "wet", "snow", "ice"]
 
 TIRE_PRESETS: dict[str, dict[str, float]] = {
@@ -411,6 +475,8 @@ class Parameters(_Frozen):
     vehicle: Vehicle = Field(default_factory=Vehicle)
     motors: Motors = Field(default_factory=Motors)
     resistance: Resistance = Field(default_factory=Resistance)
+    road: Road = Field(default_factory=Road)
+    braking: Braking = Field(default_factory=Braking)
     tire: Tire = Field(default_factory=Tire)
     controller: Controller = Field(default_factory=Controller)
     losses: Losses = Field(default_factory=Losses)
@@ -450,13 +516,43 @@ class Parameters(_Frozen):
 
     @property
     def rolling_force_n(self) -> float:
-        """The speed-independent part of the driving resistance, μ0 M g [N] (eq. 13)."""
-        return self.resistance.rolling_coefficient * self.vehicle.mass_kg * GRAVITY_MPS2
+        """The speed-independent road load while the car moves [N]: μ0 M g cos θ (eq. 13
+        on a grade; physical model) or A (coefficients model)."""
+        if self.road.model == "coefficients":
+            return self.road.a_n
+        return (self.resistance.rolling_coefficient * self.vehicle.mass_kg * GRAVITY_MPS2
+                * math.cos(self.road.grade_angle_rad))
+
+    @property
+    def viscous_n_s_per_m(self) -> float:
+        """The speed-proportional road load b [N s/m]: the paper's b (physical) or B."""
+        if self.road.model == "coefficients":
+            return self.road.b_n_per_mps
+        return self.resistance.viscous_n_s_per_m
+
+    @property
+    def quadratic_n_s2_per_m2(self) -> float:
+        """The road load per speed squared [N s²/m²]: ½ ρ CdA (physical) or C."""
+        if self.road.model == "coefficients":
+            return self.road.c_n_per_mps2
+        return 0.5 * self.road.air_density_kg_m3 * self.road.drag_area_m2
+
+    @property
+    def grade_force_n(self) -> float:
+        """The weight's component along the road, M g sin θ [N] (positive uphill)."""
+        return self.vehicle.weight_n * math.sin(self.road.grade_angle_rad)
 
     def driving_resistance_n(self, v_mps):
-        """Driving resistance FDR(V) = μ0 M g + b V [N] (eq. 13), for V > 0 (a number or
-        an array)."""
-        return self.rolling_force_n + self.resistance.viscous_n_s_per_m * v_mps
+        """Dissipative road load FDR(V) = F0 + b V + c V² [N] for V ≥ 0 (eq. 13 with
+        :attr:`rolling_force_n`, :attr:`viscous_n_s_per_m`, :attr:`quadratic_n_s2_per_m2`;
+        a number, an array or a CasADi expression). The grade force is apart
+        (:attr:`grade_force_n`): it stores energy, it does not dissipate it."""
+        return (self.rolling_force_n + self.viscous_n_s_per_m * v_mps
+                + self.quadratic_n_s2_per_m2 * v_mps * v_mps)
+
+    def road_force_n(self, v_mps):
+        """Every force of the road on the moving car, FDR(V) + M g sin θ [N]."""
+        return self.driving_resistance_n(v_mps) + self.grade_force_n
 
     @property
     def k_opt(self) -> float:

@@ -2,6 +2,7 @@
 
 import json
 import math
+import typing
 
 import pytest
 from pydantic import ValidationError
@@ -95,6 +96,10 @@ def test_every_field_has_bounds_unit_and_title():
 
     for path, info in walk(Parameters):
         if info.annotation is bool:
+            continue
+        if typing.get_origin(info.annotation) is typing.Literal:
+            # a choice: its values are its range; it needs words, not a unit
+            assert info.title and info.description, path
             continue
         assert info.title, path
         assert (info.json_schema_extra or {}).get("unit"), path

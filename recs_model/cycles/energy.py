@@ -50,6 +50,7 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -111,6 +112,8 @@ def linear_interval_energies(coeffs: PinCoefficients, v0, v1, h):
     v1 = np.asarray(v1, dtype=float)
     h = np.asarray(h, dtype=float)
     c = coeffs
+    if not c.quadratic_form:
+        return _quartic_interval_energies(c, v0, v1, h)
     a = (v1 - v0) / h
     c2 = c.a2 * a * a
     c1 = c.a11 * a * a + 2.0 * c.a2 * v0 * a + c.a1 * a
@@ -126,6 +129,90 @@ def linear_interval_energies(coeffs: PinCoefficients, v0, v1, h):
     consumed = np.where(moving, np.sum(np.maximum(pieces, 0.0), axis=0), 0.0)
     regenerated = np.where(moving, np.sum(np.maximum(-pieces, 0.0), axis=0), 0.0)
     return net, consumed, regenerated
+
+
+_ROOT_GRID = 32
+"""Samples per interval at which a quartic Pin(τ) is searched for sign changes."""
+
+
+def _quartic_interval_energies(c: PinCoefficients, v0, v1, h):
+    """:func:`linear_interval_energies` with a road load C V²: Pin(τ) is a quartic in τ.
+
+    Pin as a polynomial in V (e0 … e4) becomes one in τ through V = V0 + a τ; its sign
+    changes are found on :data:`_ROOT_GRID` samples per interval and polished by 60
+    bisections (to the double-precision resolution of τ), and each piece is integrated in
+    closed form. Two roots closer than h/32 are missed together; the piece between them
+    then counts with the wrong sign, an error below Pin's excursion there times h/32.
+    """
+    a = (v1 - v0) / h
+    e = [c.a20 * a * a + c.a10 * a + c.a0, c.a11 * a + c.a1, c.a2 + c.a21 * a,
+         np.full_like(a, c.a3), np.full_like(a, c.a4)]
+    binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1), (1, 4, 6, 4, 1))
+    d = [sum(e[n] * binom[n][j] * v0 ** (n - j) * a ** j for n in range(j, 5))
+         for j in range(5)]
+
+    def poly(tau):
+        return (((d[4] * tau + d[3]) * tau + d[2]) * tau + d[1]) * tau + d[0]
+
+    def prim(tau):
+        return tau * (d[0] + tau * (d[1] / 2 + tau * (d[2] / 3 + tau * (d[3] / 4
+                                                                         + tau * d[4] / 5))))
+
+    grid = h[None, :] * np.linspace(0.0, 1.0, _ROOT_GRID + 1)[:, None]
+    vals = poly(grid)
+    cell, col = np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0.0)
+    d_all = d
+    d = [np.broadcast_to(dj, h.shape)[col] for dj in d_all]
+    lo, hi, flo = grid[cell, col], grid[cell + 1, col], vals[cell, col]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        fm = poly(mid)
+        left = np.sign(fm) == np.sign(flo)
+        lo = np.where(left, mid, lo)
+        flo = np.where(left, fm, flo)
+        hi = np.where(left, hi, mid)
+    d = d_all
+    roots = np.broadcast_to(h[None, :], (_ROOT_GRID, h.size)).copy()
+    roots[cell, col] = 0.5 * (lo + hi)
+    cuts = np.concatenate([np.zeros_like(h)[None, :], np.sort(roots, axis=0), h[None, :]])
+    values = prim(cuts)
+    pieces = np.diff(values, axis=0)
+    moving = (v0 > 0.0) | (v1 > 0.0)
+    net = np.where(moving, values[-1], 0.0)
+    consumed = np.where(moving, np.sum(np.maximum(pieces, 0.0), axis=0), 0.0)
+    regenerated = np.where(moving, np.sum(np.maximum(-pieces, 0.0), axis=0), 0.0)
+    return net, consumed, regenerated
+
+
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(24)
+
+
+def _split_energies(power, duration_s: float, grid: int = 64) -> tuple[float, float, float]:
+    """Net, consumed and regenerated ∫ of a smooth ``power(t)`` on [0, T] [J]: split at its
+    sign changes (found on ``grid`` samples, polished by bisection), 24-point
+    Gauss–Legendre on each piece (exponentials times a quartic: exact to rounding on
+    pieces this short)."""
+    t = np.linspace(0.0, duration_s, grid + 1)
+    f = power(t)
+    cuts = [0.0]
+    for i in np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0.0)[0]:
+        lo, hi, flo = t[i], t[i + 1], f[i]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            fm = float(power(np.array(mid)))
+            if np.sign(fm) == np.sign(flo):
+                lo, flo = mid, fm
+            else:
+                hi = mid
+        cuts.append(0.5 * (lo + hi))
+    cuts.append(duration_s)
+    pieces = []
+    for lo, hi in itertools.pairwise(cuts):
+        tau = lo + 0.5 * (hi - lo) * (_GL_NODES + 1.0)
+        pieces.append(0.5 * (hi - lo) * float(np.dot(_GL_WEIGHTS, power(tau))))
+    pieces = np.array(pieces)
+    return (float(pieces.sum()), float(np.maximum(pieces, 0.0).sum()),
+            float(np.maximum(-pieces, 0.0).sum()))
 
 
 # --------------------------------------------------------------------------------------
@@ -225,8 +312,20 @@ class PhaseProfile:
         return self.coeffs.power_w(self.velocity(t), self.acceleration(t))
 
     def energy_j(self, t_s):
-        """∫₀ᵗ Pin dt [J] in closed form, for 0 ≤ t ≤ T."""
+        """∫₀ᵗ Pin dt [J] in closed form, for 0 ≤ t ≤ T (by quadrature where the road
+        load has a V² term)."""
         t = np.asarray(t_s, dtype=float)
+        if not self.coeffs.quadratic_form:
+            # 24-point Gauss–Legendre between consecutive sorted times, summed up
+            flat = t.ravel()
+            order = np.argsort(flat)
+            edges = np.concatenate([[0.0], flat[order]])
+            lo, hi = edges[:-1], edges[1:]
+            tau = lo[:, None] + 0.5 * (hi - lo)[:, None] * (_GL_NODES + 1.0)[None, :]
+            parts = 0.5 * (hi - lo) * (self.power_w(tau) @ _GL_WEIGHTS)
+            out = np.empty_like(flat)
+            out[order] = np.cumsum(parts)
+            return out.reshape(t.shape)
         return self._primitive(t) - self._primitive(np.zeros(()))
 
     def _primitive(self, t):
@@ -273,7 +372,10 @@ class PhaseProfile:
 
     def energies(self) -> tuple[float, float, float]:
         """Net ∫Pin dt, consumed ∫max(Pin, 0) dt and regenerated ∫max(−Pin, 0) dt over
-        the phase [J], exact: split at :meth:`power_roots`, pieces in closed form."""
+        the phase [J], exact: split at :meth:`power_roots`, pieces in closed form (by
+        quadrature, :func:`_split_energies`, where the road load has a V² term)."""
+        if not self.coeffs.quadratic_form:
+            return _split_energies(self.power_w, self.duration_s)
         cuts = np.concatenate([[0.0], self.power_roots(), [self.duration_s]])
         pieces = np.diff(self._primitive(cuts))
         return (float(self._primitive(np.array(self.duration_s))

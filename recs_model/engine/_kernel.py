@@ -58,10 +58,12 @@ PARAM_NAMES = ("mass", "radius", "inertia_front", "inertia_rear", "load_front", 
                "mf_e", "kp", "ki", "nominal_slip", "resistance_ff", "k", "slip_floor",
                "rolling_smoothing", "load_transfer", "grip_utilisation", "brake_tau",
                "tmax_front", "tmax_rear", "pmax_front", "pmax_rear", "kt_front", "kt_rear",
-               "inverter_v", "inverter_r", "iron_h", "iron_e", "drag_torque")
+               "inverter_v", "inverter_r", "iron_h", "iron_e", "drag_torque", "quadratic",
+               "grade_force", "max_return")
 (P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B, P_MFB, P_MFC, P_MFD, P_MFE, P_KP,
  P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH, P_DN, P_ETA, P_TAUB, P_TMAXF, P_TMAXR,
- P_PMAXF, P_PMAXR, P_KTF, P_KTR, P_INVV, P_INVR, P_FEH, P_FEE, P_DRAG) = range(len(PARAM_NAMES))
+ P_PMAXF, P_PMAXR, P_KTF, P_KTR, P_INVV, P_INVR, P_FEH, P_FEE, P_DRAG, P_C, P_G,
+ P_MAXRET) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 # P_DN = M hg / (2 l): the load moved per wheel per m/s² (0 without load transfer)
 # trajectory vector layout (see Trajectory.as_array)
@@ -71,13 +73,14 @@ STATE_NAMES = ("v", "omega_front", "omega_rear", "speed_error_integral", "positi
                "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss",
                "brake_torque_front", "brake_torque_rear", "friction_loss_front",
                "friction_loss_rear", "inverter_loss", "iron_loss", "mechanical_loss",
-               "tracking_error_sq")
+               "tracking_error_sq", "potential_energy")
 (S_V, S_WF, S_WR, S_Z, S_X, S_EREG, S_ECU, S_ESLIP, S_ERES, S_TBF, S_TBR, S_EFF, S_EFR,
- S_EINV, S_EFE, S_EMECH, S_ESQ) = range(len(STATE_NAMES))
+ S_EINV, S_EFE, S_EMECH, S_ESQ, S_EPOT) = range(len(STATE_NAMES))
 N_STATES = len(STATE_NAMES)
 N_STIFF = 4  # V, ωf, ωr, z: the first four states
 LOSS_STATES = (S_ECU, S_ESLIP, S_ERES, S_EFF, S_EFR, S_EINV, S_EFE, S_EMECH)
-"""Every dissipated energy: KE0 − KE = W + the sum of these (the energy balance)."""
+"""Every dissipated energy: KE0 − KE = W + the sum of these + the potential energy gained
+on a grade, ``potential_energy`` (the energy balance)."""
 # algebraic outputs
 OUTPUT_NAMES = ("v_ref", "a_ref", "slip_front", "slip_rear", "force_front", "force_rear",
                 "torque_front", "torque_rear", "power_front", "power_rear",
@@ -197,7 +200,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     th_ref = _tanh(v_ref / p[P_VSMOOTH])
     f_all = m * a_ref + p[P_KP] * (v_ref - v) + p[P_KI] * z
     if p[P_FF] > 0.0:
-        f_all += p[P_F0] * th_ref + p[P_B] * v_ref
+        f_all += ((p[P_F0] + p[P_G]) * th_ref + p[P_B] * v_ref
+                  + p[P_C] * v_ref * abs(v_ref))
     if a_ref < 0.0:
         lam = -p[P_SLIP]
     elif a_ref > 0.0:
@@ -231,6 +235,17 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     tq_r = ur + p[P_JR] * a_ref * (1.0 + lam) / r
     cap_f = torque_capacity(p[P_TMAXF], p[P_PMAXF], wf)
     cap_r = torque_capacity(p[P_TMAXR], p[P_PMAXR], wr)
+    if p[P_MAXRET] > 0.0:
+        # blending "max_return": a braking motor (the car braking, or its own torque
+        # against its rotation) regenerates at most the torque of largest electrical
+        # return, T* = (|ω| − k_v)/(2 c_tot), the minimum over T of
+        # T ω + c T² + k_v |T| + r_on T²/Kt²; the friction brakes take the rest
+        if f_all < 0.0 or tq_f * wf < 0.0:
+            cap_f = min(cap_f, max(abs(wf) - p[P_INVV] / p[P_KTF], 0.0)
+                        / (2.0 * (p[P_CF] + p[P_INVR] / (p[P_KTF] * p[P_KTF]))))
+        if f_all < 0.0 or tq_r * wr < 0.0:
+            cap_r = min(cap_r, max(abs(wr) - p[P_INVV] / p[P_KTR], 0.0)
+                        / (2.0 * (p[P_CR] + p[P_INVR] / (p[P_KTR] * p[P_KTR]))))
     free_f = abs(tq_f) <= cap_f
     free_r = abs(tq_r) <= cap_r
     brake_cmd_f = 0.0
@@ -257,7 +272,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     muf, dmuf = magic_formula(sf, p[P_MFB], p[P_MFC], p[P_MFD], p[P_MFE])
     mur, dmur = magic_formula(sr, p[P_MFB], p[P_MFC], p[P_MFD], p[P_MFE])
     th = _tanh(v / p[P_VSMOOTH])
-    f_dr = p[P_F0] * th + p[P_B] * v
+    f_dr = p[P_F0] * th + p[P_B] * v + p[P_C] * v * abs(v)
+    f_g = p[P_G] * th  # the grade force while moving; at rest the brakes hold the car
     nf = p[P_NF]
     nr = p[P_NR]
     fx_f = nf * muf
@@ -265,13 +281,13 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     if p[P_DN] > 0.0:
         # the loads follow the actual deceleration: M V' = 2 (Nf μf + Nr μr) − FDR with
         # Nf = Nf0 − V' ΔN, Nr = Nr0 + V' ΔN is linear in V', solved here
-        acc = (2.0 * (fx_f + fx_r) - f_dr) / (m + 2.0 * p[P_DN] * (muf - mur))
+        acc = (2.0 * (fx_f + fx_r) - f_dr - f_g) / (m + 2.0 * p[P_DN] * (muf - mur))
         nf = nf - acc * p[P_DN]
         nr = nr + acc * p[P_DN]
         fx_f = nf * muf
         fx_r = nr * mur
     else:
-        acc = (2.0 * (fx_f + fx_r) - f_dr) / m
+        acc = (2.0 * (fx_f + fx_r) - f_dr - f_g) / m
     drag_f = 0.0
     drag_r = 0.0
     if p[P_DRAG] > 0.0:
@@ -313,6 +329,7 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     dy[S_EFE] = p_fe
     dy[S_EMECH] = 2.0 * (drag_f * wf + drag_r * wr)
     dy[S_ESQ] = (v_ref - v) * (v_ref - v)
+    dy[S_EPOT] = f_g * v
 
     alg[A_VREF] = v_ref
     alg[A_AREF] = a_ref
@@ -341,7 +358,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     dfxf_dw = nf * dmuf * dsf_dw
     dfxr_dv = nr * dmur * dsr_dv
     dfxr_dw = nr * dmur * dsr_dw
-    dfdr_dv = p[P_F0] * (1.0 - th * th) / p[P_VSMOOTH] + p[P_B]
+    dfdr_dv = ((p[P_F0] + p[P_G]) * (1.0 - th * th) / p[P_VSMOOTH] + p[P_B]
+               + 2.0 * p[P_C] * abs(v))
     dtf_dv = -r * 0.5 * (1.0 - k) * p[P_KP] * cf_on
     dtr_dv = -r * 0.5 * k * p[P_KP] * cr_on
     dtf_dz = r * 0.5 * (1.0 - k) * p[P_KI] * cf_on
@@ -367,7 +385,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     jac[3, 3] = 0.0
     dfall_dt = m * j_ref + p[P_KP] * a_ref
     if p[P_FF] > 0.0:
-        dfall_dt += (p[P_F0] * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]) * a_ref
+        dfall_dt += ((p[P_F0] + p[P_G]) * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]
+                     + 2.0 * p[P_C] * abs(v_ref)) * a_ref
     dfdt[0] = 0.0
     dfdt[1] = (r * 0.5 * (1.0 - k) * dfall_dt * cf_on
                + p[P_JF] * j_ref * (1.0 + lam) / r * cf_on) / p[P_JF]

@@ -32,7 +32,10 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
     p[kern.P_CF] = params.motors.front.loss_coefficient
     p[kern.P_CR] = params.motors.rear.loss_coefficient
     p[kern.P_F0] = params.rolling_force_n
-    p[kern.P_B] = params.resistance.viscous_n_s_per_m
+    p[kern.P_B] = params.viscous_n_s_per_m
+    p[kern.P_C] = params.quadratic_n_s2_per_m2
+    p[kern.P_G] = params.grade_force_n
+    p[kern.P_MAXRET] = 1.0 if params.braking.blending == "max_return" else 0.0
     p[kern.P_MFB] = tire.b_stiffness
     p[kern.P_MFC] = tire.c_shape
     p[kern.P_MFD] = tire.d_peak

@@ -191,7 +191,8 @@ def sim_result_from_signals(params: Parameters, time_s: np.ndarray,
 def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.ndarray:
     """Energy-balance residual of runs, relative to the energy that flows [–].
 
-    (KE0 − KE_end) − (W + every loss of ``_kernel.LOSS_STATES``): zero for the exact solution
+    (KE0 − KE_end) − (W + every loss of ``_kernel.LOSS_STATES`` + the potential energy
+    gained on a grade): zero for the exact solution
     of the model, so it measures the integration error of each run (a posteriori). The
     scale is the larger of KE0 and |W| + losses (the motors can pump in more than KE0).
     """
@@ -201,8 +202,8 @@ def balance_residual(p: np.ndarray, y0: np.ndarray, final: np.ndarray) -> np.nda
 
     ke0 = kinetic(y0)
     losses = final[:, list(kern.LOSS_STATES)].sum(axis=1)
-    budget = final[:, kern.S_EREG] + losses
-    flow = np.abs(final[:, kern.S_EREG]) + losses
+    budget = final[:, kern.S_EREG] + losses + final[:, kern.S_EPOT]
+    flow = np.abs(final[:, kern.S_EREG]) + losses + np.abs(final[:, kern.S_EPOT])
     return (ke0 - kinetic(final) - budget) / np.maximum(np.maximum(ke0, flow), 1e-12)
 
 

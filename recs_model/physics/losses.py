@@ -13,6 +13,20 @@ Meq = M + 2 (Jωf + Jωr)/r², which gives
 
     a20 = 2 Σ cj pj²          a11 = Meq + 4 b Σ cj pj qj      a10 = 4 F0 Σ cj pj qj
     a2  = b + 2 b² Σ cj qj²   a1  = F0 + 4 b F0 Σ cj qj²       a0  = 2 F0² Σ cj qj²
+
+Road load beyond eq. 13 (``params.road``). A grade adds the constant force M g sin θ while
+the car moves: it joins F0 (F0 = rolling load + grade force here), and the form is
+unchanged. A road load C V² (air drag, a coast-down fit) gives FDR = F0 + b V + C V² and
+three more terms, outside eq. 14's quadratic form::
+
+    + a21 V² A + a3 V³ + a4 V⁴,   a21 = 4 C Σ cj pj qj,  a3 = C (1 + 4 b Σ cj qj²),
+                                  a4 = 2 C² Σ cj qj²,    and a2 gains 4 F0 C Σ cj qj².
+
+:meth:`PinCoefficients.power_w` and every energy integrated from it count them; the
+closed-form optima (trajectories 2 and 3, :mod:`recs_model.physics.trajectories`) use the
+quadratic part a20 … a0 only, so with C > 0 they are optimal for the road load without its
+V² term (:attr:`PinCoefficients.quadratic_form` says whether they are exact); the
+numerical optimum (E*, F*, :mod:`recs_model.optimum`) has the whole road load.
 """
 
 from __future__ import annotations
@@ -28,7 +42,9 @@ from ..params import Parameters
 class PinCoefficients:
     """Coefficients of the inverter input power, eq. (14), for one distribution ratio k.
 
-    Units: a20 [W s⁴/m²], a11 [W s³/m²], a10 [W s²/m], a2 [W s²/m²], a1 [W s/m], a0 [W].
+    Units: a20 [W s⁴/m²], a11 [W s³/m²], a10 [W s²/m], a2 [W s²/m²], a1 [W s/m], a0 [W];
+    the road load's V² terms (0 on the paper's road): a21 [W s⁴/m³], a3 [W s³/m³],
+    a4 [W s⁴/m⁴].
     """
 
     k: float
@@ -38,13 +54,26 @@ class PinCoefficients:
     a2: float
     a1: float
     a0: float
+    a21: float = 0.0
+    a3: float = 0.0
+    a4: float = 0.0
+
+    @property
+    def quadratic_form(self) -> bool:
+        """True if Pin is eq. (14)'s quadratic form (no V² road load): the closed-form
+        optima of :mod:`recs_model.physics.trajectories` are then exact."""
+        return self.a21 == 0.0 and self.a3 == 0.0 and self.a4 == 0.0
 
     def power_w(self, v_mps, a_mps2):
         """Inverter input power Pin [W] at speed ``v_mps`` and acceleration ``a_mps2``."""
         v = np.asarray(v_mps, dtype=float)
         a = np.asarray(a_mps2, dtype=float)
-        return (self.a20 * a * a + self.a11 * v * a + self.a10 * a
-                + self.a2 * v * v + self.a1 * v + self.a0)
+        pin = (self.a20 * a * a + self.a11 * v * a + self.a10 * a
+               + self.a2 * v * v + self.a1 * v + self.a0)
+        if self.quadratic_form:
+            return pin
+        v2 = v * v
+        return pin + self.a21 * v2 * a + self.a3 * v2 * v + self.a4 * v2 * v2
 
 
 def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
@@ -66,8 +95,7 @@ def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
     veh = params.vehicle
     v = np.asarray(v_mps, dtype=float)
     a = np.asarray(a_mps2, dtype=float)
-    f_dr = params.driving_resistance_n(v)
-    f_all = veh.mass_kg * a + f_dr
+    f_all = veh.mass_kg * a + params.road_force_n(v)
     r = veh.wheel_radius_m
     tf = veh.wheel_inertia_front_kgm2 / r * a + 0.5 * r * (1.0 - k) * f_all
     tr = veh.wheel_inertia_rear_kgm2 / r * a + 0.5 * r * k * f_all
@@ -86,7 +114,7 @@ def output_power_w(params: Parameters, v_mps, a_mps2):
     """Mechanical output of the four motors Pout [W] (eq. 9)."""
     v = np.asarray(v_mps, dtype=float)
     a = np.asarray(a_mps2, dtype=float)
-    return params.vehicle.equivalent_mass_kg * v * a + params.driving_resistance_n(v) * v
+    return params.vehicle.equivalent_mass_kg * v * a + params.road_force_n(v) * v
 
 
 def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
@@ -96,8 +124,9 @@ def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
     m = veh.mass_kg
     cf = params.motors.front.loss_coefficient
     cr = params.motors.rear.loss_coefficient
-    b = params.resistance.viscous_n_s_per_m
-    f0 = params.rolling_force_n
+    b = params.viscous_n_s_per_m
+    c_quad = params.quadratic_n_s2_per_m2
+    f0 = params.rolling_force_n + params.grade_force_n
     pf = veh.wheel_inertia_front_kgm2 / r + 0.5 * r * (1.0 - k) * m
     pr = veh.wheel_inertia_rear_kgm2 / r + 0.5 * r * k * m
     qf = 0.5 * r * (1.0 - k)
@@ -114,4 +143,15 @@ def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
         a2=b + 2.0 * b * b * sqq,
         a1=f0 + 4.0 * b * f0 * sqq,
         a0=2.0 * f0 * f0 * sqq,
+    ) if c_quad == 0.0 else PinCoefficients(
+        k=k,
+        a20=2.0 * spp,
+        a11=m_eq + 4.0 * b * spq,
+        a10=4.0 * f0 * spq,
+        a2=b + 2.0 * b * b * sqq + 4.0 * f0 * c_quad * sqq,
+        a1=f0 + 4.0 * b * f0 * sqq,
+        a0=2.0 * f0 * f0 * sqq,
+        a21=4.0 * c_quad * spq,
+        a3=c_quad * (1.0 + 4.0 * b * sqq),
+        a4=2.0 * c_quad * c_quad * sqq,
     )

@@ -1,0 +1,202 @@
+"""Road load beyond eq. 13 (air drag V², a coast-down fit A + B V + C V², the grade) and
+brake blending, through the closed forms, the closed loop and the optimum.
+
+Each check is physics: an identity of the closed forms, the energy balance, the work
+against the grade M g sin θ ∫V dt, a cruise whose power is the road load's plus the
+copper loss, and the electrical return of ``max_return`` blending. The paper's road
+(CdA = 0, flat, ``paper`` blending) is Tables III–V bit for bit (tests/test_cases.py and
+``benchmarks/cli_identical.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from recs_model import Parameters, compare_cases, simulate
+from recs_model.cycles import linear_interval_energies
+from recs_model.engine.runner import simulate_tabulated
+from recs_model.physics.losses import copper_loss_w, output_power_w, pin_coefficients
+from recs_model.physics.trajectories import constant_deceleration
+from recs_model.units import GRAVITY_MPS2
+
+AIR = {"road.drag_area_m2": 0.6}
+FIT = {"road.model": "coefficients", "road.a_n": 140.0, "road.b_n_per_mps": 2.5,
+       "road.c_n_per_mps2": 0.42}
+HILL = {"road.grade_percent": 6.0}
+
+
+def test_the_road_loads_are_defined_once():
+    p = Parameters().updated({**AIR, **HILL})
+    theta = math.atan(0.06)
+    assert p.quadratic_n_s2_per_m2 == pytest.approx(0.5 * 1.204 * 0.6, rel=1e-15)
+    assert p.grade_force_n == pytest.approx(854.0 * GRAVITY_MPS2 * math.sin(theta), rel=1e-15)
+    assert p.rolling_force_n == pytest.approx(8.36e-3 * 854.0 * GRAVITY_MPS2 * math.cos(theta))
+    q = Parameters().updated(FIT)
+    assert (q.rolling_force_n, q.viscous_n_s_per_m, q.quadratic_n_s2_per_m2) == (140.0, 2.5, 0.42)
+    assert q.driving_resistance_n(10.0) == pytest.approx(140.0 + 25.0 + 42.0, rel=1e-15)
+    # the paper's road is eq. 13 exactly
+    paper = Parameters()
+    assert paper.driving_resistance_n(7.0) == paper.rolling_force_n + 10.7 * 7.0
+    assert paper.grade_force_n == 0.0 and paper.quadratic_n_s2_per_m2 == 0.0
+
+
+@pytest.mark.parametrize("changes", [AIR, FIT, HILL, {**FIT, **HILL}])
+@pytest.mark.parametrize("k", [0.0, 0.37, 1.0])
+def test_pin_is_output_plus_copper_loss_with_every_road_load(changes, k):
+    """Pin = Pout + Pc (eqs. 9–14) holds with the V² terms a21, a3, a4: an identity,
+    so to rounding (1e-12 of the largest term)."""
+    p = Parameters().updated(changes)
+    rng = np.random.default_rng(3)
+    v = rng.uniform(0.0, 40.0, 200)
+    a = rng.uniform(-6.0, 3.0, 200)
+    expect = output_power_w(p, v, a) + copper_loss_w(p, k, v, a)
+    got = pin_coefficients(p, k).power_w(v, a)
+    np.testing.assert_allclose(got, expect, rtol=0, atol=1e-12 * np.abs(expect).max())
+
+
+def test_the_quartic_interval_energies_match_dense_quadrature():
+    """With C V² Pin(τ) on a linear-speed interval is a quartic: its net, consumed and
+    regenerated integrals against 20,000-point midpoint sums (error ~ h²/24 f'' / N²,
+    below 1e-6 relative here)."""
+    p = Parameters().updated(FIT)
+    coeffs = pin_coefficients(p, 0.4)
+    v0 = np.array([0.0, 5.0, 20.0, 30.0, 12.0])
+    v1 = np.array([3.0, 0.0, 10.0, 31.0, 12.0])
+    h = np.array([1.0, 2.0, 1.5, 0.5, 3.0])
+    net, cons, regen = linear_interval_energies(coeffs, v0, v1, h)
+    n = 20000
+    for i in range(len(h)):
+        tau = (np.arange(n) + 0.5) * h[i] / n
+        a = (v1[i] - v0[i]) / h[i]
+        pin = coeffs.power_w(v0[i] + a * tau, a)
+        dt = h[i] / n
+        scale = np.abs(pin).sum() * dt
+        assert net[i] == pytest.approx(pin.sum() * dt, abs=1e-6 * scale)
+        assert cons[i] == pytest.approx(np.maximum(pin, 0).sum() * dt, abs=1e-6 * scale)
+        assert regen[i] == pytest.approx(np.maximum(-pin, 0).sum() * dt, abs=1e-6 * scale)
+
+
+@pytest.mark.parametrize("changes", [AIR, HILL, {**FIT, "road.grade_percent": -4.0}])
+def test_the_closed_loop_balances_and_the_grade_stores_m_g_sin_theta_times_distance(changes):
+    """KE0 − KE = W + losses + ΔPE closes (the runner's own check, 1e-4 of the energy that
+    flows), and ΔPE = M g sin θ ∫V dt to the rolling smoothing: the grade force is
+    smoothed to zero below ~v_s = 0.01 m/s, so the error is below F_g × v_s × (time
+    spent slower than a few v_s) — under 1e-3 of M g sin θ X here."""
+    p = Parameters().updated({**changes, "scenario.v0_kmh": 60.0, "scenario.distance_m": 50.0})
+    traj = constant_deceleration(p.scenario.v0_mps, p.scenario.distance_m)
+    sim = simulate(p, traj, p.k_opt)
+    assert abs(sim.balance_residual) < 1e-4
+    x = sim["position_m"][-1]
+    pe = sim["potential_energy_j"][-1]
+    assert pe == pytest.approx(p.grade_force_n * x, abs=1e-3 * abs(p.grade_force_n) * x + 1e-9)
+    # air drag and a climb both take energy the motors would have regenerated
+    flat = Parameters().updated({"scenario.v0_kmh": 60.0, "scenario.distance_m": 50.0})
+    w_flat = simulate(flat, traj, flat.k_opt)["energy_j"][-1]
+    w = sim["energy_j"][-1]
+    if p.grade_force_n + p.quadratic_n_s2_per_m2 > 0.0 and p.road.model == "physical":
+        assert w < w_flat
+    elif p.grade_force_n < 0.0:
+        assert sim["potential_energy_j"][-1] < 0.0
+
+
+def test_cruise_power_is_road_load_power_plus_copper_loss():
+    """At a constant 20 m/s the closed loop settles to Pin = F(V) V + 2 Σ c T², T = r F k/2
+    and r F (1−k)/2 (eq. 14 at A = 0) plus the tires' slip loss (0.6 % here), which the
+    no-slip closed form leaves out; 2e-3 relative: the slip's effect on the torques."""
+    p = Parameters().updated({**FIT, **HILL, "simulation.hold_s": 0.0})
+    v = 20.0
+    t = np.array([0.0, 30.0])
+    sim, = simulate_tabulated([(p, t, np.array([v, v]), 0.4, None)])
+    pin = sim["p_in_w"][-1]
+    expect = pin_coefficients(p, 0.4).power_w(v, 0.0)
+    slip = sim["slip_loss_j"]
+    slip_power = (slip[-1] - slip[-50]) / (sim.time_s[-1] - sim.time_s[-50])
+    assert pin == pytest.approx(expect + slip_power, rel=2e-3)
+
+
+def _braking_power(sim, params):
+    """Inverter input of each axle where its motors brake (torque against rotation), less
+    what its two motors draw at zero torque anyway (the iron loss of a spinning motor,
+    when switched on)."""
+    out = []
+    loss = params.losses
+    for axle in ("front", "rear"):
+        w = sim[f"omega_{axle}_rad_s"]
+        brakes = sim[f"t_{axle}_nm"] * w < 0.0
+        spin = (2.0 * (loss.iron_hysteresis_w_s * np.abs(w) + loss.iron_eddy_w_s2 * w * w)
+                if loss.iron else 0.0 * w)
+        out.append((sim[f"p_{axle}_w"] - spin)[brakes])
+    return tuple(out)
+
+
+@pytest.mark.parametrize("losses", [{}, {"losses.inverter": True, "losses.iron": True}])
+def test_max_return_never_draws_power_to_brake_and_returns_at_least_the_papers(losses):
+    """At 100 km/h in 70 m case A draws battery power near the stop under ``paper``
+    blending (the issue's 14.8 kWs); ``max_return`` caps each braking motor at
+    T* = (ω − k_v)/(2 c), where its electrical return is largest, so no braking motor
+    draws more than it would at zero torque (nothing, or its iron loss when that is on;
+    1e-6 of the peak for rounding) and the energy returned is never below paper's."""
+    base = {"scenario.v0_kmh": 100.0, "scenario.distance_m": 70.0, **losses}
+    paper = Parameters().updated(base)
+    best = Parameters().updated({**base, "braking.blending": "max_return"})
+    traj = constant_deceleration(paper.scenario.v0_mps, paper.scenario.distance_m)
+    sim_paper = simulate(paper, traj, 0.5)
+    sim_best = simulate(best, traj, 0.5)
+    pf, pr = _braking_power(sim_paper, paper)
+    assert max(pf.max(), pr.max()) > 1e3  # the paper's blending does buy braking
+    pf, pr = _braking_power(sim_best, best)
+    peak = max(np.abs(pf).max(), np.abs(pr).max())
+    assert max(pf.max(), pr.max()) <= 1e-6 * peak
+    assert sim_best["energy_j"][-1] >= sim_paper["energy_j"][-1]
+    assert abs(sim_best.balance_residual) < 1e-4
+    # what the motors no longer take, the friction brakes do
+    assert sim_best["friction_loss_j"][-1] > sim_paper["friction_loss_j"][-1]
+
+
+def test_the_cases_run_with_air_and_a_grade_and_say_the_closed_forms_assumption():
+    p = Parameters().updated({**AIR, "road.grade_percent": 2.0})
+    table = compare_cases(p)
+    for name in "ABCDE":
+        assert table[name].feasible, table[name].reason
+        assert abs(table[name].sim.balance_residual) < 1e-4
+    # uphill into the wind trajectory 3 coasts to a stop short of X: refused, with why
+    assert not table["F"].feasible
+    assert table["F"].reason.startswith("scenario.distance_m: no braking time t1 makes")
+    assert not pin_coefficients(p, 0.5).quadratic_form
+    assert any("V²" in w for w in table["E"].warnings)
+
+
+def test_the_optimum_has_the_whole_road_load():
+    """The NLP's dynamics carry C V² and the grade: its energy balance, the grade's work
+    included, closes to the trapezoid's own O(h²) defect (on the flat road 92 J at N = 60,
+    23 J at N = 120: below 1e-3 of the kinetic energy at 120), and it returns at least what
+    trajectory 2 at kopt does on the same no-slip model (the optimum of a larger set)."""
+    pytest.importorskip("casadi")
+    from recs_model.cases import reference_energy_j
+    from recs_model.optimum import solve_optimum
+    from recs_model.physics.trajectories import optimal_fixed_distance
+
+    p = Parameters().updated({**FIT, "road.grade_percent": 3.0, "scenario.v0_kmh": 50.0,
+                              "scenario.distance_m": 40.0})
+    res = solve_optimum(p, "E", n_intervals=120)
+    assert res.success, res.message
+    kinetic = 0.5 * p.vehicle.equivalent_mass_kg * p.scenario.v0_mps**2
+    assert abs(res.balance_defect_j) < 1e-3 * kinetic
+    coeffs = pin_coefficients(p, p.k_opt)
+    traj = optimal_fixed_distance(coeffs, p.scenario.v0_mps, p.scenario.distance_m,
+                                  2 * p.scenario.distance_m / p.scenario.v0_mps)
+    assert res.energy_j >= reference_energy_j(p, p.k_opt, traj) * (1 - 1e-3)
+
+
+@pytest.mark.parametrize("changes, field", [
+    ({"road.grade_percent": 40.0}, "road.grade_percent"),
+    ({"road.model": "air"}, "road.model"),
+    ({"road.c_n_per_mps2": -1.0}, "road.c_n_per_mps2"),
+    ({"braking.blending": "best"}, "braking.blending"),
+])
+def test_bad_road_values_are_refused_naming_the_field(changes, field):
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        Parameters().updated(changes)
