@@ -21,7 +21,13 @@ import numpy as np
 
 from . import catalogue
 from .catalogue import CaseSpec
-from .engine.runner import RunSummary, SimResult, simulate_many, simulate_reference
+from .engine.runner import (
+    TOP_SPEED_TAPER,
+    RunSummary,
+    SimResult,
+    simulate_many,
+    simulate_reference,
+)
 from .params import Parameters
 from .physics.losses import PinCoefficients, pin_coefficients
 
@@ -355,7 +361,7 @@ class CaseTable:
 
 def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     """Where the limits shaped the run: a motor at its envelope, friction braking, a wheel
-    beyond the motor's rated maximum speed (not enforced by the envelope)."""
+    at the motor's top speed (where the envelope falls to zero)."""
     found = []
     for axle, motor in (("front", params.motors.front), ("rear", params.motors.rear)):
         at_limit = np.abs(sim[f"t_{axle}_nm"][:-1]) >= 0.999 * sim[f"t_limit_{axle}_nm"][:-1]
@@ -364,9 +370,11 @@ def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
             found.append(f"{axle} motors at their envelope (min(Tmax, Pmax/ω)) for "
                          f"{held:.2f} s")
         w_peak = float(np.abs(sim[f"omega_{axle}_rad_s"]).max())
-        if w_peak > rpm_to_rad_s(motor.max_speed_rpm):
-            found.append(f"{axle} wheel speed {w_peak * 60 / (2 * np.pi):.0f} rpm exceeds the "
-                         f"motor's maximum {motor.max_speed_rpm:.0f} rpm")
+        w_taper = (1.0 - TOP_SPEED_TAPER) * rpm_to_rad_s(motor.max_speed_rpm)
+        if w_peak > w_taper:
+            found.append(f"{axle} wheel speed reached {w_peak * 60 / (2 * np.pi):.0f} rpm, "
+                         f"the motors' top speed {motor.max_speed_rpm:.0f} rpm: no torque "
+                         "above it (the other axle and the friction brakes took over)")
     friction = sim.final("friction_loss_j")
     if friction > 1.0:
         found.append(f"friction brakes took {friction / 1e3:.2f} kWs")

@@ -31,12 +31,13 @@ from recs_model.cycles.closed_loop import simulate_cycle, tracking_rms
 from recs_model.engine import layout
 from recs_model.engine import runner as simulation_module
 from recs_model.engine.runner import (
+    TOP_SPEED_TAPER,
     record_stride,
     reference_steps,
     simulate_tabulated,
     step_counts,
 )
-from recs_model.units import GRAVITY_MPS2
+from recs_model.units import GRAVITY_MPS2, rpm_to_rad_s
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = Parameters()
@@ -193,6 +194,16 @@ def _tracking_prediction(params, k, time_s, v_mps):
 @pytest.mark.parametrize("name", list(cycle_names()))
 def test_the_controller_tracks_the_cycle_as_predicted(results, name):
     result = results[name]
+    front = PARAMS.motors.front
+    w_peak = result.cycle.speed_mps.max() / PARAMS.vehicle.wheel_radius_m
+    if w_peak > (1.0 - TOP_SPEED_TAPER) * rpm_to_rad_s(front.max_speed_rpm):
+        # WLTC and US06 pass the paper's front motors' top speed (1,113 rpm, 126.7 km/h):
+        # no torque there, the rear motors alone carry the car, so the linear prediction
+        # (no limit) does not hold; the car still follows, and the result says where
+        for s in result.strategies:
+            assert s.outside_envelope_s > 0.0, s.name
+            assert s.closed_loop.tracking_rms_mps < 0.05  # seen: 0.8e-3 WLTC, 0.024 US06
+        return
     for s in result.strategies:
         t, v = ((result.time_s, result.v_optimal_mps) if s.spec.optimise_phases
                 else (result.cycle.time_s, result.cycle.speed_mps))
@@ -221,6 +232,12 @@ def test_closed_loop_costs_the_slip_loss_more_than_the_loss_model(results, name)
     for s in results[name].strategies:
         run = s.closed_loop
         extra = run.net_j - s.net_j
+        if s.outside_envelope_s > 0.0:
+            # past the front motors' top speed (WLTC, US06) the rear ones carry the whole
+            # force, at a copper loss the loss model (no envelope) does not count: more
+            # than the slip loss, and the result says how long
+            assert extra > run.slip_loss_j, s.name
+            continue
         assert 0.002 < extra / s.net_j < 0.015, s.name
         assert extra == pytest.approx(run.slip_loss_j, rel=0.03), s.name
         assert run.friction_loss_j == 0.0  # the motors take every braking of these cycles

@@ -3,12 +3,14 @@ the neglected losses and their fit to the experiment (Table V)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from recs_model import Parameters, catalogue, compare_cases
 from recs_model.calibrate import calibrate_experiment
-from recs_model.engine._kernel import torque_capacity
+from recs_model.engine._kernel import TOP_SPEED_TAPER, torque_capacity
 from recs_model.params import LOSS_PRESETS
 from recs_model.units import GRAVITY_MPS2
 
@@ -25,11 +27,18 @@ def _balance(sim) -> tuple[float, float]:
 
 
 def test_the_envelope_is_min_of_torque_and_power_over_speed():
-    # Table II rear motor: 340 N m, 10.7 kW: base speed 10700/340 = 31.5 rad/s
-    assert torque_capacity(340.0, 10.7e3, 0.0) == 340.0
-    assert torque_capacity(340.0, 10.7e3, 20.0) == 340.0
-    assert torque_capacity(340.0, 10.7e3, 50.0) == pytest.approx(10.7e3 / 50.0)
-    assert torque_capacity(340.0, 10.7e3, -50.0) == pytest.approx(10.7e3 / 50.0)
+    # Table II rear motor: 340 N m, 10.7 kW: base speed 10700/340 = 31.5 rad/s; top speed
+    # 1,500 rpm = 157.1 rad/s, the envelope falling to 0 over its last 2 %
+    w_max = 1500.0 * 2.0 * math.pi / 60.0
+    assert torque_capacity(340.0, 10.7e3, 0.0, w_max) == 340.0
+    assert torque_capacity(340.0, 10.7e3, 20.0, w_max) == 340.0
+    assert torque_capacity(340.0, 10.7e3, 50.0, w_max) == pytest.approx(10.7e3 / 50.0)
+    assert torque_capacity(340.0, 10.7e3, -50.0, w_max) == pytest.approx(10.7e3 / 50.0)
+    w_mid = (1.0 - 0.5 * TOP_SPEED_TAPER) * w_max  # halfway down the taper
+    assert torque_capacity(340.0, 10.7e3, w_mid, w_max) == pytest.approx(
+        0.5 * 10.7e3 / w_mid)
+    assert torque_capacity(340.0, 10.7e3, w_max, w_max) == 0.0
+    assert torque_capacity(340.0, 10.7e3, -1.5 * w_max, w_max) == 0.0
 
 
 def test_no_limit_binds_in_the_papers_scenario():

@@ -7,6 +7,7 @@ energy balance; every infeasible case and every rejected input names a parameter
 from __future__ import annotations
 
 import math
+import typing
 
 import numpy as np
 import pytest
@@ -99,6 +100,8 @@ def test_every_accepted_input_gives_finite_results_and_closes_the_energy_balance
 
 
 def _bad_value(draw, info):
+    if typing.get_origin(info.annotation) is typing.Literal:  # a choice: anything else
+        return draw(st.sampled_from(["no-such-choice", "", 3.0, [1], None]))
     lo, hi = _bounds(info)
     return draw(st.sampled_from([
         lo - max(1.0, abs(lo)), hi + max(1.0, abs(hi)), math.nan, math.inf, -math.inf,

@@ -59,11 +59,11 @@ PARAM_NAMES = ("mass", "radius", "inertia_front", "inertia_rear", "load_front", 
                "rolling_smoothing", "load_transfer", "grip_utilisation", "brake_tau",
                "tmax_front", "tmax_rear", "pmax_front", "pmax_rear", "kt_front", "kt_rear",
                "inverter_v", "inverter_r", "iron_h", "iron_e", "drag_torque", "quadratic",
-               "grade_force", "max_return")
+               "grade_force", "max_return", "wmax_front", "wmax_rear")
 (P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B, P_MFB, P_MFC, P_MFD, P_MFE, P_KP,
  P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH, P_DN, P_ETA, P_TAUB, P_TMAXF, P_TMAXR,
  P_PMAXF, P_PMAXR, P_KTF, P_KTR, P_INVV, P_INVR, P_FEH, P_FEE, P_DRAG, P_C, P_G,
- P_MAXRET) = range(len(PARAM_NAMES))
+ P_MAXRET, P_WMAXF, P_WMAXR) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 # P_DN = M hg / (2 l): the load moved per wheel per m/s² (0 without load transfer)
 # trajectory vector layout (see Trajectory.as_array)
@@ -91,6 +91,8 @@ OUTPUT_NAMES = ("v_ref", "a_ref", "slip_front", "slip_rear", "force_front", "for
 N_ALG = len(OUTPUT_NAMES)
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+TOP_SPEED_TAPER = 0.02
+"""Share of a motor's top speed over which its envelope falls to zero [–]."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -152,12 +154,18 @@ def _slip(v, w, r, vfloor):
 
 
 @njit(cache=True, error_model="numpy")
-def torque_capacity(tmax, pmax, w):
-    """Largest torque magnitude of a motor at wheel speed ``w`` [N m]: min(Tmax, Pmax/|ω|)."""
+def torque_capacity(tmax, pmax, w, wmax):
+    """Largest torque magnitude of a motor at wheel speed ``w`` [N m]: min(Tmax, Pmax/|ω|),
+    and none above the motor's top speed ``wmax``: the envelope falls linearly to 0 over
+    the last :data:`TOP_SPEED_TAPER` of it (a step would make the controller chatter
+    at the limit)."""
     aw = abs(w)
+    cap = tmax
     if aw * tmax > pmax:
-        return pmax / aw
-    return tmax
+        cap = pmax / aw
+    if aw > (1.0 - TOP_SPEED_TAPER) * wmax:
+        cap *= max((wmax - aw) / (TOP_SPEED_TAPER * wmax), 0.0)
+    return cap
 
 
 @njit(cache=True, error_model="numpy")
@@ -233,8 +241,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     # the motors: envelope, then the other axle's motor, then the friction brake
     tq_f = uf + p[P_JF] * a_ref * (1.0 + lam) / r
     tq_r = ur + p[P_JR] * a_ref * (1.0 + lam) / r
-    cap_f = torque_capacity(p[P_TMAXF], p[P_PMAXF], wf)
-    cap_r = torque_capacity(p[P_TMAXR], p[P_PMAXR], wr)
+    cap_f = torque_capacity(p[P_TMAXF], p[P_PMAXF], wf, p[P_WMAXF])
+    cap_r = torque_capacity(p[P_TMAXR], p[P_PMAXR], wr, p[P_WMAXR])
     if p[P_MAXRET] > 0.0:
         # blending "max_return": a braking motor (the car braking, or its own torque
         # against its rotation) regenerates at most the torque of largest electrical

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..params import Parameters
 from ..physics.trajectories import Trajectory
+from ..units import rpm_to_rad_s
 from . import _kernel as kern
 
 
@@ -53,6 +54,8 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
     front, rear = params.motors.front, params.motors.rear
     p[kern.P_TMAXF], p[kern.P_TMAXR] = front.max_torque_nm, rear.max_torque_nm
     p[kern.P_PMAXF], p[kern.P_PMAXR] = front.max_power_w, rear.max_power_w
+    p[kern.P_WMAXF] = rpm_to_rad_s(front.max_speed_rpm)
+    p[kern.P_WMAXR] = rpm_to_rad_s(rear.max_speed_rpm)
     p[kern.P_KTF] = front.torque_constant_nm_per_a
     p[kern.P_KTR] = rear.torque_constant_nm_per_a
     loss = params.losses

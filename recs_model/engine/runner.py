@@ -52,11 +52,15 @@ from .result import (
     sim_result_from_signals,
 )
 
+TOP_SPEED_TAPER = kern.TOP_SPEED_TAPER
+"""Share of a motor's top speed over which the kernel's envelope falls to zero [–]."""
+
 __all__ = [
     "BALANCE_RTOL",
     "MAX_REFINEMENTS",
     "PEAK_NAMES",
     "REFINE_FACTOR",
+    "TOP_SPEED_TAPER",
     "FinalStates",
     "Packed",
     "RunSummary",
