@@ -364,11 +364,18 @@ def _motor_notes(params: Parameters, sim: SimResult) -> tuple[str, ...]:
     at the motor's top speed (where the envelope falls to zero)."""
     found = []
     for axle, motor in (("front", params.motors.front), ("rear", params.motors.rear)):
+        if params.drivetrain.driven_axles not in ("both", axle):
+            found.append(f"{axle} axle without motors (drivetrain.driven_axles = "
+                         f"{params.drivetrain.driven_axles}): friction brakes only")
+            continue
         at_limit = np.abs(sim[f"t_{axle}_nm"][:-1]) >= 0.999 * sim[f"t_limit_{axle}_nm"][:-1]
         if at_limit.any():
             held = float(np.sum(np.diff(sim.time_s)[at_limit]))
-            found.append(f"{axle} motors at their envelope (min(Tmax, Pmax/ω)) for "
-                         f"{held:.2f} s")
+            limit = ("their envelope (min(Tmax, Pmax/ω))"
+                     if params.braking.blending == "paper" else
+                     "their limit (the envelope min(Tmax, Pmax/ω), or braking at T*, the "
+                     "torque of largest return)")
+            found.append(f"{axle} motors at {limit} for {held:.2f} s")
         w_peak = float(np.abs(sim[f"omega_{axle}_rad_s"]).max())
         w_taper = (1.0 - TOP_SPEED_TAPER) * rpm_to_rad_s(motor.max_speed_rpm)
         if w_peak > w_taper:
@@ -632,7 +639,8 @@ def compare_cases(params: Parameters | None = None, reference: bool = False,
                                            gain_note=note)
             cases.append(case)
     k_best = None
-    if not reference and (params.vehicle.load_transfer or params.losses.inverter
-                          or params.losses.iron) and "D" in sim_of:
+    if not reference and params.fixed_k is None and (
+            params.vehicle.load_transfer or params.losses.inverter
+            or params.losses.iron) and "D" in sim_of:
         k_best = best_constant_k(params)[0]
     return CaseTable(params=params, k_opt=params.k_opt, cases=tuple(cases), k_best=k_best)

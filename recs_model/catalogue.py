@@ -571,6 +571,15 @@ def _closed_extra(strategy: Any, result: Any) -> Any:
 
 _CLI = frozenset({"cli"})
 
+
+def _powertrain(name: str) -> Callable[[Any, Any], Any]:
+    """A total of the strategy driven through the car's powertrain (None without)."""
+    def value(strategy: Any, result: Any) -> Any:
+        totals = result.powertrain
+        return None if totals is None else totals[strategy.name][name]
+    return value
+
+
 CYCLE_COLUMNS: tuple[Column, ...] = (
     Column("strategy", "", "strategy", lambda s, _r: s.name, views=_CLI_APP),
     Column("k", "–", "k", lambda s, _r: s.k, display=".3f", views=_CLI_APP),
@@ -599,19 +608,41 @@ CYCLE_COLUMNS: tuple[Column, ...] = (
            display="+.2f", views=_CLI),
     Column("slip_loss_kwh", "kWh", "slip", _closed("slip_loss_j", 1 / 3.6e6), display=".4f",
            views=_CLI),
-    Column("friction_kwh", "kWh", "friction", _closed("friction_loss_j", 1 / 3.6e6),
-           display=".4f", views=_CLI),
+    Column("closed_loop_friction_kwh", "kWh", "friction closed loop",
+           _closed("friction_loss_j", 1 / 3.6e6), display=".4f", views=_CLI),
     Column("tracking_rms_kmh", "km/h", "V−V* rms", _closed("tracking_rms_mps", 3.6),
            display=".4f", views=_CLI),
+    *(Column(name, unit, label, _powertrain(name), display=display, views=views)
+      for name, unit, label, display, views in (
+          ("traction_wheel_kwh", "kWh", "traction at wheels", ".4f", frozenset()),
+          ("braking_wheel_kwh", "kWh", "braking at wheels", ".4f", frozenset()),
+          ("motor_loss_kwh", "kWh", "motor losses", ".4f", frozenset()),
+          ("gear_loss_kwh", "kWh", "reduction loss", ".4f", frozenset()),
+          ("aux_kwh", "kWh", "auxiliaries", ".4f", frozenset()),
+          ("battery_loss_kwh", "kWh", "battery loss", ".4f", frozenset()),
+          ("friction_kwh", "kWh", "friction", ".4f", frozenset()),
+          ("battery_kwh", "kWh", "from the cells", ".4f", frozenset()),
+          ("wall_kwh_per_100km", "kWh/100 km", "from the wall", ".2f", _CLI_APP),
+          ("soc_end", "–", "SOC end", ".3f", _CLI_APP),
+          ("charge_limited_s", "s", "charge-limited", ".1f", frozenset()),
+          ("shortfall_s", "s", "short of the trace", ".1f", _CLI_APP),
+      )),
 )
 """Every summary value of a strategy on a drive cycle, in JSON and CSV order (energies
 in kWh). ``phases_*`` are None for the strategies that drive the cycle as it is;
 ``range_km`` is None without a usable battery energy. The ``closed_loop_*``,
-``slip_loss_kwh``, ``friction_kwh`` and ``tracking_*`` columns are those of the
+``slip_loss_kwh``, ``closed_loop_friction_kwh`` and ``tracking_*`` columns are those of the
 strategy driven by the closed loop of Fig. 6 (:mod:`recs_model.cycles.closed_loop`: net energy
 per km of the cycle, its excess over the loss model as driven, tire slip and
 friction-brake losses, RMS of V − V* up to the cycle's end), None unless
-``evaluate_cycle(..., closed_loop=True)`` (``recs cycle --closed-loop``)."""
+``evaluate_cycle(..., closed_loop=True)`` (``recs cycle --closed-loop``). The last
+columns are the same drive through the car's whole powertrain (backward model,
+:mod:`recs_model.physics.powertrain`: wheel energies ∫max(±P, 0) dt of P = (F_road +
+m_i a) v, the motors' and the reduction's losses, auxiliaries, battery loss, friction,
+energy from the cells and from the wall per 100 km, SOC at the end, time the battery's
+charge limit cut regeneration, time the car fell short of the trace), None unless a
+car's powertrain was driven (:func:`recs_model.vehicles.with_powertrain`, every
+``recs cycle``)."""
 
 
 def cycle_columns(view: str | None = None, *, csv: bool = False) -> tuple[Column, ...]:

@@ -60,13 +60,51 @@ def parse_assignment(item: str) -> tuple[str, object]:
     return path, value
 
 
+def _vehicle(args):
+    """The :class:`~recs_model.vehicles.VehicleSpec` of ``--vehicle NAME|FILE.json``, or
+    None: a library car by name (exact, case-insensitive, or the one name containing it),
+    or a car of one's own as a JSON file of VehicleSpec fields."""
+    name = getattr(args, "vehicle", None)
+    if name is None:
+        return None
+    from .vehicles import VehicleSpec, find_vehicle
+
+    try:
+        if name.lower().endswith(".json"):
+            from pathlib import Path
+
+            from pydantic import ValidationError
+
+            from .params import describe_validation_error, load_json_object
+
+            try:
+                text = Path(name).read_text(encoding="utf-8")
+            except OSError as err:
+                raise ValueError(f"{name}: cannot read ({err.strerror})") from None
+            try:
+                return VehicleSpec.model_validate(load_json_object(text, source=name))
+            except ValidationError as err:
+                raise ValueError(f"{name}: {describe_validation_error(err)}") from None
+        return find_vehicle(name)
+    except ValueError as err:
+        raise UsageError(f"--vehicle: {err}") from None
+
+
 def _params(args) -> Parameters:
-    """The parameters of a command: ``--config FILE`` (or the defaults), then every
-    ``--set PATH=VALUE`` in order."""
+    """The parameters of a command: the ``--vehicle`` car's (or the paper's), then
+    ``--config FILE`` over them, then every ``--set PATH=VALUE`` in order."""
     params = Parameters()
+    spec = _vehicle(args)
+    if spec is not None:
+        from .vehicles import vehicle_parameters
+
+        try:
+            params = vehicle_parameters(spec)
+        except ValueError as err:
+            raise UsageError(f"--vehicle: {err}") from None
     if getattr(args, "config", None) is not None:
         try:
-            params = load_parameters(args.config)
+            params = load_parameters(args.config, base=params)
         except ValueError as err:
             raise UsageError(f"config error: {err}") from None
     assignments = getattr(args, "assign", None) or []
@@ -281,6 +319,16 @@ def _cycle_table_text(result, max_kept_lines: int = 12) -> str:
         cells = [col.format(values[col.name]) for col in columns]
         lines.append(" ".join(f"{c:>{w}}" if i else f"{c:<{w}}"
                               for i, (c, w) in enumerate(zip(cells, widths, strict=True))))
+    if result.left_out:
+        lines.append(f"     as driven (consumed, regen., net) leaves out: "
+                     f"{', '.join(result.left_out)}; "
+                     + ("the closed loop (--closed-loop)" if not result.closed_loop
+                        else "the closed-loop columns")
+                     + " count them; the powertrain columns count the motors' losses and "
+                     "the blending, not the tires (slip, load transfer)")
+    if result.powertrain is not None:
+        lines.append(f"     powertrain columns: {result.vehicle}, its motors, reduction, "
+                     "battery, auxiliaries and charger (recs_model.physics.powertrain)")
     for strategy in result.strategies:
         for kept in strategy.kept[:max_kept_lines]:
             p = kept.phase
@@ -303,9 +351,12 @@ def cmd_cycle(args) -> int:
         cycle = load_cycle(args.name) if args.trace is None else load_trace(args.trace)
     except ValueError as err:
         raise UsageError(f"{'cycle' if args.trace is None else 'trace'} error: {err}") from None
+    from .vehicles import with_powertrain
+
     try:
         result = evaluate_cycle(params, cycle, battery_usable_kwh=args.battery_kwh,
                                 closed_loop=args.closed_loop)
+        result = with_powertrain(result, _vehicle(args))
     except ValueError as err:
         raise UsageError(f"cycle error: {err}") from None
     if args.out is not None:
@@ -610,8 +661,12 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     def with_config(p, what_if: bool = True):
+        p.add_argument("--vehicle", metavar="NAME", help="a car of the library (recs "
+                       "vehicles: exact or unique part of its name, case-insensitive) or a "
+                       "JSON file of its fields; default: the paper's FPEV-2 Kanon")
         p.add_argument("--config", metavar="FILE", help="JSON parameters (fields left out "
-                       "take their defaults; unknown fields are an error)")
+                       "take the vehicle's values, else the defaults; unknown fields are "
+                       "an error)")
         if what_if:
             p.add_argument("--set", dest="assign", action="append", metavar="PATH=VALUE",
                            help="change one parameter by its dotted path, e.g. --set "

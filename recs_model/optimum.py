@@ -430,9 +430,13 @@ def _setup(params: Parameters, problem: str, t1: float, t1_field: str, n: int,
     v_lo = np.zeros(n1)
     v_lo[0] = v_hi[0] = 1.0
     v_lo[-1] = v_hi[-1] = 0.0
-    lbx = np.concatenate([v_lo, -np.ones(2 * n1), np.zeros(2 * n1)])
-    ubx = np.concatenate([v_hi, np.ones(2 * n1), np.full(2 * n1, np.inf if friction_brakes
-                                                         else 0.0)])
+    # torque bounds (scaled): ±1 on a driven axle, 0 on an axle without motors
+    t_front = 0.0 if params.drivetrain.driven_axles == "rear" else 1.0
+    t_rear = 0.0 if params.drivetrain.driven_axles == "front" else 1.0
+    t_bound = np.concatenate([np.full(n1, t_front), np.full(n1, t_rear)])
+    lbx = np.concatenate([v_lo, -t_bound, np.zeros(2 * n1)])
+    ubx = np.concatenate([v_hi, t_bound, np.full(2 * n1, np.inf if friction_brakes
+                                                  else 0.0)])
     x0 = np.clip(_initial_guess(params, problem, t1, n, scales), lbx, ubx)
     return _Setup(p=p, lbx=lbx, ubx=ubx, x0=x0, t1_s=t1, t1_field=t1_field)
 

@@ -265,6 +265,22 @@ class Road(_Frozen):
         return math.atan(self.grade_percent / 100.0)
 
 
+DrivenAxles = Literal["both", "front", "rear"]
+
+
+class Drivetrain(_Frozen):
+    """Which axles have motors. ``both``: the paper's four in-wheel motors (every library
+    AWD car, each axle's drive as its per-wheel equivalent). ``front`` or ``rear``: a
+    two-wheel-drive car, whose other axle has no motor and brakes by friction alone; k is
+    then fixed to the driven axle (0 front, 1 rear) and the motor parameters of the other
+    axle are not used."""
+
+    driven_axles: DrivenAxles = Field("both", title="Driven axles",
+                                      description="both: motors on both axles; front or "
+                                      "rear: a two-wheel-drive car (k fixed to that axle, "
+                                      "friction brakes on the other)")
+
+
 Blending = Literal["paper", "max_return"]
 BLENDINGS: tuple[str, ...] = ("paper", "max_return")
 
@@ -476,6 +492,7 @@ class Parameters(_Frozen):
     motors: Motors = Field(default_factory=Motors)
     resistance: Resistance = Field(default_factory=Resistance)
     road: Road = Field(default_factory=Road)
+    drivetrain: Drivetrain = Field(default_factory=Drivetrain)
     braking: Braking = Field(default_factory=Braking)
     tire: Tire = Field(default_factory=Tire)
     controller: Controller = Field(default_factory=Controller)
@@ -554,9 +571,42 @@ class Parameters(_Frozen):
         """Every force of the road on the moving car, FDR(V) + M g sin θ [N]."""
         return self.driving_resistance_n(v_mps) + self.grade_force_n
 
+    @model_validator(mode="after")
+    def _k_fits_the_drivetrain(self) -> Parameters:
+        fixed = self.fixed_k
+        if fixed is not None and self.scenario.k_baseline != fixed:
+            raise ValueError(
+                f"scenario.k_baseline: must be {fixed:g} with drivetrain.driven_axles = "
+                f"{self.drivetrain.driven_axles} (only that axle has motors), got "
+                f"{self.scenario.k_baseline:g}")
+        return self
+
+    @property
+    def fixed_k(self) -> float | None:
+        """The only k a two-wheel-drive car has (0 front-driven, 1 rear-driven), or None."""
+        return {"front": 0.0, "rear": 1.0}.get(self.drivetrain.driven_axles)
+
+    @property
+    def driven_inertia_kgm2(self) -> tuple[float, float]:
+        """Rotational inertia one front and one rear motor must spin up [kg m²]: its own
+        wheel's; on a two-wheel-drive car the driven axle's motors also carry the other
+        axle's wheels, which their tires turn (Jωf + Jωr on the driven axle, 0 on the
+        other)."""
+        veh = self.vehicle
+        jf, jr = veh.wheel_inertia_front_kgm2, veh.wheel_inertia_rear_kgm2
+        driven = self.drivetrain.driven_axles
+        if driven == "front":
+            return jf + jr, 0.0
+        if driven == "rear":
+            return 0.0, jf + jr
+        return jf, jr
+
     @property
     def k_opt(self) -> float:
-        """Optimal distribution ratio kopt = cf / (cf + cr) (eq. 19)."""
+        """Optimal distribution ratio kopt = cf / (cf + cr) (eq. 19); the driven axle's
+        k on a two-wheel-drive car."""
+        if self.fixed_k is not None:
+            return self.fixed_k
         cf = self.motors.front.loss_coefficient
         cr = self.motors.rear.loss_coefficient
         return cf / (cf + cr)
@@ -615,8 +665,9 @@ def describe_validation_error(err: Exception) -> str:
     return "; ".join(parts)
 
 
-def load_parameters(path) -> Parameters:
-    """Read a JSON config file (fields left out take their defaults; unknown ones fail).
+def load_parameters(path, base: Parameters | None = None) -> Parameters:
+    """Read a JSON config file (fields left out take ``base``'s values, the defaults for
+    None; unknown ones fail).
 
     Raises
     ------
@@ -630,7 +681,7 @@ def load_parameters(path) -> Parameters:
         text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise ValueError(f"{p}: cannot read ({err.strerror})") from None
-    return parameters_from_json(text, source=str(p))
+    return parameters_from_json(text, source=str(p), base=base)
 
 
 MAX_JSON_DEPTH = 16
@@ -685,11 +736,26 @@ def load_json_object(text: str | bytes, source: str = "config") -> dict:
     return data
 
 
-def parameters_from_json(text: str | bytes, source: str = "config") -> Parameters:
-    """Parse and validate parameters from JSON text (see :func:`load_parameters`)."""
+def _merged(base: dict, changes: dict) -> dict:
+    """``base`` with ``changes`` laid over it, group by group (a deep update)."""
+    out = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def parameters_from_json(text: str | bytes, source: str = "config",
+                         base: Parameters | None = None) -> Parameters:
+    """Parse and validate parameters from JSON text (see :func:`load_parameters`); the
+    fields left out take ``base``'s values (the defaults, ``Parameters()``, for None)."""
     from pydantic import ValidationError
 
     data = load_json_object(text, source)
+    if base is not None:
+        data = _merged(base.model_dump(), data)
     try:
         return Parameters.model_validate(data)
     except ValidationError as err:

@@ -27,13 +27,16 @@ import io
 import math
 from functools import lru_cache
 from importlib import resources
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .params import Parameters
 from .physics.powertrain import AxleDrive, BatteryModel, MotorModel, PowertrainVehicle
 from .units import KMH_PER_MPS, rpm_to_rad_s
+
+if TYPE_CHECKING:
+    from .cycles import CycleResult
 
 # --------------------------------------------------------------------------------------
 # units of energy per distance
@@ -312,7 +315,8 @@ def rule_wheelbase_m() -> float:
 
 def rule_cg_height_m() -> float:
     """Height of the centre of gravity, the FASTSim BEVs' median |``veh_cg_m``| (0.53 m).
-    Source: NREL FASTSim vehicle database. Not used by the energy model."""
+    Source: NREL FASTSim vehicle database. Not used by the powertrain model; the closed
+    loop's load transfer (:func:`vehicle_parameters`) uses it."""
     return fastsim_medians()["cg_height_m"]
 
 
@@ -586,15 +590,21 @@ def vehicle_parameters(spec: VehicleSpec) -> Parameters:
     j = rule_wheel_inertia_kgm2()
     r = spec.wheel_radius_m
     front_share = rule_front_load_share()
-    l = spec.wheelbase_m
+    wheelbase = spec.wheelbase_m
     motors = {axle: _wheel_motor(spec, axle) for axle in ("front", "rear")}
-    iron = [spec.motor(axle) for axle in ("front", "rear")]
-    iron = [(m.iron_w_s, m.iron_w_s2) for m in iron if m is not None]
+    # iron loss per wheel: n k_h ω_m + n k_e ω_m² on the axle, ω_m = i ω_w, so
+    # (n/2) k_h i and (n/2) k_e i² per wheel; the closed loop has one pair for the four
+    # wheels: the driven axles' mean (exact where they are alike, as on the library's cars)
+    iron = []
+    for axle in ("front", "rear"):
+        motor, n, i = spec.motor(axle), getattr(spec, f"motors_{axle}"), spec.gear_ratio(axle)
+        if motor is not None:
+            iron.append((0.5 * n * motor.iron_w_s * i, 0.5 * n * motor.iron_w_s2 * i * i))
     k_h = sum(h for h, _ in iron) / len(iron)
     k_e = sum(e for _, e in iron) / len(iron)
     data = {
-        "vehicle": {"mass_kg": spec.inertia_mass_kg - 4.0 * j / r**2, "wheelbase_m": l,
-                    "lf_m": l * (1.0 - front_share), "lr_m": l * front_share,
+        "vehicle": {"mass_kg": spec.inertia_mass_kg - 4.0 * j / r**2, "wheelbase_m": wheelbase,
+                    "lf_m": wheelbase * (1.0 - front_share), "lr_m": wheelbase * front_share,
                     "cg_height_m": spec.cg_height_m, "load_transfer": True,
                     "wheel_inertia_front_kgm2": j, "wheel_inertia_rear_kgm2": j,
                     "wheel_radius_m": r},
@@ -602,11 +612,12 @@ def vehicle_parameters(spec: VehicleSpec) -> Parameters:
         "road": {"model": "coefficients", "a_n": spec.a_n, "b_n_per_mps": spec.b_n_per_mps,
                  "c_n_per_mps2": spec.c_n_per_mps2},
         "braking": {"blending": "max_return"},
+        "drivetrain": {"driven_axles": ("front" if spec.motor("rear") is None else
+                                        "rear" if spec.motor("front") is None else "both")},
         "losses": {"inverter": True, "inverter_drop_v": INVERTER_EQUIVALENT_V,
                    "switching_coefficient": 0.0, "inverter_resistance_ohm": 0.0,
-                   "iron": k_h > 0.0 or k_e > 0.0,
-                   "iron_hysteresis_w_s": k_h * spec.gear_ratio("front"),
-                   "iron_eddy_w_s2": k_e * spec.gear_ratio("front") ** 2},
+                   "iron": k_h > 0.0 or k_e > 0.0, "iron_hysteresis_w_s": k_h,
+                   "iron_eddy_w_s2": k_e},
         "scenario": {"k_baseline": spec.rear_share},
     }
     from .params import describe_validation_error
@@ -615,6 +626,59 @@ def vehicle_parameters(spec: VehicleSpec) -> Parameters:
         return Parameters.model_validate(data)
     except ValueError as err:
         raise ValueError(f"vehicle {spec.name!r}: {describe_validation_error(err)}") from None
+
+
+def with_powertrain(result: CycleResult, spec: VehicleSpec | None = None) -> CycleResult:
+    """``result`` with each strategy also driven through a car's whole powertrain.
+
+    Each strategy's trace (the cycle; the optimal strategy its re-timed speed
+    ``v_optimal_mps``) and k go through
+    :func:`~recs_model.physics.powertrain.simulate_powertrain` with the parameters'
+    blending and grade (and the trace's grade column): wheel energies, the motors' and
+    the reduction's losses, auxiliaries, battery, friction, energy from the wall and the
+    SOC (:attr:`~recs_model.cycles.CycleResult.powertrain`).
+
+    Parameters
+    ----------
+    result : CycleResult
+    spec : VehicleSpec, optional
+        The car; default the paper's (:func:`paper_vehicle` of ``result.params``), whose
+        SOC is only given where ``result.battery_usable_kwh`` is set.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from .cycles import DriveCycle
+    from .physics.powertrain import simulate_powertrain
+
+    paper = spec is None
+    if spec is None:
+        spec = paper_vehicle(result.params)
+    if result.battery_usable_kwh is not None:
+        spec = spec.with_overrides({"battery_usable_kwh": result.battery_usable_kwh})
+    params = result.params
+    totals = {}
+    for strategy in result.strategies:
+        trace = result.cycle
+        if strategy.spec.optimise_phases:
+            grade = trace.grade_percent
+            trace = DriveCycle(name=trace.name, time_s=result.time_s,
+                               speed_mps=result.v_optimal_mps, source=trace.source,
+                               grade_percent=None if grade is None else
+                               np.interp(result.time_s, trace.time_s, grade))
+        car = spec if strategy.k == spec.rear_share else spec.with_overrides(
+            {"rear_share": strategy.k})
+        profile = None if trace.grade_percent is None else trace.grade_percent / 100.0
+        run = simulate_powertrain(car.powertrain(), trace,
+                                  grade=params.road.grade_percent / 100.0,
+                                  grade_profile=profile, blending=params.braking.blending)
+        values: dict[str, float | None] = dict(run.totals())
+        values["battery_kwh_per_100km"] = run.battery_kwh_per_100km
+        if paper and result.battery_usable_kwh is None:
+            values["soc_end"] = None
+        totals[strategy.name] = values
+    return dataclasses.replace(result, powertrain=totals, vehicle=spec.name)
 
 
 def _num(text: str) -> float | None:
@@ -706,8 +770,9 @@ def paper_vehicle(params: Parameters | None = None) -> VehicleSpec:
            "battery_voc_v": "paper (160 V)"}
     return VehicleSpec(
         name=PAPER_VEHICLE_NAME, make="Univ. Tokyo", model="FPEV-2 Kanon", drive="AWD",
-        vehicle_type="Car", a_n=p.rolling_force_n, b_n_per_mps=p.resistance.viscous_n_s_per_m,
-        c_n_per_mps2=0.0, test_mass_kg=veh.mass_kg, inertia_mass_kg=veh.equivalent_mass_kg,
+        vehicle_type="Car", a_n=p.rolling_force_n, b_n_per_mps=p.viscous_n_s_per_m,
+        c_n_per_mps2=p.quadratic_n_s2_per_m2, test_mass_kg=veh.mass_kg,
+        inertia_mass_kg=veh.equivalent_mass_kg,
         wheel_radius_m=veh.wheel_radius_m, wheelbase_m=veh.wheelbase_m,
         cg_height_m=veh.cg_height_m,
         top_speed_kmh=rpm_to_rad_s(top_rpm) * veh.wheel_radius_m * KMH_PER_MPS,
@@ -747,6 +812,20 @@ def search_vehicles(text: str | None = None) -> list[VehicleSpec]:
     return [v for v in library() if key in v.name.casefold()]
 
 
+def _closest_name(key: str, names: list[str], cutoff: float = 0.7) -> str | None:
+    """The name with the part most like ``key`` (a misspelt part of a name, as people
+    type them: "mdoel 3 rwd"), if that part is at least ``cutoff`` alike."""
+    best, best_ratio = None, cutoff
+    width = len(key)
+    for name in names:
+        low = name.casefold()
+        for start in range(max(len(low) - width, 0) + 1):
+            ratio = difflib.SequenceMatcher(None, key, low[start:start + width]).ratio()
+            if ratio > best_ratio:
+                best, best_ratio = name, ratio
+    return best
+
+
 def find_vehicle(name: str) -> VehicleSpec:
     """The vehicle named ``name``: an exact match (case-insensitive), else the only one
     whose name contains it.
@@ -766,8 +845,8 @@ def find_vehicle(name: str) -> VehicleSpec:
         return hits[0]
     names = [v.name for v in everything]
     if not hits:
-        close = difflib.get_close_matches(name, names, n=1, cutoff=0.4)
-        hint = f" — did you mean {close[0]!r}?" if close else ""
+        close = _closest_name(key, names)
+        hint = f" — did you mean {close!r}?" if close else ""
         raise ValueError(f"vehicle {name!r}: no such vehicle{hint} (recs vehicles --search "
                          "TEXT lists them)")
     shown = ", ".join(repr(v.name) for v in hits[:3])
@@ -776,8 +855,21 @@ def find_vehicle(name: str) -> VehicleSpec:
                      "more of the name")
 
 
-__all__ = ["KWH_PER_GALLON_EQUIVALENT", "PAPER_VEHICLE_NAME", "VehicleSpec", "epa_vehicles",
-           "find_vehicle", "vehicle_parameters", "kwh_per_100km_to_kwh_per_100mi", "kwh_per_100km_to_mpge",
-           "kwh_per_100mi_to_kwh_per_100km", "library", "mpge_to_kwh_per_100km",
-           "paper_vehicle", "search_vehicles", "spec_from_epa_row"]
+__all__ = [
+    "KWH_PER_GALLON_EQUIVALENT",
+    "PAPER_VEHICLE_NAME",
+    "VehicleSpec",
+    "epa_vehicles",
+    "find_vehicle",
+    "kwh_per_100km_to_kwh_per_100mi",
+    "kwh_per_100km_to_mpge",
+    "kwh_per_100mi_to_kwh_per_100km",
+    "library",
+    "mpge_to_kwh_per_100km",
+    "paper_vehicle",
+    "search_vehicles",
+    "spec_from_epa_row",
+    "vehicle_parameters",
+    "with_powertrain",
+]
 

@@ -329,7 +329,7 @@ def test_closed_loop_columns_are_none_unless_run():
     plain = evaluate_cycle(PARAMS, cycle)
     closed = evaluate_cycle(PARAMS, cycle, closed_loop=True)
     names = ("closed_loop_net_wh_per_km", "closed_loop_extra_percent", "slip_loss_kwh",
-             "friction_kwh", "tracking_rms_kmh")
+             "closed_loop_friction_kwh", "tracking_rms_kmh")
     for row in plain.rows():
         assert all(row[n] is None for n in names)
     for row, s in zip(closed.rows(), closed.strategies, strict=True):
@@ -356,7 +356,7 @@ def test_cli_closed_loop(tmp_path):
     data = json.loads(proc.stdout)
     for row in data["strategies"]:
         assert row["closed_loop_net_wh_per_km"] > row["net_wh_per_km"]
-        assert row["friction_kwh"] == 0.0 and row["tracking_rms_kmh"] < 0.01
+        assert row["closed_loop_friction_kwh"] == 0.0 and row["tracking_rms_kmh"] < 0.01
     header = (tmp_path / "cycle.csv").read_text(encoding="utf-8").splitlines()[0].split(",")
     assert header == [s.name for s in catalogue.CYCLE_SAMPLES]
     table = subprocess.run([sys.executable, "-m", "app.cli", "cycle", "hwfet",

@@ -617,6 +617,13 @@ class CycleResult:
         drives on it.
     battery_usable_kwh : float or None
         Usable battery energy for ``range_km`` [kWh].
+    powertrain : dict or None
+        Strategy name to the totals of the same drive through the car's whole powertrain
+        (:meth:`recs_model.physics.powertrain.PowertrainResult.totals`: wheel energies,
+        reduction, battery, auxiliaries, friction, from the wall, SOC), where a car's
+        powertrain was driven (:func:`recs_model.vehicles.with_powertrain`); None otherwise.
+    vehicle : str
+        The car's name where ``powertrain`` is set.
     """
 
     cycle: DriveCycle
@@ -628,6 +635,8 @@ class CycleResult:
     strategies: tuple[StrategyResult, ...]
     profiles: dict[int, PhaseProfile] = field(repr=False)
     battery_usable_kwh: float | None = None
+    powertrain: dict[str, dict[str, float]] | None = field(default=None, repr=False)
+    vehicle: str = ""
 
     @property
     def k_opt(self) -> float:
@@ -674,6 +683,23 @@ class CycleResult:
         return [catalogue.row(s, self, cols) for s in self.strategies]
 
     @property
+    def left_out(self) -> tuple[str, ...]:
+        """What the energies as driven (the loss model of eq. 14 with the road load: copper
+        loss, no slip, no envelope) leave out of the parameters' switches; the closed loop
+        (``closed_loop=True``) and the powertrain columns count them."""
+        p = self.params
+        out = [name for on, name in ((p.losses.inverter, "inverter loss"),
+                                     (p.losses.iron, "iron loss"),
+                                     (p.losses.mechanical, "mechanical loss"),
+                                     (p.braking.blending == "max_return",
+                                      "max_return blending"),
+                                     (p.vehicle.load_transfer, "load transfer"))
+               if on]
+        if any(s.outside_envelope_s > 0.0 for s in self.strategies):
+            out.append("the motor envelope")
+        return tuple(out)
+
+    @property
     def closed_loop(self) -> bool:
         """Whether the strategies were also driven by the closed loop."""
         return all(s.closed_loop is not None for s in self.strategies)
@@ -687,13 +713,16 @@ class CycleResult:
 
     def to_dict(self) -> dict:
         """``{"cycle", "title", "source", "duration_s", "distance_km", "max_speed_kmh",
-        "k_opt", "phases", "battery_usable_kwh", "strategies": [{column: value}, …]}``."""
+        "k_opt", "phases", "battery_usable_kwh", ["vehicle",] "as_driven_leaves_out",
+        "strategies": [{column: value}, …]}``."""
         return {"cycle": self.cycle.name, "title": self.cycle.title,
                 "source": self.cycle.source, "duration_s": self.cycle.duration_s,
                 "distance_km": self.distance_km,
                 "max_speed_kmh": self.cycle.max_speed_mps * KMH_PER_MPS,
                 "k_opt": self.k_opt, "phases": len(self.phases),
-                "battery_usable_kwh": self.battery_usable_kwh, "strategies": self.rows()}
+                "battery_usable_kwh": self.battery_usable_kwh,
+                **({"vehicle": self.vehicle} if self.powertrain is not None else {}),
+                "as_driven_leaves_out": list(self.left_out), "strategies": self.rows()}
 
 
 def _grid(cycle: DriveCycle, step_s: float):

@@ -52,12 +52,16 @@ class DriveCycle:
         Speeds [m/s], finite and ≥ 0 (read-only).
     source : str
         Where the trace came from (shipped file, or the path given).
+    grade_percent : ndarray or None
+        Road grade at each sample, rise over run [%] (> 0 uphill), linear in between; None:
+        the flat road (or ``road.grade_percent``), the shipped cycles.
     """
 
     name: str
     time_s: np.ndarray
     speed_mps: np.ndarray
     source: str = ""
+    grade_percent: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.array(self.time_s, dtype=float)
@@ -73,6 +77,13 @@ class DriveCycle:
         v.flags.writeable = False
         object.__setattr__(self, "time_s", t)
         object.__setattr__(self, "speed_mps", v)
+        if self.grade_percent is not None:
+            g = np.array(self.grade_percent, dtype=float)
+            if g.shape != t.shape or not np.all(np.abs(g) <= MAX_GRADE_PERCENT):
+                raise ValueError(f"cycle {self.name}: grade_percent must have one value per "
+                                 f"sample, each within ±{MAX_GRADE_PERCENT:g} %")
+            g.flags.writeable = False
+            object.__setattr__(self, "grade_percent", g)
 
     @property
     def duration_s(self) -> float:
@@ -97,6 +108,10 @@ class DriveCycle:
         return entry[0] if entry is not None else self.name
 
 
+MAX_GRADE_PERCENT = 30.0
+"""Steepest grade a trace may give [%] (the range of ``road.grade_percent``)."""
+
+
 def cycle_names() -> tuple[str, ...]:
     """Names of the shipped cycles (``wltc`` is an alias of ``wltc_class3b``)."""
     return tuple(_CYCLES)
@@ -113,8 +128,9 @@ def parse_trace(text: str, source: str = "trace", name: str | None = None) -> Dr
     """A :class:`DriveCycle` from CSV text.
 
     The first non-blank line is the header; it names ``time_s`` and one of
-    ``speed_kmh`` and ``speed_mps`` (other columns are ignored). Every further non-blank
-    line is a data row.
+    ``speed_kmh`` and ``speed_mps``, and optionally ``grade_percent`` (the road's grade
+    at each sample, rise over run in %, within ±30 %); other columns are ignored. Every
+    further non-blank line is a data row.
 
     Parameters
     ----------
@@ -152,6 +168,7 @@ def parse_trace(text: str, source: str = "trace", name: str | None = None) -> Dr
         problem = "both speed_kmh and speed_mps" if speeds else "no speed_kmh or speed_mps"
         raise ValueError(f"{source}: header (line {header_line}): {problem} column")
     it, iv = names.index("time_s"), names.index(speeds[0])
+    ig = names.index("grade_percent") if "grade_percent" in names else None
     scale = 1.0 / KMH_PER_MPS if speeds[0] == "speed_kmh" else 1.0
     rows = numbered[1:]
     if len(rows) > MAX_TRACE_ROWS:
@@ -160,9 +177,10 @@ def parse_trace(text: str, source: str = "trace", name: str | None = None) -> Dr
     if len(rows) < 2:
         raise ValueError(f"{source}: row {len(rows) + 1}: at least two data rows are needed, "
                          f"found {len(rows)}")
-    need = max(it, iv) + 1
+    need = max(it, iv, -1 if ig is None else ig) + 1
     times = np.empty(len(rows))
     speed = np.empty(len(rows))
+    grade = None if ig is None else np.empty(len(rows))
     previous = -math.inf
     for n, (line_no, line) in enumerate(rows):
         where = f"{source}: row {n + 1} (line {line_no})"
@@ -180,6 +198,12 @@ def parse_trace(text: str, source: str = "trace", name: str | None = None) -> Dr
             raise ValueError(f"{where}: {speeds[0]} {v} is not finite")
         if v < 0.0:
             raise ValueError(f"{where}: {speeds[0]} {v:g} is negative")
+        if grade is not None:
+            g = _float(cells[ig], "grade_percent", where)
+            if not abs(g) <= MAX_GRADE_PERCENT:
+                raise ValueError(f"{where}: grade_percent {g:g} is outside ±"
+                                 f"{MAX_GRADE_PERCENT:g} %")
+            grade[n] = g
         times[n], speed[n], previous = t, v * scale, t
     if times[-1] - times[0] > MAX_TRACE_DURATION_S:
         raise ValueError(f"{source}: row {len(rows)} (line {rows[-1][0]}): the trace lasts "
@@ -187,7 +211,8 @@ def parse_trace(text: str, source: str = "trace", name: str | None = None) -> Dr
                          f"{MAX_TRACE_DURATION_S:g} s limit")
     if name is None:
         name = Path(source).stem or "trace"
-    return DriveCycle(name=name, time_s=times, speed_mps=speed, source=source)
+    return DriveCycle(name=name, time_s=times, speed_mps=speed, source=source,
+                      grade_percent=grade)
 
 
 def load_trace(path) -> DriveCycle:

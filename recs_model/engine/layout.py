@@ -52,7 +52,11 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
     p[kern.P_ETA] = params.controller.grip_utilisation
     p[kern.P_TAUB] = params.controller.brake_time_constant_s
     front, rear = params.motors.front, params.motors.rear
-    p[kern.P_TMAXF], p[kern.P_TMAXR] = front.max_torque_nm, rear.max_torque_nm
+    driven = params.drivetrain.driven_axles
+    # an axle without motors: no torque at all (its deficit goes to the other axle's
+    # motors and the friction brakes, as any motor's beyond its envelope)
+    p[kern.P_TMAXF] = front.max_torque_nm if driven != "rear" else 0.0
+    p[kern.P_TMAXR] = rear.max_torque_nm if driven != "front" else 0.0
     p[kern.P_PMAXF], p[kern.P_PMAXR] = front.max_power_w, rear.max_power_w
     p[kern.P_WMAXF] = rpm_to_rad_s(front.max_speed_rpm)
     p[kern.P_WMAXR] = rpm_to_rad_s(rear.max_speed_rpm)

@@ -97,8 +97,9 @@ def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
     a = np.asarray(a_mps2, dtype=float)
     f_all = veh.mass_kg * a + params.road_force_n(v)
     r = veh.wheel_radius_m
-    tf = veh.wheel_inertia_front_kgm2 / r * a + 0.5 * r * (1.0 - k) * f_all
-    tr = veh.wheel_inertia_rear_kgm2 / r * a + 0.5 * r * k * f_all
+    jf, jr = params.driven_inertia_kgm2
+    tf = jf / r * a + 0.5 * r * (1.0 - k) * f_all
+    tr = jr / r * a + 0.5 * r * k * f_all
     return tf, tr
 
 
@@ -127,8 +128,9 @@ def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
     b = params.viscous_n_s_per_m
     c_quad = params.quadratic_n_s2_per_m2
     f0 = params.rolling_force_n + params.grade_force_n
-    pf = veh.wheel_inertia_front_kgm2 / r + 0.5 * r * (1.0 - k) * m
-    pr = veh.wheel_inertia_rear_kgm2 / r + 0.5 * r * k * m
+    jf, jr = params.driven_inertia_kgm2
+    pf = jf / r + 0.5 * r * (1.0 - k) * m
+    pr = jr / r + 0.5 * r * k * m
     qf = 0.5 * r * (1.0 - k)
     qr = 0.5 * r * k
     m_eq = veh.equivalent_mass_kg
