@@ -1,0 +1,90 @@
+"""The report as a PDF: kaleido draws the plots as SVG, the system's Chromium prints the page.
+
+The page is :func:`recs_model.report.document.report_html` with every plot an inline
+SVG that kaleido drew (:func:`recs_model.report.images.write_images`, one browser
+session), so the printed page runs no script and waits for none; headless Chromium
+(``--print-to-pdf``, the browser :func:`~recs_model.report.images.chromium_path`
+finds) then prints it from a local file, with a profile of its own in a temporary
+directory. Nothing is fetched: the page references no file but itself.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import tempfile
+from pathlib import Path
+
+from ..cases import CaseTable
+from .document import report_html
+from .figures import PLOTS, figure
+from .images import ImageError, chromium_path, write_images
+
+PLOT_WIDTH_PX = 700
+"""Width of a plot on the page [CSS px]: an A4 or Letter page, portrait, less the
+margins, is about 720 px wide."""
+
+PRINT_TIMEOUT_S = 120.0
+"""Longest the browser may take to print the page [s] (about 2 s alone, more on a
+loaded machine)."""
+
+
+def static_plots(table: CaseTable, workdir: str | Path) -> dict[str, str]:
+    """Every plot of :data:`~recs_model.report.figures.PLOTS` as inline SVG text, drawn
+    by kaleido into ``workdir`` (ImageError where it cannot)."""
+    figs = {}
+    for entry in PLOTS:
+        fig = figure(entry.name, table)
+        fig.update_layout(width=PLOT_WIDTH_PX)
+        figs[entry.name] = fig
+    paths = write_images(figs, workdir, "svg")
+    out = {}
+    for name, path in zip(figs, paths, strict=True):
+        text = Path(path).read_text(encoding="utf-8")
+        out[name] = text[text.find("<svg"):]  # an inline <svg> takes no XML prolog
+    return out
+
+
+def write_pdf(table: CaseTable, path: str | Path, **report: object) -> Path:
+    """Write the report of ``table`` as a PDF at ``path``.
+
+    Parameters
+    ----------
+    table : CaseTable
+    path : str or Path
+        The PDF to write (its folder must exist).
+    **report
+        Passed to :func:`~recs_model.report.document.report_html` (``preset``,
+        ``preset_name``, ``version``, ``generated``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ImageError
+        No browser, kaleido missing, a failed render or print (one line).
+    """
+    browser = chromium_path()
+    out = Path(path).resolve()
+    with tempfile.TemporaryDirectory(prefix="recs-report-") as tmp:
+        page = Path(tmp) / "report.html"
+        page.write_text(report_html(table, static_plots=static_plots(table, tmp), **report),
+                        encoding="utf-8")
+        command = [browser, "--headless", "--no-sandbox", "--disable-gpu",
+                   "--disable-background-networking", "--no-first-run",
+                   "--disable-extensions", f"--user-data-dir={Path(tmp) / 'profile'}",
+                   "--no-pdf-header-footer", f"--print-to-pdf={out}", page.as_uri()]
+        try:
+            done = subprocess.run(command, capture_output=True, text=True,
+                                  timeout=PRINT_TIMEOUT_S, stdin=subprocess.DEVNULL)
+        except subprocess.TimeoutExpired:
+            raise ImageError(f"pdf: {browser} did not print the report within "
+                             f"{PRINT_TIMEOUT_S:g} s") from None
+        except OSError as err:
+            raise ImageError(f"pdf: cannot run {browser}: {err.strerror}") from None
+    if done.returncode != 0 or not out.is_file() or out.read_bytes()[:5] != b"%PDF-":
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        raise ImageError(f"pdf: {browser} wrote no PDF to {out} (exit {done.returncode}: "
+                         f"{last[:200]})")
+    return out
