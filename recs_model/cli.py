@@ -17,6 +17,7 @@ Examples
     recs study t1 --out results/t1/ --images svg
     recs validate epa --out results/validation/
     recs vehicles --search tesla
+    recs report --set scenario.v0_kmh=50 --out report.html
 """
 
 from __future__ import annotations
@@ -157,6 +158,48 @@ def cmd_export(args) -> int:
         paths.extend(_write_images(figs, args.out, args.images))
     for path in paths:
         print(path)
+    return 0
+
+
+REPORT_FORMATS = (".html", ".pdf")
+
+
+def cmd_report(args) -> int:
+    """``recs report --out FILE.html|FILE.pdf``: the one-document report
+    (:mod:`recs_model.report.document`); the format follows the suffix."""
+    from pathlib import Path
+
+    out = Path(args.out)
+    suffix = out.suffix.lower()
+    if suffix not in REPORT_FORMATS:
+        raise UsageError(f"report: --out must end in {' or '.join(REPORT_FORMATS)} (the "
+                         f"format follows the suffix), got {args.out!r}")
+    if not out.parent.is_dir():
+        raise UsageError(f"report: no folder {str(out.parent)!r} to write {out.name} into")
+    from .report.images import ImageError, chromium_path
+
+    if suffix == ".pdf":
+        try:
+            chromium_path()
+        except ImageError as err:
+            raise UsageError(f"report: {str(err).removeprefix('images: ')}") from None
+    from .cases import compare_cases
+
+    table = compare_cases(_params(args), optimum=args.optimum)
+    try:
+        if suffix == ".pdf":
+            from .report.pdf import write_pdf
+
+            write_pdf(table, out)
+        else:
+            from .report.document import report_html
+
+            out.write_text(report_html(table), encoding="utf-8")
+    except ImageError as err:
+        raise UsageError(f"report: {err}") from None
+    except OSError as err:
+        raise UsageError(f"report: cannot write {out}: {err.strerror}") from None
+    print(out)
     return 0
 
 
@@ -638,6 +681,14 @@ def build_parser(prog: str = "recs", extra=None) -> argparse.ArgumentParser:
         "export", help="CSV per case, summary, plots, parameters"))))
     p.add_argument("--out", metavar="DIR", required=True)
     p.set_defaults(func=cmd_export)
+
+    p = with_optimum(with_config(sub.add_parser(
+        "report", help="one document: parameters, the A–F table, plots, notes and "
+        "assumptions (HTML with plotly.js embedded, or PDF)")))
+    p.add_argument("--out", metavar="FILE.html|FILE.pdf", required=True,
+                   help="the report; .html opens offline, .pdf is printed by the system's "
+                   "Chromium (BROWSER_PATH, else /usr/bin/chromium)")
+    p.set_defaults(func=cmd_report)
 
     p = with_config(sub.add_parser("calibrate", help="fit the winding resistances"),
                     what_if=False)

@@ -34,6 +34,7 @@ from ..params import (
     Controller,
     Losses,
     Motor,
+    Motors,
     Parameters,
     Resistance,
     Scenario,
@@ -195,7 +196,10 @@ def assumptions(table: CaseTable) -> list[str]:
         out.append("Not the paper's set-up: the paper's Table III–IV columns are left out.")
     out.append(f"Vehicle: {_doc(Vehicle)}" if p.vehicle == Vehicle()
                else "Vehicle: values differ from Table I (see the parameters above).")
-    out.append(f"Motors: {_doc_paragraph(Motor, 1)} kopt = {table.k_opt:.4f} (eq. 19).")
+    motors = (_doc_paragraph(Motor, 1) if p.motors == Motors() else
+              "Motor values differ from Table II and the calibrated R, Kt (see the "
+              "parameters above).")
+    out.append(f"Motors: {motors} kopt = {table.k_opt:.4f} (eq. 19).")
     preset = _tire_preset(p.tire)
     out.append(f"Tires: {_doc(Tire)} {_doc_paragraph(Tire, 1)} In use: "
                + (f"the {preset!r} preset (commonly used coefficients, assumed)."
@@ -240,7 +244,7 @@ td,th{padding:3px 6px;border-bottom:1px solid #e3e5e8;text-align:right;vertical-
 th{background:#f4f5f7;font-weight:600} td:first-child,th:first-child{text-align:left}
 table.params td,table.params th{text-align:left} table.params td.value{text-align:right}
 tr.changed{background:#fff6e0} .desc{color:#555}
-.plots{display:grid;grid-template-columns:1fr 1fr;gap:8px}
+.plots{display:grid;grid-template-columns:1fr 1fr;gap:8px} .plots.static{display:block}
 .plot{break-inside:avoid;page-break-inside:avoid;min-width:0}
 ul{padding-left:18px} li{margin:2px 0}
 @media print{body{margin:0;max-width:none;font-size:10px} .plots{display:block}
@@ -297,7 +301,8 @@ def _plots_html(table: CaseTable, static: dict[str, str] | None) -> str:
             body = pio.to_html(fig, include_plotlyjs=False, full_html=False,
                                div_id=f"recs-plot-{entry.name}", config=OFFLINE_CONFIG)
         parts.append(f"<div class='plot' data-plot='{entry.name}'>{body}</div>")
-    return f"<div class='plots'>{''.join(parts)}</div>"
+    kind = "plots" if static is None else "plots static"
+    return f"<div class='{kind}'>{''.join(parts)}</div>"
 
 
 def report_html(table: CaseTable, *, preset: Parameters | None = None,
