@@ -16,6 +16,7 @@ from pydantic import ValidationError
 
 from recs_model import CaseTable, Parameters, compare_cases
 from recs_model.params import parameters_from_json
+from recs_model.report.document import report_html, report_stem
 from recs_model.report.export import (
     export_zip_bytes,
     parameters_json_text,
@@ -50,6 +51,13 @@ class FilesPanel:
                                    ("Export plots (HTML)", self._export_html),
                                    ("Export parameters (JSON)", self._export_json)):
                 gui.add_button(label).on_click(handler)
+            gui.add_button("Report (HTML)", hint="One page: the parameters (changed ones "
+                           "first), the table, the plots, the notes and assumptions; "
+                           "opens offline (`recs report --out FILE.html`)"
+                           ).on_click(self._report_html)
+            gui.add_button("Report (PDF)", hint="The same report as a PDF, printed on the "
+                           "server by its Chromium (`recs report --out FILE.pdf`; some "
+                           "seconds)").on_click(self._report_pdf)
             self.upload = gui.add_upload_button(
                 "Import parameters (JSON)", mime_type="application/json,.json",
                 hint=f"A parameters file as written by the JSON export or `recs export` "
@@ -161,8 +169,8 @@ class FilesPanel:
                 self._host.show_status("An export is still being prepared; this click was "
                                        "ignored.", "warn")
                 return
-            if (table := self._host.table()) is not None:
-                self._send(*build(table))
+            if (table := self._host.table()) is not None and (file := build(table)):
+                self._send(*file)
 
     @_guarded
     def _export_zip(self, _event) -> None:
@@ -178,6 +186,36 @@ class FilesPanel:
     def _export_html(self, _event) -> None:
         self._one_export(lambda table: (f"{scenario_stem(table.params)}_plots.html",
                                         plots_html_text(table).encode("utf-8")))
+
+    @_guarded
+    def _report_html(self, _event) -> None:
+        self._one_export(lambda table: (f"{report_stem(table)}.html",
+                                        report_html(table).encode("utf-8")))
+
+    @_guarded
+    def _report_pdf(self, _event) -> None:
+        self._one_export(self._pdf_report)
+
+    def _pdf_report(self, table: CaseTable) -> tuple[str, bytes] | None:
+        """The PDF report of ``table``, or None with the reason in the status line (no
+        browser on the server, a failed print)."""
+        import tempfile
+        from pathlib import Path
+
+        from recs_model.report.images import ImageError
+        from recs_model.report.pdf import write_pdf
+
+        self._host.show_status("Preparing the PDF report …", "busy")
+        with tempfile.TemporaryDirectory(prefix="recs-report-") as tmp:
+            path = Path(tmp) / "report.pdf"
+            try:
+                write_pdf(table, path)
+            except ImageError as err:
+                self._host.show_status(f"No PDF report: {err}", "error")
+                return None
+            content = path.read_bytes()
+        self._host.show_status("PDF report ready.", "ok")
+        return f"{report_stem(table)}.pdf", content
 
     @_guarded
     def _export_json(self, _event) -> None:
