@@ -281,3 +281,34 @@ def test_the_dashboard_report_button_downloads_the_report(dashboard):
     assert report.params[0] == ("scenario.v0_kmh", True)
     assert document.package_version() in text
     assert not record.page_errors
+
+
+@pytest.mark.slow
+def test_the_pdf_button_sends_a_pdf_or_says_why_not(viser_server, monkeypatch):
+    """The files panel's PDF report: a PDF download; without a browser on the server, no
+    download and the reason in the status line."""
+    if not (Path(CHROMIUM).is_file() and os.access(CHROMIUM, os.X_OK)):
+        pytest.skip(f"no chromium at {CHROMIUM} (apt-get install chromium)")
+    from conftest import StandInClient
+
+    import app.session as app_session
+    from app.config import Config
+    from app.panels.files import FilesPanel
+
+    session = app_session.Session(StandInClient(viser_server), Config())
+    try:
+        session.publisher.submit()
+        assert session.worker.wait_idle(60.0)
+        panel = session.panels[FilesPanel]
+        panel._report_pdf(None)
+        data = session.client.downloads["recs_v30_x27.38_k0.5_report.pdf"]
+        assert data.startswith(b"%PDF-") and pdf_pages(data) >= 2
+        assert "PDF report ready" in session.status.content
+        session.client.downloads.clear()
+        monkeypatch.setenv("BROWSER_PATH", "/nonexistent/chromium")
+        panel._report_pdf(None)
+        assert not session.client.downloads
+        assert "No PDF report" in session.status.content
+        assert "/nonexistent/chromium" in session.status.content
+    finally:
+        session.close()
