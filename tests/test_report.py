@@ -26,6 +26,7 @@ from conftest import REPO
 from recs_model import Parameters, compare_cases
 from recs_model.params import Losses
 from recs_model.report import document
+from recs_model.report.figures import PLOTS
 
 V0_50 = ["--set", "scenario.v0_kmh=50"]
 CHROMIUM = os.environ.get("BROWSER_PATH") or "/usr/bin/chromium"
@@ -263,7 +264,7 @@ def test_pdf_pages_counts_pages_not_the_tree():
 
 
 @pytest.mark.browser
-def test_the_dashboard_report_button_downloads_the_report(dashboard):
+def test_the_dashboard_report_button_downloads_the_report(dashboard, tmp_path):
     from test_dashboard import set_value, wait_loaded, wait_update
 
     page, record = dashboard
@@ -281,6 +282,17 @@ def test_the_dashboard_report_button_downloads_the_report(dashboard):
     assert report.params[0] == ("scenario.v0_kmh", True)
     assert document.package_version() in text
     assert not record.page_errors
+    # opened from the disk, it draws every plot and asks for nothing but itself
+    viewer = page.context.new_page()
+    asked: list[str] = []
+    viewer.on("request", lambda request: asked.append(request.url))
+    saved = tmp_path / download.value.suggested_filename  # the browser's copy has no suffix
+    saved.write_text(text, encoding="utf-8")
+    viewer.goto(saved.as_uri())
+    viewer.wait_for_function(
+        f"document.querySelectorAll('.js-plotly-plot .main-svg').length >= {len(PLOTS)}")
+    assert all(url.startswith(("file:", "data:", "blob:")) for url in asked), asked
+    viewer.close()
 
 
 @pytest.mark.slow

@@ -282,7 +282,8 @@ def _parameters_html(rows: list[ParameterRow], preset_name: str) -> str:
             f"<td>{html.escape(r.unit)}</td><td class='value'>{preset}</td>"
             f"<td>{html.escape(r.title)}<span class='desc'>"
             f"{': ' + html.escape(r.description) if r.description else ''}</span></td></tr>")
-    said = (f"{n_changed} differ from {html.escape(preset_name)} (first, highlighted)"
+    said = (f"{n_changed} {'differs' if n_changed == 1 else 'differ'} from "
+            f"{html.escape(preset_name)} (first, highlighted)"
             if n_changed else f"all as {html.escape(preset_name)}")
     return (f"<p>{len(rows)} parameters; {said}.</p><table class='params'><thead><tr>"
             f"<th>path</th><th>value</th><th>unit</th><th>preset</th><th>description</th>"
