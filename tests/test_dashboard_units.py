@@ -24,7 +24,7 @@ from conftest import REPO, StandInClient, free_port, start_server
 
 from app.config import Config, ConfigError, load_config
 from app.page import scripts
-from app.panels import base, controls
+from app.panels import base, controls, groups
 from app.panels import results as views
 from app.panels.controls import ControlState, field_spec, matching_preset, merge
 from app.panels.files import FilesPanel
@@ -77,11 +77,11 @@ def test_field_specs_come_from_the_pydantic_fields():
     assert motor.unit == "N m/A" and motor.symbol == "Kt"
 
 
-@pytest.mark.parametrize("path", [
-    *controls.SLIDER_FIELDS, *controls.T1_PATHS.values(),
-    *[("motors", axle, name) for axle in ("front", "rear") for name in controls.MOTOR_FIELDS],
-    *[("tire", name) for name in controls.TIRE_FIELDS],
-    *[("controller", name) for name in controls.CONTROLLER_FIELDS]])
+NUMBER_PATHS = [path for path in groups.field_paths() if controls.field_kind(
+    controls.field_info(path).annotation) in ("number", "optional")]
+
+
+@pytest.mark.parametrize("path", NUMBER_PATHS, ids=".".join)
 def test_every_widget_holds_its_default_exactly(path):
     spec = field_spec(path)
     default = controls.get_path(Parameters().model_dump(), path)

@@ -8,8 +8,9 @@ update (through its 50 ms throttle, which keeps only the latest), and the box's
 server writes into a box itself calls back with ``event.client`` None: that is no
 message, and is dropped here.
 
-Every box of the channel is a :class:`Box` below, in the collapsed "Session" folder that
-:meth:`PageChannel.add_folder` builds; a handler subscribes to one with
+Every box of the channel is a :class:`Box` below, in the "Session" folder that
+:meth:`PageChannel.add_folder` builds, which the page does not show (its boxes are no
+controls of the user's; :data:`app.page.scripts.INTERNAL_CSS`); a handler subscribes to one with
 :meth:`PageChannel.on` and gets the box's text. The messages:
 
 ``"Restore state"`` (:data:`RESTORE`)
@@ -43,6 +44,7 @@ from dataclasses import dataclass
 
 from .selectors import (
     EVENT_LABEL,
+    INTERNAL_CLASS,
     RESTORE_LABEL,
     TIME_FOCUS_LABEL,
     TIME_LABEL,
@@ -88,9 +90,11 @@ class PageChannel:
         self._handlers[box.label].append(handler)
 
     def add_folder(self, gui) -> None:
-        """The collapsed "Session" folder with every box and the kept-state element, in
-        the current GUI container."""
+        """The hidden "Session" folder with every box and the kept-state element, in the
+        current GUI container."""
         with gui.add_folder("Session", expand_by_default=False):
+            # the marker by which the page's CSS hides this folder (INTERNAL_CSS)
+            gui.add_html(f'<div class="{INTERNAL_CLASS}" hidden></div>')
             for box in BOXES:
                 handle = self.boxes[box.label] = gui.add_text(box.label, box.initial,
                                                               hint=box.hint)

@@ -20,6 +20,11 @@ them (React listens on the page's root element, below ``document.body``) and bef
 they reach viser's listener on ``document``. Keys pressed with nothing focused, or with
 the 3D canvas focused, still move the camera as viser intends.
 
+The channel's folder hidden (:data:`INTERNAL_CSS`)
+--------------------------------------------------
+The text boxes of the page's channel (:mod:`app.page.messages`) are no controls of the
+user's: their folder is hidden by CSS, and stays in the page for the scripts.
+
 Tooltips over the controls (:data:`TOOLTIP_CSS`)
 ------------------------------------------------
 viser shows a control's help (``hint``) as a tooltip above it after half a second of
@@ -81,7 +86,9 @@ from .selectors import (
     CANVAS,
     FIELD_CLASS,
     FIELD_PATH,
+    FOLDER,
     INPUT,
+    INTERNAL_CLASS,
     KEEP_CLASS,
     LABEL,
     LISTBOX,
@@ -109,14 +116,21 @@ BLUR_DELAY_MS = 150
 TOOLTIP_CSS = (f"body:has(input:focus) {TOOLTIP},"
                f"body:has(textarea:focus) {TOOLTIP}{{visibility:hidden}}")
 """Tooltips are hidden while a control is typed into."""
+INTERNAL_CSS = (f"{FOLDER}:has(.{INTERNAL_CLASS}):not(:has({FOLDER} .{INTERNAL_CLASS}))"
+                "{display:none}")
+"""The folder of the page's channel (the innermost folder holding the
+:data:`~.selectors.INTERNAL_CLASS` marker) is not shown. Its boxes stay in the page,
+where the scripts type their messages: viser's ``visible=False`` would take them out."""
 
 
 def page_fixes_script() -> str:
-    """JavaScript (idempotent) that installs the key guard and the tooltip CSS."""
+    """JavaScript (idempotent) that installs the key guard, the tooltip CSS and the CSS
+    that hides the channel's folder (:data:`INTERNAL_CSS`)."""
     return key_guard_script() + (
         "(function(){if(document.getElementById('recs-page-css'))return;"
         "var s=document.createElement('style');s.id='recs-page-css';"
-        f"s.textContent={json.dumps(TOOLTIP_CSS)};document.head.appendChild(s);}})();")
+        f"s.textContent={json.dumps(TOOLTIP_CSS + INTERNAL_CSS)};"
+        "document.head.appendChild(s);})();")
 
 
 def key_guard_script() -> str:

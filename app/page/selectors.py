@@ -41,6 +41,9 @@ TOOLTIP = ".mantine-Tooltip-tooltip"
 """Mantine: a tooltip (viser shows a widget's ``hint`` in one)."""
 NOTIFICATION = ".mantine-Notification-root"
 """Mantine: a notification (viser shows its toasts in one)."""
+FOLDER = ".mantine-Paper-root"
+"""Mantine: a ``Paper``; viser draws each GUI folder as one, its widgets inside (and its
+title as another ``Paper`` beside them, not around them)."""
 
 # -- plotly's DOM -----------------------------------------------------------------------
 
@@ -56,6 +59,9 @@ PLOT_SHAPE_PATH = ".shapelayer path"
 
 KEEP_CLASS = "recs-keep"
 """Ours: the hidden element holding the state a tab keeps (:mod:`app.page.restore`)."""
+INTERNAL_CLASS = "recs-internal"
+"""Ours: the (hidden) element that marks the folder of the page's channel: the folder
+holding it is not shown (:data:`app.page.scripts.INTERNAL_CSS`)."""
 RESTORE_LABEL = "Restore state"
 """Ours: the text box the page types a tab's kept state into (:mod:`app.page.messages`)."""
 TIME_LABEL = "t [s]"

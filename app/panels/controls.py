@@ -9,9 +9,11 @@ session merges it into its base parameters and lets pydantic validate the result
 
 from __future__ import annotations
 
+import functools
 import html
 import json
 import math
+import typing
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -26,6 +28,17 @@ from ..page.messages import TYPED
 from ..page.scripts import field_text_script, number_fields_script
 from ..page.selectors import FIELD_CLASS, FIELD_PATH, TYPED_LABEL
 from ..page.viser_compat import run_script
+from .groups import (
+    ALL_PARAMETERS,
+    MORE,
+    OPEN_FIELDS,
+    SUBFOLDERS,
+    folders,
+    is_group,
+    title_of,
+)
+
+LOSS_SWITCHES = tuple(LOSS_PRESETS["paper"])
 
 
 def number_text(value: float) -> str:
@@ -45,11 +58,13 @@ def range_text(lower: float, upper: float, lower_open: bool, upper_open: bool,
 
 
 def refused_value(title: str, symbol: str, typed: str, kept: float, allowed: str,
-                  unit: str, not_a_number: bool) -> str:
-    """Why a typed value was refused, for beside its field (the value kept said)."""
+                  unit: str, why: str, integer: bool = False) -> str:
+    """Why a typed value was refused (``why``: ``"not a number"``, ``"out of range"``
+    or ``"not a whole number"``), for beside its field (the value kept said)."""
     unit = "" if unit in ("", "–", "-") else f" {unit}"
-    reason = "is not a number" if not_a_number else "is out of range"
-    return (f"“{typed.strip()[:24]}” {reason}: {title} ({symbol}) takes a number in "
+    name = title if symbol in ("", title) else f"{title} ({symbol})"
+    kind = "a whole number" if integer else "a number"
+    return (f"“{typed.strip()[:24]}” is {why}: {name} takes {kind} in "
             f"{allowed}. Kept {number_text(kept)}{unit}.")
 
 
@@ -73,6 +88,8 @@ class FieldSpec:
         True where the bound itself is excluded (``gt``/``lt``).
     optional : bool
         The field accepts ``None`` (an "auto" value).
+    integer : bool
+        The field takes whole numbers only.
     """
 
     path: tuple[str, ...]
@@ -85,6 +102,7 @@ class FieldSpec:
     lower_open: bool
     upper_open: bool
     optional: bool
+    integer: bool = False
 
     @property
     def label(self) -> str:
@@ -92,8 +110,19 @@ class FieldSpec:
         return f"{self.symbol} [{self.unit}]"
 
     @property
+    def words(self) -> str:
+        """Widget label in words with the unit, e.g. ``"Wheelbase l [m]"`` (no unit for
+        a dimensionless field: ``"Magic Formula B"``)."""
+        if self.unit in ("", "–", "-"):
+            return self.title
+        return f"{self.title} [{self.unit}]"
+
+    @property
     def range(self) -> str:
-        """The accepted range with its unit, e.g. ``"[5, 120] km/h"``."""
+        """The accepted range with its unit, e.g. ``"[5, 120] km/h"`` (``"any number"``
+        for a field without bounds)."""
+        if not (math.isfinite(self.lower) or math.isfinite(self.upper)):
+            return "any number" if self.unit in ("", "–", "-") else f"any number of {self.unit}"
         return range_text(self.lower, self.upper, self.lower_open, self.upper_open,
                           self.unit)
 
@@ -103,8 +132,8 @@ class FieldSpec:
         text = self.title
         if self.description:
             text += f": {self.description}"
-        return (f"{text}. Range {self.range}; type a value (decimals, 1.5e4) and press "
-                "Enter.")
+        kind = "a whole number" if self.integer else "a value (decimals, 1.5e4)"
+        return f"{text}. Range {self.range}; type {kind} and press Enter."
 
     def admits(self, value: float) -> bool:
         """``value`` lies in the field's range."""
@@ -135,21 +164,36 @@ class FieldSpec:
             return None, "not a number"
         if not self.admits(value):
             return None, "out of range"
+        if self.integer:
+            if value != int(value):
+                return None, "not a whole number"
+            return int(value), None
         return value, None
 
     def step(self, default: float) -> float:
-        """A widget step about 1/100 of the range, fine enough to hold ``default``."""
-        step = 10.0 ** math.floor(math.log10((self.upper - self.lower) / 100.0))
+        """A widget step about 1/100 of the range (of ``default``'s size for a field
+        without both bounds), fine enough to hold ``default``; whole for an integer."""
+        span = self.upper - self.lower
+        if not math.isfinite(span):
+            span = 100.0 * max(abs(default), 1.0)
+        step = 10.0 ** math.floor(math.log10(span / 100.0))
+        if self.integer:
+            step = max(step, 1.0)
+            while step > 1.0 and default % step:
+                step /= 10.0
+            return step
         while step > 1e-6 and abs(round(default / step) * step - default) > 1e-9 * max(
                 1.0, abs(default)):
             step /= 10.0
         return step
 
-    def widget_bounds(self, step: float) -> tuple[float, float]:
-        """Closed bounds for a widget: an open bound moves in by one step."""
+    def widget_bounds(self, step: float) -> tuple[float | None, float | None]:
+        """Closed bounds for a widget: an open bound moves in by one step (None: no
+        bound)."""
         lower = self.lower + step if self.lower_open else self.lower
         upper = self.upper - step if self.upper_open else self.upper
-        return lower, upper
+        return (lower if math.isfinite(lower) else None,
+                upper if math.isfinite(upper) else None)
 
 
 def _model_at(path: Iterable[str]) -> type[BaseModel]:
@@ -159,6 +203,13 @@ def _model_at(path: Iterable[str]) -> type[BaseModel]:
     return model
 
 
+def field_info(path: tuple[str, ...]):
+    """The pydantic ``FieldInfo`` of the field at ``path`` of
+    :class:`~recs_model.Parameters`."""
+    return _model_at(path[:-1]).model_fields[path[-1]]
+
+
+@functools.cache
 def field_spec(path: tuple[str, ...]) -> FieldSpec:
     """Read the metadata of the field at ``path`` of :class:`~recs_model.Parameters`.
 
@@ -179,15 +230,17 @@ def field_spec(path: tuple[str, ...]) -> FieldSpec:
             upper = float(item.le)
         elif isinstance(item, at.Lt):
             upper, upper_open = float(item.lt), True
-    if lower is None or upper is None:
-        raise ValueError(f"{'.'.join(path)}: a widget needs both bounds in the field")
+    # a field without a bound takes any number on that side (pydantic still checks it)
+    lower = -math.inf if lower is None else lower
+    upper = math.inf if upper is None else upper
     extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
     title = info.title or path[-1]
     return FieldSpec(
         path=path, title=title, description=info.description or "",
         unit=str(extra.get("unit", "–")), symbol=str(extra.get("label", title)),
         lower=lower, upper=upper, lower_open=lower_open, upper_open=upper_open,
-        optional=type(None) in getattr(info.annotation, "__args__", ()))
+        optional=type(None) in getattr(info.annotation, "__args__", ()),
+        integer=int in (info.annotation, *getattr(info.annotation, "__args__", ())))
 
 
 def get_path(data: Mapping[str, Any], path: tuple[str, ...]) -> Any:
@@ -269,18 +322,68 @@ class ControlState:
 
 SLIDER_FIELDS = (("scenario", "v0_kmh"), ("scenario", "distance_m"),
                  ("scenario", "k_baseline"))
-MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a", "max_torque_nm", "max_power_w")
-VEHICLE_FIELDS = ("mass_kg", "cg_height_m", "wheel_radius_m", "wheel_inertia_front_kgm2",
-                  "wheel_inertia_rear_kgm2")
-TIRE_FIELDS = ("b_stiffness", "c_shape", "d_peak", "e_curvature")
+"""The scenario's fields shown as sliders (the rest of the page: number boxes)."""
+TIRE_FIELDS = tuple(TIRE_PRESETS["dry"])
 CONTROLLER_FIELDS = ("pole_rad_s", "nominal_slip")
-LIMIT_FIELDS = (("controller", "grip_utilisation"), ("controller", "brake_time_constant_s"))
-LOSS_SWITCHES = ("inverter", "iron", "mechanical")
-TOGGLE_FIELDS = (("vehicle", "load_transfer"),)
+AUTO_HINTS = {T1_PATHS[3]: " Automatic, cases C and F each get their own t1 (see the "
+              "table); the box shows case C's."}
+
+
+def field_kind(annotation) -> str:
+    """The widget of a field of this annotation: ``"group"`` (a folder of its fields),
+    ``"bool"`` (a checkbox), ``"choice"`` (a dropdown of a ``Literal``), ``"number"``,
+    ``"optional"`` (a number or None: an "auto" checkbox and a number box), ``"text"``
+    (a ``str``) or ``"json"`` (anything else, typed as JSON; pydantic checks it)."""
+    if is_group(annotation):
+        return "group"
+    if annotation is bool:
+        return "bool"
+    if typing.get_origin(annotation) is typing.Literal:
+        return "choice"
+    if annotation in (int, float):
+        return "number"
+    args = typing.get_args(annotation)
+    if type(None) in args and len(args) == 2 and {*args} - {type(None)} <= {int, float}:
+        return "optional"
+    if annotation is str:
+        return "text"
+    return "json"
+
+
+def widget_label(path: tuple[str, ...]) -> str:
+    """The label the page shows for the field at ``path``: its short symbol with the
+    unit in a primary folder (``V0 [km/h]``), else its title in words with the unit
+    (``Wheelbase l [m]``); a checkbox's or dropdown's title."""
+    info = field_info(path)
+    kind = field_kind(info.annotation)
+    if kind in ("number", "optional"):
+        spec = field_spec(path)
+        return spec.label if _primary(path) else spec.words
+    return info.title or path[-1]
+
+
+def _primary(path: tuple[str, ...]) -> bool:
+    return any(folder.primary and folder.group == path[0] for folder in folders())
+
+
+def auto_label(path: tuple[str, ...]) -> str:
+    """The label of the "auto" checkbox of an optional field (``t1 (2) auto``)."""
+    spec = field_spec(path)
+    return f"{spec.symbol if _primary(path) else spec.title} auto"
+
+
+def _placeholder(spec: FieldSpec) -> float:
+    """A value of the field's range for its box while it is automatic (None)."""
+    value = min(max(1.0, spec.lower), spec.upper)
+    if not spec.admits(value):
+        value = spec.lower + 0.01 * (spec.upper - spec.lower)
+    return value
 
 
 class Controls:
-    """The parameter widgets of one session (in the current viser GUI container).
+    """The parameter widgets of one session (in the current viser GUI container): one
+    for every field of :class:`~recs_model.Parameters`, in the folders of
+    :mod:`app.panels.groups`.
 
     Parameters
     ----------
@@ -291,6 +394,10 @@ class Controls:
     on_change : callable
         Called with no argument after the *user* changed anything. Programmatic value
         changes (reset, import, presets) do not call it; the caller submits once.
+    auto_t1_s : tuple of float
+        The automatic braking times of trajectories 2 and 3 [s] (shown while automatic).
+    page : app.page.messages.PageChannel, optional
+        The page's channel, through which typed numbers arrive.
 
     Notes
     -----
@@ -305,76 +412,34 @@ class Controls:
         self._on_change = on_change
         self._numbers: dict[tuple[str, ...], Any] = {}
         self._notes: dict[tuple[str, ...], Any] = {}
+        self._auto: dict[tuple[str, ...], Any] = {}
+        self._auto_values: dict[tuple[str, ...], float] = {
+            T1_PATHS[2]: auto_t1_s[0], T1_PATHS[3]: auto_t1_s[1]}
+        self._toggles: dict[tuple[str, ...], Any] = {}
+        self._choices: dict[tuple[str, ...], tuple[Any, dict[str, Any]]] = {}
+        self._texts: dict[tuple[str, ...], tuple[Any, str]] = {}
+        self.preset = self.loss_preset = None
         if page is not None:  # typed values arrive through the page's channel
             page.on(TYPED, self.typed)
             run_script(gui, number_fields_script(TYPED_LABEL))
-        self._auto: dict[int, Any] = {}
-        self._auto_t1_s = {2: auto_t1_s[0], 3: auto_t1_s[1]}
         values = defaults.model_dump()
+        extras = {"tire": self._add_tire_preset, "losses": self._add_loss_preset}
 
-        with gui.add_folder("Scenario"):
-            for path in SLIDER_FIELDS:
-                self._numbers[path] = self._add_input(path, values, slider=True)
-            for number, path in T1_PATHS.items():
-                spec = field_spec(path)
-                current = get_path(values, path)
-                hint = f"{spec.title}: automatic. {spec.description}."
-                if number == 3:
-                    hint += (" Automatic, cases C and F each get their own t1 (see the "
-                             "table); the box shows case C's.")
-                box = gui.add_checkbox(f"t1 ({number}) auto", current is None, hint=hint)
-                box.on_update(self._auto_handler(number))
-                self._auto[number] = box
-                self._numbers[path] = self._add_input(
-                    path, values, default=round(self._auto_t1_s[number], 2),
-                    disabled=current is None)
-
-        with gui.add_folder("Motors"):
-            for axle in ("front", "rear"):
-                with gui.add_folder(f"{axle.capitalize()} motors"):
-                    for name in MOTOR_FIELDS:
-                        path = ("motors", axle, name)
-                        self._numbers[path] = self._add_input(path, values)
-            self.k_opt_text = gui.add_markdown("")
+        groups = folders()
+        for folder in (f for f in groups if f.primary):
+            with gui.add_folder(folder.title):
+                self._add_fields((folder.group,), values, extras.get(folder.group))
+                if folder.group == "motors":
+                    self.k_opt_text = gui.add_markdown("")
         self.show_k_opt(defaults.k_opt)
 
-        with gui.add_folder("Advanced", expand_by_default=False):
-            with gui.add_folder("Tire (Magic Formula)"):
-                tire = {name: values["tire"][name] for name in TIRE_FIELDS}
-                self.preset = gui.add_dropdown(
-                    "Preset", (*TIRE_PRESETS, CUSTOM_PRESET),
-                    initial_value=matching_preset(tire),
-                    hint="Sets B, C, D and E to a common set for that road surface")
-                self.preset.on_update(self._preset_changed)
-                for name in TIRE_FIELDS:
-                    path = ("tire", name)
-                    self._numbers[path] = self._add_input(path, values, tire=True)
-            with gui.add_folder("Controller"):
-                for name in CONTROLLER_FIELDS:
-                    path = ("controller", name)
-                    self._numbers[path] = self._add_input(path, values)
-
-        with gui.add_folder("Vehicle", expand_by_default=False):
-            for name in VEHICLE_FIELDS:
-                path = ("vehicle", name)
-                self._numbers[path] = self._add_input(path, values)
-
-        with gui.add_folder("Limits and losses", expand_by_default=False):
-            self._toggles: dict[tuple[str, ...], Any] = {}
-            for path in TOGGLE_FIELDS:
-                info = _model_at(path[:-1]).model_fields[path[-1]]
-                box = gui.add_checkbox(info.title or path[-1], bool(get_path(values, path)),
-                                       hint=f"{info.description} [{'.'.join(path)}]")
-                box.on_update(self._user_event)
-                self._toggles[path] = box
-            self.loss_preset = gui.add_dropdown(
-                "Losses", (*LOSS_PRESETS, CUSTOM_PRESET), initial_value=matching_loss_preset(
-                    values["losses"]),
-                hint="paper: copper loss only (Tables III–IV); experiment: inverter, iron "
-                "and mechanical losses on, fitted to the measured energies (Table V)")
-            self.loss_preset.on_update(self._user_event)
-            for path in LIMIT_FIELDS:
-                self._numbers[path] = self._add_input(path, values)
+        with gui.add_folder(ALL_PARAMETERS, expand_by_default=False):
+            above = ", ".join(f.title for f in groups if f.primary)
+            gui.add_markdown(f"Every parameter of the model, by group ({above}: in their "
+                             "folders above). Hover a field for its range and meaning.")
+            for folder in (f for f in groups if not f.primary):
+                with gui.add_folder(folder.title, expand_by_default=False):
+                    self._add_fields((folder.group,), values, extras.get(folder.group))
 
         with gui.add_folder("Cases shown"):
             self._visible = {}
@@ -391,20 +456,96 @@ class Controls:
             self.optimum.on_update(self._user_event)
 
     # -- building ------------------------------------------------------------------
-    def _add_input(self, path, values, *, slider=False, default=None, disabled=False,
-                   tire=False):
+    def _add_fields(self, group: tuple[str, ...], values, extra=None) -> None:
+        """A widget for every field of the group at ``group`` (nested groups in folders
+        of their own), in the model's order, after the group's ``extra`` widgets."""
+        if extra is not None:
+            extra(values)
+        model = _model_at(group)
+        key = ".".join(group)
+        names = list(model.model_fields)
+        first = [name for name in OPEN_FIELDS.get(key, names) if name in names]
+        more = [name for name in names if name not in first]
+        for name in first:
+            self._add_field((*group, name), values)
+        if more:
+            with self._gui.add_folder(MORE, expand_by_default=False):
+                for name in more:
+                    self._add_field((*group, name), values)
+
+    def _add_field(self, path: tuple[str, ...], values) -> None:
+        info = field_info(path)
+        kind = field_kind(info.annotation)
+        gui = self._gui
+        current = get_path(values, path)
+        description = info.description or ""
+        if kind == "group":
+            title = SUBFOLDERS.get(".".join(path), title_of(path[-1], info))
+            with gui.add_folder(title):
+                self._add_fields(path, values)
+        elif kind == "number":
+            self._numbers[path] = self._add_input(path, values)
+        elif kind == "optional":
+            spec = field_spec(path)
+            self._auto_values.setdefault(path, _placeholder(spec))
+            hint = f"{spec.title}: automatic. {spec.description}." + AUTO_HINTS.get(path, "")
+            box = gui.add_checkbox(auto_label(path), current is None, hint=hint)
+            box.on_update(self._auto_handler(path))
+            self._auto[path] = box
+            self._numbers[path] = self._add_input(
+                path, values, default=round(self._auto_values[path], 2),
+                disabled=current is None)
+        elif kind == "bool":
+            box = gui.add_checkbox(widget_label(path), bool(current),
+                                   hint=f"{description} [{'.'.join(path)}]")
+            box.on_update(self._toggle_edited)
+            self._toggles[path] = box
+        elif kind == "choice":
+            options = {str(option): option for option in typing.get_args(info.annotation)}
+            box = gui.add_dropdown(widget_label(path), tuple(options),
+                                   initial_value=str(current),
+                                   hint=f"{description} [{'.'.join(path)}]")
+            box.on_update(self._user_event)
+            self._choices[path] = (box, options)
+        else:  # text, or JSON for any other type: the model checks it when computed
+            text = str(current) if kind == "text" else json.dumps(current)
+            suffix = "" if kind == "text" else " (JSON)"
+            box = gui.add_text(widget_label(path) + suffix, text,
+                               hint=f"{description} [{'.'.join(path)}]")
+            box.on_update(self._user_event)
+            self._texts[path] = (box, kind)
+
+    def _add_tire_preset(self, values) -> None:
+        tire = values["tire"]
+        self.preset = self._gui.add_dropdown(
+            "Preset", (*TIRE_PRESETS, CUSTOM_PRESET), initial_value=matching_preset(tire),
+            hint="Sets B, C, D and E to a common set for that road surface")
+        self.preset.on_update(self._preset_changed)
+
+    def _add_loss_preset(self, values) -> None:
+        self.loss_preset = self._gui.add_dropdown(
+            "Losses", (*LOSS_PRESETS, CUSTOM_PRESET),
+            initial_value=matching_loss_preset(values["losses"]),
+            hint="paper: copper loss only (Tables III–IV); experiment: inverter, iron "
+            "and mechanical losses on, fitted to the measured energies (Table V); the "
+            "switches below set them one by one")
+        self.loss_preset.on_update(self._loss_preset_changed)
+
+    def _add_input(self, path, values, *, slider=False, default=None, disabled=False):
         spec = field_spec(path)
         current = get_path(values, path)
-        value = float(default if current is None else current)
+        value = default if current is None else current
+        value = int(value) if spec.integer else float(value)
         step = spec.step(value)
         lower, upper = spec.widget_bounds(step)
-        if slider:
-            handle = self._gui.add_slider(spec.label, min=lower, max=upper, step=step,
+        label = spec.label if _primary(path) else spec.words
+        if path in SLIDER_FIELDS:
+            handle = self._gui.add_slider(label, min=lower, max=upper, step=step,
                                           initial_value=value, hint=spec.hint)
         else:
-            handle = self._gui.add_number(spec.label, value, min=lower, max=upper,
+            handle = self._gui.add_number(label, value, min=lower, max=upper,
                                           step=step, hint=spec.hint, disabled=disabled)
-        handle.on_update(self._tire_edited if tire else self._user_event)
+        handle.on_update(self._tire_edited if path[0] == "tire" else self._user_event)
         # the field's marker, right after it: the page finds the field by it, and it
         # says why a typed value was refused
         self._notes[path] = self._gui.add_html(self._note_html(path, ""))
@@ -420,7 +561,13 @@ class Controls:
         return html.unescape(content.split(">", 1)[1].rsplit("</div>", 1)[0])
 
     def _say(self, path: tuple[str, ...], message: str) -> None:
-        self._notes[path].content = self._note_html(path, message)
+        content = self._note_html(path, message)
+        if self._notes[path].content != content:  # (an update per field otherwise)
+            self._notes[path].content = content
+
+    def paths(self) -> set[tuple[str, ...]]:
+        """The path of every parameter field that has a widget here."""
+        return {*self._numbers, *self._toggles, *self._choices, *self._texts}
 
     # -- typed values (the page's channel) ------------------------------------------
     def typed(self, message: str) -> None:
@@ -440,7 +587,7 @@ class Controls:
         current = float(handle.value)
         if value is None:
             self._say(path, refused_value(spec.title, spec.symbol, text, current, spec.range,
-                                          spec.unit, why == "not a number"))
+                                          spec.unit, why, spec.integer))
             run_script(self._gui, field_text_script(".".join(path), number_text(current)))
             return
         self._say(path, "")
@@ -449,60 +596,91 @@ class Controls:
             return
         self._show_value(handle, value)
         if path[0] == "tire":
-            self.preset.value = matching_preset(
-                {name: self._numbers[("tire", name)].value for name in TIRE_FIELDS})
+            self._match_tire_preset()
         self._on_change()
 
     @staticmethod
     def _show_value(handle, value: float) -> None:
         show_value(handle, value)
 
-
     # -- callbacks (viser thread pool) ---------------------------------------------
     def _user_event(self, event) -> None:
         if event.client is not None:
             self._on_change()
 
-    def _auto_handler(self, number: int):
+    def _auto_handler(self, path: tuple[str, ...]):
         def handler(event) -> None:
             if event.client is None:
                 return
-            auto = self._auto[number].value
-            box = self._numbers[T1_PATHS[number]]
+            auto = self._auto[path].value
+            box = self._numbers[path]
             if not auto:
-                # Start a fixed t1 from the automatic one, so unticking changes nothing.
-                box.value = round(self._auto_t1_s[number], 2)
+                # Start a fixed value from the automatic one, so unticking changes nothing.
+                box.value = round(self._auto_values[path], 2)
             box.disabled = auto
             self._on_change()
         return handler
+
+    def _match_tire_preset(self) -> None:
+        if self.preset is not None:
+            self.preset.value = matching_preset(
+                {name: self._numbers[("tire", name)].value for name in TIRE_FIELDS})
+
+    def _match_loss_preset(self) -> None:
+        if self.loss_preset is not None:
+            self.loss_preset.value = matching_loss_preset(
+                {name: self._toggles[("losses", name)].value for name in LOSS_SWITCHES})
 
     def _preset_changed(self, event) -> None:
         if event.client is None or self.preset.value == CUSTOM_PRESET:
             return
         for name, value in TIRE_PRESETS[self.preset.value].items():
-            self._numbers[("tire", name)].value = value
+            self._show_value(self._numbers[("tire", name)], value)
+        self._on_change()
+
+    def _loss_preset_changed(self, event) -> None:
+        if event.client is None or self.loss_preset.value == CUSTOM_PRESET:
+            return
+        for name, on in LOSS_PRESETS[self.loss_preset.value].items():
+            self._toggles[("losses", name)].value = on
         self._on_change()
 
     def _tire_edited(self, event) -> None:
         if event.client is None:
             return
-        self.preset.value = matching_preset(
-            {name: self._numbers[("tire", name)].value for name in TIRE_FIELDS})
+        self._match_tire_preset()
+        self._on_change()
+
+    def _toggle_edited(self, event) -> None:
+        if event.client is None:
+            return
+        self._match_loss_preset()
         self._on_change()
 
     # -- state -------------------------------------------------------------------------
     def overrides(self) -> dict[str, Any]:
-        """The widget values as a nested dict (``None`` for an automatic t1)."""
+        """The widget values as a nested dict in the layout of ``Parameters.model_dump()``
+        (``None`` for an automatic value)."""
         out: dict[str, Any] = {}
         for path, handle in self._numbers.items():
-            set_path(out, path, float(handle.value))
-        for number, box in self._auto.items():
+            value = handle.value
+            integer = field_spec(path).integer
+            set_path(out, path, round(value) if integer else float(value))
+        for path, box in self._auto.items():
             if box.value:
-                set_path(out, T1_PATHS[number], None)
+                set_path(out, path, None)
         for path, box in self._toggles.items():
             set_path(out, path, bool(box.value))
-        for name, on in LOSS_PRESETS.get(self.loss_preset.value, {}).items():
-            set_path(out, ("losses", name), on)
+        for path, (box, options) in self._choices.items():
+            set_path(out, path, options.get(box.value, box.value))
+        for path, (box, kind) in self._texts.items():
+            text = box.value
+            if kind == "json":
+                try:
+                    text = json.loads(text)
+                except ValueError:
+                    pass  # as typed: the model names the field and says why
+            set_path(out, path, text)
         return out
 
     def set_shown(self, visible: Iterable[str], optimum: bool) -> None:
@@ -529,30 +707,37 @@ class Controls:
         values = params.model_dump()
         for path, handle in self._numbers.items():
             value = get_path(values, path)
-            if path in T1_PATHS.values():
-                number = 2 if path == T1_PATHS[2] else 3
-                self._auto[number].value = value is None
+            if path in self._auto:
+                self._auto[path].value = value is None
                 handle.disabled = value is None
                 if value is None:
                     continue
-            self._show_value(handle, float(value))
+            if handle.value != value:
+                self._show_value(handle, value)
         for path in self._notes:
             self._say(path, "")
-        self.preset.value = matching_preset(values["tire"])
         for path, box in self._toggles.items():
             box.value = bool(get_path(values, path))
-        self.loss_preset.value = matching_loss_preset(values["losses"])
+        for path, (box, _) in self._choices.items():
+            box.value = str(get_path(values, path))
+        for path, (box, kind) in self._texts.items():
+            value = get_path(values, path)
+            box.value = str(value) if kind == "text" else json.dumps(value)
+        if self.preset is not None:
+            self.preset.value = matching_preset(values["tire"])
+        if self.loss_preset is not None:
+            self.loss_preset.value = matching_loss_preset(values["losses"])
 
     def note_auto_t1(self, t1_trajectory2_s: float | None,
                      t1_trajectory3_s: float | None) -> None:
         """Show the automatic braking times [s] in the boxes of the automatic t1s; they
         are also where a fixed t1 starts when "auto" is unticked."""
-        for number, t1_s in ((2, t1_trajectory2_s), (3, t1_trajectory3_s)):
+        for path, t1_s in ((T1_PATHS[2], t1_trajectory2_s), (T1_PATHS[3], t1_trajectory3_s)):
             if t1_s is not None:  # None: that case is infeasible, keep the last one
-                self._auto_t1_s[number] = t1_s
-        for number, box in self._auto.items():
-            if box.value:
-                self._numbers[T1_PATHS[number]].value = round(self._auto_t1_s[number], 2)
+                self._auto_values[path] = t1_s
+            box = self._auto.get(path)
+            if box is not None and box.value:
+                self._numbers[path].value = round(self._auto_values[path], 2)
 
     def fit_distance_range(self, x_min_m: float, x_reach_m: float) -> None:
         """Fit the X slider to the physics: from just under the shortest stop the tires
