@@ -214,7 +214,7 @@ async def attack_share(dep: soak.Deployment, attacker: ViserClient) -> str:
 
 
 async def attack_upload(dep: soak.Deployment, attacker: ViserClient) -> str:
-    button = attacker.find("Import parameters")
+    button = attacker.find("Load parameters")
     transfer = str(uuid.uuid4())
     peak = rss_mib(dep)
     sent = 0

@@ -785,7 +785,7 @@ async def phase_bad_input(deployment: Deployment) -> dict:
                          ("R = 'x'", "x")]:
         await expect_error(label, lambda value=value: victim.set_value(r_front, value),
                            r_front, 0.5772)
-    button = victim.find("Import parameters")
+    button = victim.find("Load parameters")
     too_big = json.dumps({"scenario": {"v0_kmh": 30}, "pad": "x" * 300_000}).encode()
     for label, payload in [("upload 300 kB (over the limit)", too_big),
                            ("upload malformed JSON", b"{not json"),

@@ -198,7 +198,7 @@ def test_uploads_past_the_cap_and_the_long_trace_cost_nothing(server):
         client = await _dashboard(_ws(server))
         # the session is registered once its dashboard is built
         await asyncio.to_thread(_wait, lambda: _held(server) == 1, 30, "the session")
-        button = client.find("Import parameters")
+        button = client.find("Load parameters")
         part = b"\0" * (512 * 1024)
         await _upload(client, button, "huge.json", 2048 * len(part), [part] * 40,
                       part_count=2048)

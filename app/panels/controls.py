@@ -1,10 +1,14 @@
 """Parameter widgets built from the pydantic field metadata, and their values as a dict.
 
-Every label, unit, bound and hint comes from the ``Field`` definitions in
-:mod:`recs_model.params` (one source of truth): :func:`field_spec` reads them, and
-:class:`Controls` turns them into viser widgets. :meth:`Controls.overrides` gives the
-widget values back as a nested dict in the layout of ``Parameters.model_dump()``; the
-session merges it into its base parameters and lets pydantic validate the result.
+Every field of :class:`recs_model.Parameters` has a widget, and every label, unit, bound
+and hint comes from its ``Field`` definition in :mod:`recs_model.params` (one source of
+truth): :func:`field_spec` reads them, :func:`field_kind` picks the widget (a number box
+or slider, an "auto" checkbox beside an optional number, a checkbox for a bool, a
+dropdown for a ``Literal``), and :class:`Controls` builds them in the folders of
+:mod:`app.panels.groups`, walking the model, so a new field is in the page without a
+change here. :meth:`Controls.overrides` gives the widget values back as a nested dict
+in the layout of ``Parameters.model_dump()``; the session merges it into its base
+parameters and lets pydantic validate the result.
 """
 
 from __future__ import annotations

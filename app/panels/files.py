@@ -1,5 +1,11 @@
-"""The "Files" folder: exports, the parameters import, the pinned reference, the resets,
-and a tab's settings handed back after a dropped connection.
+"""The "Files" folder: exports, "Save my car", the parameters' load, the pinned
+reference, the resets, and a tab's settings handed back after a dropped connection.
+
+"Save my car" writes the groups of the parameters that describe the car
+(:func:`app.panels.groups.car_groups`: all but the scenario and the numerical settings);
+"Load" reads any file of parameter groups (a saved car, an export's
+``parameters.json``, one written by hand): the fields in it replace the current ones,
+the fields it leaves out keep their values, so a car loads into the scenario in use.
 
 The exports are byte for byte the CLI's (:mod:`recs_model.report.export`) of the last
 valid results. An import, a reset, "Use best" of the Explore tab and a restore all load
@@ -10,12 +16,13 @@ and computes them as any input. A restore arrives through the page's channel
 
 from __future__ import annotations
 
+import json
 import logging
 
 from pydantic import ValidationError
 
 from recs_model import CaseTable, Parameters, compare_cases
-from recs_model.params import parameters_from_json
+from recs_model.params import describe_validation_error, load_json_object
 from recs_model.report.export import (
     export_zip_bytes,
     parameters_json_text,
@@ -30,10 +37,43 @@ from ..page.restore import parse_state
 from ..page.scripts import hide_upload_toast_script
 from ..page.viser_compat import run_script
 from .base import Host, guarded, send_download
+from .controls import merge
+from .groups import car_groups
 
 logger = logging.getLogger("app.session")
 
 _guarded = guarded("dashboard")
+
+LOAD_LABEL = "Load parameters or car (JSON)"
+SAVE_CAR_LABEL = "Save my car (JSON)"
+CAR_FILENAME = "my_car.json"
+
+
+def car_json_text(params: Parameters) -> str:
+    """The car of ``params`` as JSON: the groups of :func:`~app.panels.groups.car_groups`
+    (every field of each), for "Save my car"; loading it sets the car and keeps the
+    scenario."""
+    data = params.model_dump(mode="json")
+    return json.dumps({group: data[group] for group in car_groups()}, indent=2,
+                      ensure_ascii=False) + "\n"
+
+
+def loaded_parameters(content: bytes | str, current: Parameters,
+                      source: str = "upload") -> Parameters:
+    """The parameters of a loaded file: its fields put into ``current`` (those it leaves
+    out keep their values) and validated.
+
+    Raises
+    ------
+    ValueError
+        One line naming ``source`` or the fields at fault (too deep, not JSON, not an
+        object, or a field out of its range or unknown).
+    """
+    data = load_json_object(content, source)
+    try:
+        return Parameters.model_validate(merge(current.model_dump(), data))
+    except ValidationError as err:
+        raise ValueError(describe_validation_error(err)) from None
 
 
 class FilesPanel:
@@ -50,9 +90,16 @@ class FilesPanel:
                                    ("Export plots (HTML)", self._export_html),
                                    ("Export parameters (JSON)", self._export_json)):
                 gui.add_button(label).on_click(handler)
+            gui.add_button(
+                SAVE_CAR_LABEL,
+                hint="The car shown, as JSON: every field of "
+                + ", ".join(car_groups()) + " (not the scenario or the simulation "
+                "settings); load it again with the button below").on_click(self._save_car)
             self.upload = gui.add_upload_button(
-                "Import parameters (JSON)", mime_type="application/json,.json",
-                hint=f"A parameters file as written by the JSON export or `recs export` "
+                LOAD_LABEL, mime_type="application/json,.json",
+                hint="A file of parameter groups: a saved car, the JSON export, `recs "
+                "export`'s parameters.json or one written by hand. Its fields replace the "
+                "current ones, the fields it leaves out keep their values "
                 f"(at most {self._max_upload_bytes} bytes)")
             self.upload.on_upload(self._imported)
             self.pin_button = gui.add_button(
@@ -115,12 +162,15 @@ class FilesPanel:
                                 f"{len(upload.content)} bytes, more than the limit of "
                                 f"{limit}; nothing changed.")
             return
+        table = self._host.table()
+        current = Parameters() if table is None else table.params
         try:
-            params = parameters_from_json(upload.content, source=upload.name or "upload")
+            params = loaded_parameters(upload.content, current,
+                                       source=upload.name or "upload")
         except ValueError as err:
-            self._refuse_upload(upload.name, f"Import failed, nothing changed: {err}")
+            self._refuse_upload(upload.name, f"Load failed, nothing changed: {err}")
             return
-        self._host.load(params, status=f"Imported {upload.name}; computing …")
+        self._host.load(params, status=f"Loaded {upload.name}; computing …")
 
     def _refuse_upload(self, filename: str, message: str) -> None:
         """Say why an uploaded file was refused, without viser's success toast beside it."""
@@ -178,6 +228,11 @@ class FilesPanel:
     def _export_html(self, _event) -> None:
         self._one_export(lambda table: (f"{scenario_stem(table.params)}_plots.html",
                                         plots_html_text(table).encode("utf-8")))
+
+    @_guarded
+    def _save_car(self, _event) -> None:
+        self._one_export(lambda table: (CAR_FILENAME,
+                                        car_json_text(table.params).encode("utf-8")))
 
     @_guarded
     def _export_json(self, _event) -> None:
