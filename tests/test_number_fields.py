@@ -98,8 +98,9 @@ def test_scientific_notation_is_taken(page):
 
 
 def test_out_of_range_keeps_the_value_and_says_the_range_beside_the_field(page, tmp_path):
+    page.get_by_text("All parameters", exact=True).click()
     page.get_by_text("Vehicle", exact=True).first.click()
-    box = field_box(page, "M [kg]")
+    box = field_box(page, "Vehicle mass M [kg]")
     before = box.input_value()
     rev = page.evaluate(REV_JS)
     type_into(box, "-5", "Enter")
