@@ -19,6 +19,7 @@ from pydantic import BaseModel, Field
 from app.panels import controls, groups
 from app.panels.files import car_json_text, loaded_parameters
 from recs_model import Parameters
+from recs_model.params import Scenario, Tire, Vehicle
 
 
 @pytest.fixture
@@ -93,10 +94,10 @@ def test_every_group_has_a_folder_and_unknown_groups_come_last():
         cells: int = Field(96, ge=1, le=1000)
 
     class Future(BaseModel):
-        vehicle: Parameters.model_fields["vehicle"].annotation
+        vehicle: Vehicle
         battery_pack: Pack = Field(default_factory=Pack, title="Battery pack")
         road: Pack = Field(default_factory=Pack)
-        scenario: Parameters.model_fields["scenario"].annotation
+        scenario: Scenario
 
     out = groups.folders(Future)
     assert [folder.group for folder in out] == ["scenario", "vehicle", "road", "battery_pack"]
@@ -106,7 +107,7 @@ def test_every_group_has_a_folder_and_unknown_groups_come_last():
 @pytest.mark.parametrize(("annotation", "kind"), [
     (float, "number"), (int, "number"), (float | None, "optional"), (bool, "bool"),
     (Literal["max_return", "paper"], "choice"), (str, "text"), (list[float], "json"),
-    (Parameters.model_fields["tire"].annotation, "group")])
+    (Tire, "group")])
 def test_each_kind_of_field_has_its_widget(annotation, kind):
     assert controls.field_kind(annotation) == kind
 

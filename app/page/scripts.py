@@ -334,6 +334,18 @@ def field_text_script(path: str, text: str) -> str:
         f"({json.dumps(path)},{json.dumps(text)});")
 
 
+def note_in_view_script(path: str) -> str:
+    """JavaScript that scrolls the controls just far enough to show the message beside
+    the parameter field of ``path`` (a field near the panel's lower edge would hide it),
+    once the page has drawn it (it arrives with the same batch of updates)."""
+    return (
+        "(function(path){var n=0;(function show(){var m=[...document.querySelectorAll("
+        f"'.{FIELD_CLASS}')].find(function(x){{return x.getAttribute('{FIELD_PATH}')===path;}});"
+        "if(m&&m.textContent){m.scrollIntoView({block:'nearest'});return;}"
+        "if(n++<20)setTimeout(show,50);})();})"
+        f"({json.dumps(path)});")
+
+
 def page_events_script(channel_label: str) -> str:
     """JavaScript (idempotent, one listener per page) that types ``{"event": "tab",
     "label": TAB'S TEXT, "n": …}`` into the text box ``channel_label`` when a tab is

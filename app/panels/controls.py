@@ -29,7 +29,7 @@ from recs_model import Parameters, catalogue
 from recs_model.params import LOSS_PRESETS, TIRE_PRESETS
 
 from ..page.messages import TYPED
-from ..page.scripts import field_text_script, number_fields_script
+from ..page.scripts import field_text_script, note_in_view_script, number_fields_script
 from ..page.selectors import FIELD_CLASS, FIELD_PATH, TYPED_LABEL
 from ..page.viser_compat import run_script
 from .groups import (
@@ -592,7 +592,8 @@ class Controls:
         if value is None:
             self._say(path, refused_value(spec.title, spec.symbol, text, current, spec.range,
                                           spec.unit, why, spec.integer))
-            run_script(self._gui, field_text_script(".".join(path), number_text(current)))
+            run_script(self._gui, field_text_script(".".join(path), number_text(current))
+                       + note_in_view_script(".".join(path)))
             return
         self._say(path, "")
         if value == current:
