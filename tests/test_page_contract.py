@@ -65,6 +65,16 @@ def test_every_selector_of_the_page_contract_matches_the_real_page(dashboard, tm
         found = page.evaluate(ROW_INPUT_JS, [label, sel.LABEL, sel.INPUT])
         check(f"LABEL/INPUT of {label!r}", found == label, found)
     check("CANVAS", page.locator(sel.CANVAS).count() >= 1)
+    # Mantine: viser's folders are Papers; the channel's, marked by INTERNAL_CLASS, is the
+    # innermost around the marker and takes no room (scripts.INTERNAL_CSS)
+    folder = page.evaluate("""([folderSel, marker]) => {
+      const m = document.querySelector('.' + marker);
+      const f = m && m.closest(folderSel);
+      return f ? {height: f.getBoundingClientRect().height,
+                  boxes: f.querySelectorAll('input').length} : null; }""",
+                           [sel.FOLDER, sel.INTERNAL_CLASS])
+    check("FOLDER / INTERNAL_CLASS", folder is not None and folder["height"] == 0
+          and folder["boxes"] >= 4, folder)
 
     # Mantine: the results panel's tabs, one of them open
     tabs = page.locator(sel.TAB)
