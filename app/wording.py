@@ -19,12 +19,12 @@ PATH_PATTERN = re.compile(rf"\b(?:{_GROUPS})(?:\.[a-z][a-z0-9_]*)+\b")
 @functools.cache
 def label_of(path: str) -> str | None:
     """The dashboard's label of the parameter at dotted ``path`` (None if unknown)."""
-    from .panels.controls import field_spec
+    from .panels.controls import widget_label
 
     parts = tuple(path.split("."))
     axle = f"{parts[1]} " if parts[0] == "motors" and len(parts) == 3 else ""
     try:
-        return axle + field_spec(parts).label
+        return axle + widget_label(parts)
     except (KeyError, AttributeError, ValueError, TypeError):
         pass
     model = Parameters
