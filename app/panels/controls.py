@@ -66,7 +66,9 @@ def refused_value(title: str, symbol: str, typed: str, kept: float, allowed: str
     """Why a typed value was refused (``why``: ``"not a number"``, ``"out of range"``
     or ``"not a whole number"``), for beside its field (the value kept said)."""
     unit = "" if unit in ("", "–", "-") else f" {unit}"
-    name = title if symbol in ("", title) else f"{title} ({symbol})"
+    # the symbol in brackets, unless the title ends with it already ("CG height hg")
+    plain = symbol in ("", title) or title.endswith(f" {symbol}")
+    name = title if plain else f"{title} ({symbol})"
     kind = "a whole number" if integer else "a number"
     return (f"“{typed.strip()[:24]}” is {why}: {name} takes {kind} in "
             f"{allowed}. Kept {number_text(kept)}{unit}.")
