@@ -224,15 +224,21 @@ def cmd_report(args) -> int:
     from .cases import compare_cases
 
     table = compare_cases(_params(args), optimum=args.optimum)
+    spec = _vehicle(args)
+    preset = {}
+    if spec is not None:  # "differs from the preset": the car's own parameters
+        from .vehicles import vehicle_parameters
+
+        preset = {"preset": vehicle_parameters(spec), "preset_name": spec.name}
     try:
         if suffix == ".pdf":
             from .report.pdf import write_pdf
 
-            write_pdf(table, out)
+            write_pdf(table, out, **preset)
         else:
             from .report.document import report_html
 
-            out.write_text(report_html(table), encoding="utf-8")
+            out.write_text(report_html(table, **preset), encoding="utf-8")
     except ImageError as err:
         raise UsageError(f"report: {err}") from None
     except OSError as err:

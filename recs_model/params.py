@@ -13,6 +13,7 @@ omits the winding resistance R and the torque constant Kt of the motors; see
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -736,12 +737,14 @@ def load_json_object(text: str | bytes, source: str = "config") -> dict:
     return data
 
 
-def _merged(base: dict, changes: dict) -> dict:
-    """``base`` with ``changes`` laid over it, group by group (a deep update)."""
-    out = dict(base)
+def merge_groups(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+    """A deep copy of ``base`` with the leaves of ``changes`` put in, group by group (the
+    fields ``changes`` leaves out keep ``base``'s values)."""
+    out = {key: merge_groups(value, {}) if isinstance(value, Mapping) else value
+           for key, value in base.items()}
     for key, value in changes.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merged(out[key], value)
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_groups(out[key], value)
         else:
             out[key] = value
     return out
@@ -755,7 +758,7 @@ def parameters_from_json(text: str | bytes, source: str = "config",
 
     data = load_json_object(text, source)
     if base is not None:
-        data = _merged(base.model_dump(), data)
+        data = merge_groups(base.model_dump(), data)
     try:
         return Parameters.model_validate(data)
     except ValidationError as err:
