@@ -31,11 +31,12 @@ from .panels.cycle import CyclePanel
 from .panels.explore import ExplorePanel
 from .panels.files import FilesPanel
 from .panels.results import ResultViews
+from .panels.vehicle import VehiclePanel
 from .publish import Publisher, default_start, ok_message
 from .scenario import parse_changes, query_items, refused_message, start_items
 from .scene.stage import Stage
 
-LEFT: tuple[type[Panel], ...] = (FilesPanel,)
+LEFT: tuple[type[Panel], ...] = (VehiclePanel, FilesPanel)
 """Panels under the parameter controls, in this order."""
 TABS: tuple[type[Panel], ...] = (CyclePanel, ExplorePanel)
 """Tabs of the results panel after "Results", in this order."""

@@ -17,6 +17,7 @@ from recs_model import Parameters, catalogue
 from recs_model.cycles import evaluate_cycle, load_cycle
 from recs_model.report import cycle_figures as cf
 from recs_model.report.export import cycle_export_files
+from recs_model.vehicles import with_powertrain
 
 PARAMS = Parameters()
 GOOD_TRACE = "time_s,speed_kmh\n0,0\n10,20\n20,50\n40,50\n50,20\n60,0\n"
@@ -43,7 +44,8 @@ def _headers(content: str) -> list[str]:
 
 
 def test_table_has_every_app_column_and_a_row_per_strategy():
-    result = evaluate_cycle(PARAMS, load_cycle("udds"), battery_usable_kwh=60.0)
+    result = with_powertrain(evaluate_cycle(PARAMS, load_cycle("udds"),
+                                            battery_usable_kwh=60.0))
     content = cp.cycle_table_html(result, rev=4)
     assert "data-rev='4'" in content
     headers = _headers(content)
@@ -59,13 +61,22 @@ def test_table_has_every_app_column_and_a_row_per_strategy():
     # baseline and k_opt drive the cycle as it is: no phase counts
     kept = headers.index("kept")
     assert [row[kept] for row in rows] == ["–", "–", str(len(result.strategy("optimal").kept))]
+    # the powertrain's columns: the paper's car from the wall, with its SOC
+    wall = headers.index("from the wall [kWh/100 km]")
+    for name, row in zip(names, rows, strict=True):
+        assert row[wall] == f"{result.powertrain[name]['wall_kwh_per_100km']:.2f}"
+    assert "FPEV-2 Kanon" in content
 
 
 def test_table_leaves_out_a_column_without_values_and_names_the_cycle(udds):
     content = cp.cycle_table_html(udds, rev=1)
     headers = _headers(content)
     assert "range [km]" not in headers  # no battery energy given
-    assert len(headers) == len(catalogue.cycle_columns("app")) - 1
+    # nor any powertrain column: this result did not drive one
+    no_powertrain = [col for col in catalogue.cycle_columns("app")
+                     if col.name not in ("range_km", "wall_kwh_per_100km", "soc_end",
+                                         "shortfall_s")]
+    assert len(headers) == len(no_powertrain)
     assert "EPA UDDS (assets/cycles/udds.csv)" in content
     caption = cp.strategies_caption(udds)
     assert "<b>baseline</b>: k base = 0.500, the cycle as driven" in caption
@@ -180,7 +191,8 @@ def test_picking_a_cycle_computes_it_and_the_exports_are_the_clis(panel, udds):
     _idle(panel)
     result = panel.result
     assert result.cycle.name == "udds" and result.params == PARAMS
-    assert _cells(panel.table.content) == _cells(cp.cycle_table_html(udds, rev=1))
+    assert _cells(panel.table.content) == _cells(cp.cycle_table_html(with_powertrain(udds),
+                                                                     rev=1))
     assert "data-rev='1'" in panel.table.content
     assert "recs-cycle-status-ok" in panel.status.content
     assert not panel.export_csv.disabled

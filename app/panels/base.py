@@ -123,6 +123,10 @@ class Host:
         first tab panel is built).
     results : app.panels.results.ResultViews
         The Results tab (set with ``tabs``; a folder panel may use it in callbacks).
+    car : callable
+        ``car()``: the library car whose parameters the session holds, or None (set by
+        :class:`~app.panels.vehicle.VehiclePanel`; the drive-cycle tab drives its
+        powertrain).
 
     Every callable is thread-safe.
     """
@@ -138,6 +142,7 @@ class Host:
     show_status: Callable[[str, str], None]
     tabs: Any = None
     results: Any = None
+    car: Callable[[], Any] = lambda: None
 
     def params(self) -> Parameters | None:
         """The parameters of the last valid results (None while there are none)."""

@@ -52,6 +52,7 @@ from recs_model.report import cycle_figures as cf
 from recs_model.report import figures as rf
 from recs_model.report.export import cycle_html_text, cycle_samples_csv_text
 from recs_model.units import KMH_PER_MPS
+from recs_model.vehicles import PAPER_VEHICLE_NAME, with_powertrain
 
 from ..page.messages import EVENT
 from ..page.scripts import hide_upload_toast_script, page_events_script
@@ -166,8 +167,17 @@ def cycle_table_html(result: CycleResult, rev: int) -> str:
             notes.append(f"<li>… and {len(strategy.kept) - MAX_KEPT_LINES} more phases kept "
                          f"by <b>{html.escape(strategy.name)}</b> (see the JSON of "
                          "<code>recs cycle</code>)</li>")
-    kept_html = (f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
-                 f"color:#8a5a00'>{''.join(notes)}</ul>") if notes else ""
+    model = []
+    if result.left_out:
+        model.append("Consumed, regen. and net (the loss model as driven) leave out "
+                     f"{html.escape(', '.join(result.left_out))}.")
+    if result.powertrain is not None:
+        model.append(f"From the wall, SOC and short of the trace: {html.escape(result.vehicle)}"
+                     "'s whole powertrain (motors, reduction, battery, auxiliaries, charger).")
+    model_html = (f"<div class='recs-cycle-model' style='margin-top:4px;color:#555;"
+                  f"font-size:11px'>{' '.join(model)}</div>") if model else ""
+    kept_html = model_html + ((f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
+                               f"color:#8a5a00'>{''.join(notes)}</ul>") if notes else "")
     cell = "padding:3px 5px;text-align:right;border-bottom:1px solid #e3e5e8"
     return (
         f"<div class='{TABLE_CLASS}' data-rev='{rev}' style='font-size:12px;"
@@ -267,8 +277,10 @@ class CyclePanel:
 
     def __init__(self, client, panel, params_provider: Callable[[], Parameters | None], *,
                  max_upload_bytes: int, min_interval_s: float = 0.0,
-                 stage: Stage | None = None, page=None) -> None:
+                 stage: Stage | None = None, page=None,
+                 car: Callable[[], object] = lambda: None) -> None:
         self.client = client
+        self._car = car
         self._gui = gui = client.gui
         self._params_provider = params_provider
         self._max_upload_bytes = int(max_upload_bytes)
@@ -318,7 +330,7 @@ class CyclePanel:
         """The tab in a session, with the 3D mode on the session's stage."""
         return cls(host.client, host.tabs, params_provider=host.params,
                    max_upload_bytes=host.config.max_upload_bytes, stage=host.stage,
-                   page=host.page)
+                   page=host.page, car=host.car)
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -460,13 +472,16 @@ class CyclePanel:
                               "error")
             return
         shown = self.result
-        if shown is not None and shown.cycle is cycle and shown.params == params:
+        car = self._car()
+        if (shown is not None and shown.cycle is cycle and shown.params == params
+                and shown.vehicle == (PAPER_VEHICLE_NAME if car is None else car.name)):
             self._show_status(*ok_message(shown, None))
             return
         recomputed = shown is not None and shown.cycle is cycle
         started = time.perf_counter()
         try:
-            result = evaluate_cycle(params, cycle)
+            # the powertrain columns: the library car loaded (unchanged), else the paper's
+            result = with_powertrain(evaluate_cycle(params, cycle), car)
         except ValueError as err:
             self._show_status(f"{cycle.title}: {err} — the result shown is the last valid "
                               "one.", "error")

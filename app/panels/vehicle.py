@@ -1,0 +1,152 @@
+"""The "Car library" folder: pick a car of the library (EPA's 2022 test vehicles and the
+paper's) by searching its name, and load it into the controls.
+
+Loading a car puts its parameters (:func:`recs_model.vehicles.vehicle_parameters`: EPA's
+road-load coefficients, its test weight, per-wheel equivalents of its drive, load
+transfer, ``max_return`` blending) into the controls and keeps the scenario shown (V0,
+X and the braking times); its baseline k is the car's (fixed on a two-wheel-drive car).
+The drive-cycle tab then drives the car's whole powertrain too (battery, auxiliaries,
+charger: its wall energy per 100 km and SOC), as long as the car's parameters are not
+changed by hand (:meth:`VehiclePanel.current_car`).
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import threading
+
+from recs_model import Parameters
+from recs_model.vehicles import (
+    PAPER_VEHICLE_NAME,
+    VehicleSpec,
+    find_vehicle,
+    search_vehicles,
+    vehicle_parameters,
+)
+
+from .base import Host, guarded
+
+logger = logging.getLogger("app.session")
+
+_guarded = guarded("car library")
+
+SEARCH_LABEL = "Search cars"
+PICK_LABEL = "Car"
+USE_LABEL = "Use this car"
+NO_MATCH = "(no car matches)"
+KEPT_SCENARIO = ("v0_kmh", "distance_m", "t1_trajectory2_s", "t1_trajectory3_s")
+"""The scenario fields a loaded car keeps from the controls (the braking manoeuvre)."""
+
+
+def car_summary_html(spec: VehicleSpec) -> str:
+    """What the picker says of a car: drive, test weight, road load, motors, measured."""
+    measured = [f"{cycle.upper()} {value:.1f}" for cycle, value in spec.measured.items()
+                if value is not None]
+    motors = (spec.motor_power_front_w + spec.motor_power_rear_w) / 1e3
+    lines = [f"<b>{html.escape(spec.name)}</b>",
+             f"{spec.drive}, test weight {spec.test_mass_kg:.0f} kg, motors {motors:.0f} kW",
+             f"road load A {spec.a_n:.1f} N, B {spec.b_n_per_mps:.2f} N s/m, "
+             f"C {spec.c_n_per_mps2:.3f} N s²/m²"]
+    if measured:
+        lines.append("EPA measured from the wall [kWh/100 km]: " + ", ".join(measured))
+    if spec.data_flag:
+        lines.append(f"data flag: {html.escape(spec.data_flag)}")
+    return "<div class='recs-car'>" + "<br>".join(lines) + "</div>"
+
+
+def car_parameters(spec: VehicleSpec, current: Parameters | None) -> Parameters:
+    """The parameters of ``spec`` with the scenario fields of :data:`KEPT_SCENARIO` taken
+    from ``current`` (the braking manoeuvre the user set up)."""
+    params = vehicle_parameters(spec)
+    if current is None:
+        return params
+    kept = {f"scenario.{name}": getattr(current.scenario, name) for name in KEPT_SCENARIO}
+    return params.updated(kept)
+
+
+def _car_part(params: Parameters) -> dict:
+    """The parameters but the scenario and the simulation settings (what makes the car)."""
+    data = params.model_dump()
+    for group in ("scenario", "simulation"):
+        data.pop(group)
+    return data
+
+
+class VehiclePanel:
+    """The "Car library" folder of one session (in the current GUI container)."""
+
+    def __init__(self, host: Host) -> None:
+        self._host = host
+        self._lock = threading.Lock()
+        self._loaded: VehicleSpec | None = None
+        gui = host.client.gui
+        names = [spec.name for spec in search_vehicles(None)]
+        with gui.add_folder("Car library", expand_by_default=False):
+            self.search = gui.add_text(SEARCH_LABEL, "", hint="Part of the name, e.g. "
+                                       "'model y' or 'ioniq' (case-insensitive); the list "
+                                       "below keeps the cars that match")
+            self.pick = gui.add_dropdown(PICK_LABEL, tuple(names),
+                                         initial_value=PAPER_VEHICLE_NAME,
+                                         hint="EPA's 2022 test vehicles (road load and "
+                                         "dynamometer energy measured) and the paper's car")
+            self.summary = gui.add_html(car_summary_html(find_vehicle(PAPER_VEHICLE_NAME)))
+            self.use = gui.add_button(USE_LABEL, hint="Put the car's parameters into the "
+                                      "controls (the scenario's V0, X and times stay); "
+                                      "every value stays editable")
+        self.search.on_update(self._searched)
+        self.pick.on_update(self._picked)
+        self.use.on_click(self._use)
+
+    @classmethod
+    def build(cls, host: Host) -> VehiclePanel:
+        panel = cls(host)
+        host.car = panel.current_car
+        return panel
+
+    @_guarded
+    def _searched(self, _event) -> None:
+        matches = [spec.name for spec in search_vehicles(self.search.value.strip())]
+        self.pick.options = tuple(matches) if matches else (NO_MATCH,)
+        self.pick.value = matches[0] if matches else NO_MATCH
+
+    @_guarded
+    def _picked(self, _event) -> None:
+        if self.pick.value == NO_MATCH:
+            return
+        self.summary.content = car_summary_html(find_vehicle(self.pick.value))
+
+    @_guarded
+    def _use(self, _event) -> None:
+        if self.pick.value == NO_MATCH:
+            self._host.show_status("No car matches the search: nothing loaded.", "error")
+            return
+        spec = find_vehicle(self.pick.value)
+        try:
+            params = car_parameters(spec, self._host.params())
+        except ValueError as err:
+            self._host.show_status(f"{spec.name}: {err} — the results shown are the last "
+                                   "valid ones.", "error")
+            return
+        with self._lock:
+            self._loaded = spec
+        self._host.load(params, status=f"Loading {spec.name}: EPA road load, {spec.drive}, "
+                        "max_return blending, load transfer on …")
+
+    def current_car(self) -> VehicleSpec | None:
+        """The library car loaded last, while the session's car parameters are still its
+        own (None once one of them was changed by hand, or before any was loaded)."""
+        with self._lock:
+            spec = self._loaded
+        params = self._host.params()
+        if spec is None or params is None:
+            return None
+        if _car_part(params) != _car_part(vehicle_parameters(spec)):
+            return None
+        return spec
+
+    def parameters_changed(self) -> None:
+        """Nothing to redraw: :meth:`current_car` reads the parameters when asked."""
+
+    def close(self) -> None:
+        """Nothing runs in the background."""
