@@ -16,6 +16,7 @@ import math
 from collections.abc import Mapping
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .units import GRAVITY_MPS2, kmh_to_mps
@@ -568,9 +569,27 @@ class Parameters(_Frozen):
         return (self.rolling_force_n + self.viscous_n_s_per_m * v_mps
                 + self.quadratic_n_s2_per_m2 * v_mps * v_mps)
 
-    def road_force_n(self, v_mps):
-        """Every force of the road on the moving car, FDR(V) + M g sin θ [N]."""
-        return self.driving_resistance_n(v_mps) + self.grade_force_n
+    def road_force_n(self, v_mps, grade_percent=None):
+        """Every force of the road on the moving car, FDR(V) + M g sin θ [N]; with
+        ``grade_percent`` (a number or an array, e.g. a trace's grade) that grade instead
+        of ``road.grade_percent``."""
+        if grade_percent is None:
+            return self.driving_resistance_n(v_mps) + self.grade_force_n
+        return (self.constant_road_force_n(grade_percent) + self.viscous_n_s_per_m * v_mps
+                + self.quadratic_n_s2_per_m2 * v_mps * v_mps)
+
+    def constant_road_force_n(self, grade_percent=None):
+        """The speed-independent road force while the car moves, F0 + M g sin θ [N], at
+        ``grade_percent`` (a number or an array; None: ``road.grade_percent``)."""
+        if grade_percent is None:
+            return self.rolling_force_n + self.grade_force_n
+        theta = np.arctan(np.asarray(grade_percent, dtype=float) / 100.0)
+        if self.road.model == "coefficients":
+            rolling = self.road.a_n
+        else:
+            rolling = (self.resistance.rolling_coefficient * self.vehicle.mass_kg
+                       * GRAVITY_MPS2 * np.cos(theta))
+        return rolling + self.vehicle.weight_n * np.sin(theta)
 
     @model_validator(mode="after")
     def _k_fits_the_drivetrain(self) -> Parameters:

@@ -90,7 +90,8 @@ def test_tabulated_runs_in_the_same_batch_leave_the_analytic_ones_alone():
     packed = layout.pack([(PARAMS, pc.trajectory, pc.k) for pc in cases.values()])
     tab = layout.pack_tabulated([(PARAMS, cycle.time_s[:200], cycle.speed_mps[:200], 0.5, 20)])
     both = layout.Packed(*(
-        np.concatenate([a, b]) if name not in ("ref_t", "ref_v", "ref_n") else b
+        np.concatenate([a, b]) if name not in ("ref_t", "ref_v", "ref_n", "ref_df0", "ref_dg")
+        else b
         for name, a, b in zip(packed._fields, packed, tab, strict=True)))
     _, series, _, _ = simulation_module._run_checked(both, record=True)
     for sim, (t, y, alg) in zip(alone, series, strict=False):

@@ -200,3 +200,58 @@ def test_the_optimum_has_the_whole_road_load():
 def test_bad_road_values_are_refused_naming_the_field(changes, field):
     with pytest.raises(ValueError, match=field.replace(".", r"\.")):
         Parameters().updated(changes)
+
+
+# ---------------------------------------------------------------- a trace with a grade
+
+
+def _hill_trace():
+    """60 s: up to 50 km/h, over a hill (+6 % then −6 %), and to a stop."""
+    from recs_model.cycles import parse_trace
+
+    rows = ["time_s,speed_kmh,grade_percent"]
+    for t in range(0, 61, 2):
+        v = 50.0 * min(t / 10.0, 1.0, (60 - t) / 10.0)
+        g = 6.0 if 10 <= t < 30 else (-6.0 if 30 <= t < 50 else 0.0)
+        rows.append(f"{t},{v:g},{g:g}")
+    return parse_trace("\n".join(rows), source="hill.csv")
+
+
+def test_a_graded_trace_climbs_and_descends_in_every_model():
+    """The grade column counts in the loss model as driven, the closed loop and the
+    closed loop: the closed loop's potential energy is M g Σ sin θ_i Δx_i of its
+    intervals (each at its samples' mean grade; to the smoothing at rest, 1e-3); the
+    closed loop needs what the loss model as driven needs plus the tires' slip loss, to
+    3 % of that loss as on the flat shipped cycles (the optimal strategy's phases take
+    their mean grade in the loss model, the closed loop each interval's: 15 %); a hill
+    up and down again costs more than the flat road (what the descent returns passes
+    through the motors twice)."""
+    from recs_model.cycles import DriveCycle, evaluate_cycle
+    from recs_model.engine.layout import road_force_deltas
+
+    p = Parameters()
+    hill = _hill_trace()
+    flat = DriveCycle(name="flat", time_s=hill.time_s, speed_mps=hill.speed_mps)
+    result = evaluate_cycle(p, hill, closed_loop=True)
+    flat_result = evaluate_cycle(p, flat)
+    for s in result.strategies:
+        run = s.closed_loop
+        rel = 0.15 if s.spec.optimise_phases else 0.03
+        assert run.net_j - s.net_j == pytest.approx(run.slip_loss_j, rel=rel), s.name
+        assert s.net_j > flat_result.strategy(s.name).net_j
+    sim = simulate_tabulated([(p, hill.time_s, hill.speed_mps, 0.5, None,
+                               hill.grade_percent)])[0]
+    _, dg = road_force_deltas(p, hill.grade_percent)
+    x = np.interp(hill.time_s, sim.time_s, sim["position_m"])
+    expected = float(np.sum(dg[:-1] * np.diff(x)))
+    assert sim["potential_energy_j"][-1] == pytest.approx(expected, rel=1e-3, abs=1.0)
+    assert abs(sim.balance_residual) < 1e-4
+
+
+def test_a_bad_grade_in_a_trace_is_one_line():
+    from recs_model.cycles import parse_trace
+
+    with pytest.raises(ValueError, match=r"row 2 \(line 3\): grade_percent 45 is outside"):
+        parse_trace("time_s,speed_kmh,grade_percent\n0,0,0\n1,5,45\n2,0,0", source="t.csv")
+    with pytest.raises(ValueError, match=r"row 1 \(line 2\): grade_percent 'up' is not a"):
+        parse_trace("time_s,speed_kmh,grade_percent\n0,0,up\n1,5,1\n", source="t.csv")

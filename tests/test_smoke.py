@@ -40,12 +40,13 @@ BENCHMARKS: dict[str, list[str]] = {
     "latency.py": ["--quick"],
     "soak.py": ["--quick"],
     "hostile_proxy.py": ["--quick"],
+    "powertrain_cycle.py": ["--repeat", "1"],
+    "validate.py": ["--repeat", "1"],  # the whole EPA validation once (~10 s)
+    "fleet.py": ["--repeat", "1"],  # the whole fleet study once (~30 s)
 }
 # benchmarks added after the smoke test was written, listed with why they are not run yet
 # (each has been run by hand; wiring their short runs in is open work, issue 20's item 3)
 NOT_RUN = {
-    "validate.py": "the EPA validation three times (~10 s each): no short mode yet",
-    "fleet.py": "the fleet study three times (~30 s each): no short mode yet",
     "hostile.py": "hostile clients against a server; tests/test_hostile.py runs its fast subset",
     "mutation.py": "mutants of the physics, minutes even with --quick",
     "fastsim_compare.py": "needs fastsim 2.1.5 in its own environment ('.[compare]')",

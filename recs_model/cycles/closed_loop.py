@@ -71,7 +71,8 @@ def simulate_cycle(params: Parameters, cycle: DriveCycle, k: float, v_ref_mps=No
     -------
     SimResult
         Starting at the reference's first speed with freely rolling wheels; the energies
-        (``energy_j`` = −∫Pin dt, the losses) are those of the whole run.
+        (``energy_j`` = −∫Pin dt, the losses) are those of the whole run, on the cycle's
+        grade where it has one (each interval at its samples' mean).
     """
     if v_ref_mps is None:
         if time_s is not None:
@@ -80,7 +81,10 @@ def simulate_cycle(params: Parameters, cycle: DriveCycle, k: float, v_ref_mps=No
     else:
         t = cycle.time_s if time_s is None else time_s
         v = v_ref_mps
-    return simulate_tabulated([(params, t, v, k, record_step_s)])[0]
+    grade = cycle.grade_percent
+    if grade is not None and t is not cycle.time_s:
+        grade = np.interp(t, cycle.time_s, grade)
+    return simulate_tabulated([(params, t, v, k, record_step_s, grade)])[0]
 
 
 def tracking_rms(sim: SimResult, end_s: float | None = None) -> float:

@@ -432,7 +432,8 @@ def optimal_phase(coeffs: PinCoefficients, v_start_mps: float, v_end_mps: float,
 # motor envelope
 
 
-def envelope_ratios(params: Parameters, k: float, v_mps, a_mps2) -> dict[str, np.ndarray]:
+def envelope_ratios(params: Parameters, k: float, v_mps, a_mps2,
+                    grade_percent=None) -> dict[str, np.ndarray]:
     """Use of each motor limit, value / limit (> 1 outside the envelope), no slip.
 
     Per motor: |T| / ``max_torque_nm``, |T ω| / ``max_power_w`` and ω / max speed with
@@ -445,7 +446,7 @@ def envelope_ratios(params: Parameters, k: float, v_mps, a_mps2) -> dict[str, np
         rear: arrays shaped like ``v_mps``.
     """
     v = np.asarray(v_mps, dtype=float)
-    tf, tr = motor_torques_nm(params, k, v, a_mps2)
+    tf, tr = motor_torques_nm(params, k, v, a_mps2, grade_percent)
     omega = v / params.vehicle.wheel_radius_m
     out = {}
     for axle, torque in (("front", tf), ("rear", tr)):
@@ -822,14 +823,27 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
         return cum[phase_bounds[:, 1]] - cum[phase_bounds[:, 0]]
 
     as_driven: dict[float, tuple] = {}
+    # a trace's grade column: the grade of each interval is its samples' mean, on top of
+    # road.grade_percent (the road force is then constant on an interval, as the kernel's;
+    # the error against a linear grade is second order in the interval's changes)
+    g_int = g_sub = g_grid = None
+    if cycle.grade_percent is not None:
+        g = params.road.grade_percent + cycle.grade_percent
+        g_int = 0.5 * (g[:-1] + g[1:])
+        g_sub = g_int[iv]
+        g_grid = np.append(g_sub, g_sub[-1])
 
     def drive(k: float):
         if k not in as_driven:
             coeffs = pin_coefficients(params, k)
-            net_i, cons_i, regen_i = linear_interval_energies(coeffs, v[:-1], v[1:], h)
-            sub_net, _, _ = linear_interval_energies(coeffs, vs, ve, step)
-            power = np.where(grid_v > 0.0, coeffs.power_w(grid_v, a_grid), 0.0)
-            outside = _outside(envelope_ratios(params, k, mid_v, a_sub)) & moving_sub
+            net_i, cons_i, regen_i = linear_interval_energies(
+                coeffs if g_int is None else pin_coefficients(params, k, g_int),
+                v[:-1], v[1:], h)
+            sub_net, _, _ = linear_interval_energies(
+                coeffs if g_sub is None else pin_coefficients(params, k, g_sub), vs, ve, step)
+            grid_coeffs = coeffs if g_grid is None else pin_coefficients(params, k, g_grid)
+            power = np.where(grid_v > 0.0, grid_coeffs.power_w(grid_v, a_grid), 0.0)
+            outside = _outside(envelope_ratios(params, k, mid_v, a_sub, g_sub)) & moving_sub
             as_driven[k] = (coeffs, net_i, cons_i, regen_i, sub_net, power, outside)
         return as_driven[k]
 
@@ -859,8 +873,16 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
             g0, g1 = offsets[phase.first], offsets[phase.last]
             tau = grid_t[g0:g1 + 1] - phase.start_s
             tau[-1] = phase.duration_s
+            phase_coeffs = coeffs
+            if g_int is not None:  # the phase's grade: its intervals' distance-weighted mean
+                dist = 0.5 * (v[phase.first:phase.last] + v[phase.first + 1:phase.last + 1]) \
+                    * h[phase.first:phase.last]
+                weights = dist if dist.sum() > 0.0 else h[phase.first:phase.last]
+                phase_coeffs = pin_coefficients(
+                    params, k, float(np.average(g_int[phase.first:phase.last],
+                                                weights=weights)))
             try:
-                profile = optimal_phase(coeffs, phase.v_start_mps, phase.v_end_mps,
+                profile = optimal_phase(phase_coeffs, phase.v_start_mps, phase.v_end_mps,
                                         phase.duration_s, phase.distance_m)
             except ValueError as err:
                 kept.append(KeptPhase(phase, str(err)))
@@ -906,10 +928,12 @@ def evaluate_cycle(params: Parameters, cycle: DriveCycle, *,
 def _closed_loop(params: Parameters, cycle: DriveCycle, results: list[StrategyResult],
                  grid_t: np.ndarray, v_optimal: np.ndarray) -> list[StrategyResult]:
     """``results`` with the closed-loop run of each strategy, run in parallel."""
-    refs = [(grid_t, v_optimal) if s.spec.optimise_phases else (cycle.time_s, cycle.speed_mps)
-            for s in results]
-    sims = simulate_tabulated([(params, t, v, s.k, DEFAULT_RECORD_STEP_S)
-                               for s, (t, v) in zip(results, refs, strict=True)])
+    grade = cycle.grade_percent
+    grid_grade = None if grade is None else np.interp(grid_t, cycle.time_s, grade)
+    refs = [(grid_t, v_optimal, grid_grade) if s.spec.optimise_phases
+            else (cycle.time_s, cycle.speed_mps, grade) for s in results]
+    sims = simulate_tabulated([(params, t, v, s.k, DEFAULT_RECORD_STEP_S, g)
+                               for s, (t, v, g) in zip(results, refs, strict=True)])
     end_s = float(cycle.time_s[-1])
     return [replace(s, closed_loop=ClosedLoop.from_run(sim, cycle.distance_m, end_s))
             for s, sim in zip(results, sims, strict=True)]

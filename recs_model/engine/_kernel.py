@@ -67,8 +67,11 @@ PARAM_NAMES = ("mass", "radius", "inertia_front", "inertia_rear", "load_front", 
 N_PARAMS = len(PARAM_NAMES)
 # P_DN = M hg / (2 l): the load moved per wheel per m/s² (0 without load transfer)
 # trajectory vector layout (see Trajectory.as_array)
-TRAJECTORY_NAMES = ("v0", "t1", "alpha", "c_up", "c_down", "beta", "slope")
-T_V0, T_T1, T_ALPHA, T_CU, T_CD, T_BETA, T_SLOPE = range(len(TRAJECTORY_NAMES))
+TRAJECTORY_NAMES = ("v0", "t1", "alpha", "c_up", "c_down", "beta", "slope",
+                    "rolling_delta", "grade_delta")
+T_V0, T_T1, T_ALPHA, T_CU, T_CD, T_BETA, T_SLOPE, T_DF0, T_DG = range(len(TRAJECTORY_NAMES))
+# T_DF0, T_DG: the rolling and grade force of a tabulated interval on a trace's own grade,
+# less the run's (0 for an analytic trajectory and a flat trace)
 STATE_NAMES = ("v", "omega_front", "omega_rear", "speed_error_integral", "position",
                "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss",
                "brake_torque_front", "brake_torque_rear", "friction_loss_front",
@@ -208,7 +211,7 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     th_ref = _tanh(v_ref / p[P_VSMOOTH])
     f_all = m * a_ref + p[P_KP] * (v_ref - v) + p[P_KI] * z
     if p[P_FF] > 0.0:
-        f_all += ((p[P_F0] + p[P_G]) * th_ref + p[P_B] * v_ref
+        f_all += ((p[P_F0] + tr[T_DF0] + p[P_G] + tr[T_DG]) * th_ref + p[P_B] * v_ref
                   + p[P_C] * v_ref * abs(v_ref))
     if a_ref < 0.0:
         lam = -p[P_SLIP]
@@ -280,8 +283,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     muf, dmuf = magic_formula(sf, p[P_MFB], p[P_MFC], p[P_MFD], p[P_MFE])
     mur, dmur = magic_formula(sr, p[P_MFB], p[P_MFC], p[P_MFD], p[P_MFE])
     th = _tanh(v / p[P_VSMOOTH])
-    f_dr = p[P_F0] * th + p[P_B] * v + p[P_C] * v * abs(v)
-    f_g = p[P_G] * th  # the grade force while moving; at rest the brakes hold the car
+    f_dr = (p[P_F0] + tr[T_DF0]) * th + p[P_B] * v + p[P_C] * v * abs(v)
+    f_g = (p[P_G] + tr[T_DG]) * th  # the grade force while moving; at rest the brakes hold
     nf = p[P_NF]
     nr = p[P_NR]
     fx_f = nf * muf
@@ -366,8 +369,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     dfxf_dw = nf * dmuf * dsf_dw
     dfxr_dv = nr * dmur * dsr_dv
     dfxr_dw = nr * dmur * dsr_dw
-    dfdr_dv = ((p[P_F0] + p[P_G]) * (1.0 - th * th) / p[P_VSMOOTH] + p[P_B]
-               + 2.0 * p[P_C] * abs(v))
+    dfdr_dv = ((p[P_F0] + tr[T_DF0] + p[P_G] + tr[T_DG]) * (1.0 - th * th) / p[P_VSMOOTH]
+               + p[P_B] + 2.0 * p[P_C] * abs(v))
     dtf_dv = -r * 0.5 * (1.0 - k) * p[P_KP] * cf_on
     dtr_dv = -r * 0.5 * k * p[P_KP] * cr_on
     dtf_dz = r * 0.5 * (1.0 - k) * p[P_KI] * cf_on
@@ -393,7 +396,8 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     jac[3, 3] = 0.0
     dfall_dt = m * j_ref + p[P_KP] * a_ref
     if p[P_FF] > 0.0:
-        dfall_dt += ((p[P_F0] + p[P_G]) * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]
+        dfall_dt += ((p[P_F0] + tr[T_DF0] + p[P_G] + tr[T_DG])
+                     * (1.0 - th_ref * th_ref) / p[P_VSMOOTH] + p[P_B]
                      + 2.0 * p[P_C] * abs(v_ref)) * a_ref
     dfdt[0] = 0.0
     dfdt[1] = (r * 0.5 * (1.0 - k) * dfall_dt * cf_on
@@ -530,7 +534,7 @@ def rows_needed_tabulated(ref_n, n2, stride=1):
 @njit(cache=True, nogil=True, error_model="numpy")
 def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch, offsets,
                     t_out, y_out, alg_out, record, final_out, ref_t, ref_v, ref_n, ref_start,
-                    ref_count, stride_batch):
+                    ref_count, stride_batch, ref_df0, ref_dg):
     """Integrate each run in fixed ROS2 steps, piece by piece.
 
     A run with ``ref_count[run] == 0`` follows its analytic trajectory ``tr_batch[run]``
@@ -538,7 +542,9 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
     [t1, t1 + hold]. A run with ``ref_count[run] = c > 0`` follows the tabulated reference
     through the samples ``ref_t[s:s + c]`` [s], ``ref_v[s:s + c]`` [m/s]
     (s = ``ref_start[run]``), linear between them (a* the slope of the interval, jerk 0),
-    interval j in ``ref_n[s + j]`` steps, then n2 steps of hold at the last sample's speed
+    interval j in ``ref_n[s + j]`` steps, with the road force of its own grade
+    (``ref_df0[s + j]``, ``ref_dg[s + j]``: rolling and grade force less the run's, see
+    :data:`TRAJECTORY_NAMES`), then n2 steps of hold at the last sample's speed
     on [t_end, t_end + hold]. Every piece boundary (t1; the sample times) is a step
     boundary, so the jumps of a* fall on them; the first step of the analytic segments,
     of the first tabulated interval and of the hold is split
@@ -614,6 +620,7 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
                     n = n2
                     if n == 0:
                         continue
+                    i0 = first + count - 2  # the hold keeps the last interval's grade
                     t_start = ref_t[first + count - 1]
                     slope = 0.0
                     beta = ref_v[first + count - 1]
@@ -623,6 +630,8 @@ def integrate_batch(p_batch, tr_batch, y0_batch, n1_batch, n2_batch, hold_batch,
                     tr[j] = 0.0
                 tr[T_BETA] = beta
                 tr[T_SLOPE] = slope
+                tr[T_DF0] = ref_df0[i0]
+                tr[T_DG] = ref_dg[i0]
             end_segment = segment
             n_sub = n_first if split else 1
             for i in range(n + n_sub - 1):

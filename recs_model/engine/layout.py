@@ -136,6 +136,9 @@ class Packed(NamedTuple):
     ``ref_t``, ``ref_v``, ``ref_n`` are flat over all tabulated runs (sample times [s],
     speeds [m/s], steps of the interval starting at the sample); run i's samples start
     at ``ref_start[i]``, ``ref_count[i]`` of them (0: the analytic trajectory ``tr[i]``).
+    ``ref_df0``, ``ref_dg`` (flat likewise) are the rolling and grade force of the
+    interval starting at the sample on a trace's own grade, less the run's [N] (0 on a
+    flat trace).
     """
 
     p: np.ndarray
@@ -150,6 +153,8 @@ class Packed(NamedTuple):
     ref_start: np.ndarray
     ref_count: np.ndarray
     stride: np.ndarray
+    ref_df0: np.ndarray
+    ref_dg: np.ndarray
 
     def rows(self) -> np.ndarray:
         """Recorded samples of each run."""
@@ -176,18 +181,43 @@ def pack(runs) -> Packed:
     hold = np.empty(n_runs)
     for i, (params, traj, k) in enumerate(runs):
         p[i] = parameter_vector(params, k)
-        tr[i] = traj.as_array()
+        tr[i, :kern.T_DF0] = traj.as_array()
+        tr[i, kern.T_DF0:] = 0.0
         y0[i] = initial_state(params, traj)
         n1[i], n2[i] = step_counts(params, traj)
         hold[i] = params.simulation.hold_s
     zeros = np.zeros(n_runs, dtype=np.int64)
     return Packed(p, tr, y0, n1, n2, hold, np.empty(0), np.empty(0),
-                   np.empty(0, dtype=np.int64), zeros, zeros.copy(), np.ones(n_runs, np.int64))
+                   np.empty(0, dtype=np.int64), zeros, zeros.copy(), np.ones(n_runs, np.int64),
+                   np.empty(0), np.empty(0))
 
+
+
+def road_force_deltas(params: Parameters, grade_percent) -> tuple[np.ndarray, np.ndarray]:
+    """The rolling and grade force of each interval of a trace with a grade column, less
+    the run's own (``params``' rolling and grade force) [N]: the interval's grade is
+    ``road.grade_percent`` plus the mean of its two samples' (0 and 0 for None).
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        One value per sample (the last repeats the last interval's), for ``ref_df0`` and
+        ``ref_dg`` of :class:`Packed`.
+    """
+    if grade_percent is None:
+        return None, None
+    g = params.road.grade_percent + np.asarray(grade_percent, dtype=float)
+    g_int = 0.5 * (g[:-1] + g[1:])
+    theta = np.arctan(g_int / 100.0)
+    grade = params.vehicle.weight_n * np.sin(theta) - params.grade_force_n
+    rolling = params.constant_road_force_n(g_int) - params.vehicle.weight_n * np.sin(theta) \
+        - params.rolling_force_n
+    return np.append(rolling, rolling[-1]), np.append(grade, grade[-1])
 
 
 def pack_tabulated(runs) -> Packed:
-    """Pack runs ``(params, time_s, v_ref_mps, k, stride)`` for the kernel."""
+    """Pack runs ``(params, time_s, v_ref_mps, k, stride[, grade_percent])`` for the
+    kernel (``grade_percent``: the trace's grade at each sample [%], or None)."""
     n_runs = len(runs)
     p = np.empty((n_runs, kern.N_PARAMS))
     tr = np.zeros((n_runs, len(kern.TRAJECTORY_NAMES)))
@@ -198,9 +228,12 @@ def pack_tabulated(runs) -> Packed:
     start = np.empty(n_runs, dtype=np.int64)
     count = np.empty(n_runs, dtype=np.int64)
     stride = np.empty(n_runs, dtype=np.int64)
-    ref_t, ref_v, ref_n = [], [], []
+    ref_t, ref_v, ref_n, ref_df0, ref_dg = [], [], [], [], []
     offset = 0
-    for i, (params, t, v, k, every) in enumerate(runs):
+    for i, (params, t, v, k, every, *grade) in enumerate(runs):
+        df0, dg = road_force_deltas(params, grade[0] if grade else None)
+        ref_df0.append(np.zeros(len(t)) if df0 is None else df0)
+        ref_dg.append(np.zeros(len(t)) if dg is None else dg)
         sim = params.simulation
         p[i] = parameter_vector(params, k)
         y0[i, kern.S_V] = v[0]
@@ -213,7 +246,8 @@ def pack_tabulated(runs) -> Packed:
         ref_n.append(np.append(reference_steps(params, t, v), 0))  # the last sample starts none
         offset += len(t)
     return Packed(p, tr, y0, n1, n2, hold, np.concatenate(ref_t), np.concatenate(ref_v),
-                   np.concatenate(ref_n), start, count, stride)
+                   np.concatenate(ref_n), start, count, stride, np.concatenate(ref_df0),
+                   np.concatenate(ref_dg))
 
 
 

@@ -218,7 +218,7 @@ def _run(packed: Packed, record: bool, workspace: dict | None = None):
         kern.integrate_batch(pk.p[a:b], pk.tr[a:b], pk.y0[a:b], pk.n1[a:b], pk.n2[a:b],
                              pk.hold[a:b], offsets[a:b], t, y, alg, record, final[a:b],
                              pk.ref_t, pk.ref_v, pk.ref_n, pk.ref_start[a:b],
-                             pk.ref_count[a:b], pk.stride[a:b])
+                             pk.ref_count[a:b], pk.stride[a:b], pk.ref_df0, pk.ref_dg)
 
     pieces = list(itertools.pairwise(edges))
     if len(pieces) == 1:
@@ -367,10 +367,12 @@ def simulate_tabulated(runs) -> list[SimResult]:
 
     Parameters
     ----------
-    runs : list of (Parameters, time_s, v_ref_mps, k, record_step_s)
+    runs : list of (Parameters, time_s, v_ref_mps, k, record_step_s[, grade_percent])
         Per run: the parameters, the reference's sample times [s] and speeds [m/s]
-        (linear between them), the distribution ratio k and the time between recorded
-        samples [s] (None: every step).
+        (linear between them), the distribution ratio k, the time between recorded
+        samples [s] (None: every step) and optionally the road's grade at each sample
+        [%] (a trace's grade column, on top of ``road.grade_percent``; each interval
+        takes its samples' mean).
 
     Returns
     -------
@@ -380,10 +382,15 @@ def simulate_tabulated(runs) -> list[SimResult]:
         (``refinements``), as every run here.
     """
     checked = []
-    for params, t, v, k, every in runs:
+    grades = []
+    for params, t, v, k, every, *grade in runs:
         t, v = _check_reference(t, v)
         checked.append((params, t, v, k, record_stride(params, every)))
-    packed = pack_tabulated(checked)
+        g = None if not grade or grade[0] is None else np.asarray(grade[0], dtype=float)
+        if g is not None and g.shape != t.shape:
+            raise ValueError("reference: one grade per sample is needed")
+        grades.append(g)
+    packed = pack_tabulated([(*run, g) for run, g in zip(checked, grades, strict=True)])
     _, series, refinements, residual = _run_checked(packed, record=True)
     # a refined run took REFINE_FACTOR ** refinements times more steps between its records
     return [sim_result(params, None, k, t, y, alg, int(ref), float(res),

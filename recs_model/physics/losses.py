@@ -76,7 +76,7 @@ class PinCoefficients:
         return pin + self.a21 * v2 * a + self.a3 * v2 * v + self.a4 * v2 * v2
 
 
-def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
+def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2, grade_percent=None):
     """Torque of one front and one rear motor [N m] with no slip (eqs. 1–5, 13).
 
     Parameters
@@ -86,6 +86,8 @@ def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
         Front–rear distribution ratio (0 front only, 1 rear only).
     v_mps, a_mps2 : array_like
         Vehicle speed [m/s] and acceleration [m/s²].
+    grade_percent : array_like, optional
+        The road's grade there [%] (None: ``road.grade_percent``).
 
     Returns
     -------
@@ -95,7 +97,7 @@ def motor_torques_nm(params: Parameters, k: float, v_mps, a_mps2):
     veh = params.vehicle
     v = np.asarray(v_mps, dtype=float)
     a = np.asarray(a_mps2, dtype=float)
-    f_all = veh.mass_kg * a + params.road_force_n(v)
+    f_all = veh.mass_kg * a + params.road_force_n(v, grade_percent)
     r = veh.wheel_radius_m
     jf, jr = params.driven_inertia_kgm2
     tf = jf / r * a + 0.5 * r * (1.0 - k) * f_all
@@ -118,8 +120,10 @@ def output_power_w(params: Parameters, v_mps, a_mps2):
     return params.vehicle.equivalent_mass_kg * v * a + params.road_force_n(v) * v
 
 
-def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
-    """Coefficients a20 … a0 of Pin (eq. 14) for distribution ratio ``k``."""
+def pin_coefficients(params: Parameters, k: float, grade_percent=None) -> PinCoefficients:
+    """Coefficients a20 … a0 of Pin (eq. 14) for distribution ratio ``k``; with
+    ``grade_percent`` (an array: one per interval of a trace with a grade column) at that
+    grade instead of ``road.grade_percent`` (a10, a2, a1, a0 are then arrays)."""
     veh = params.vehicle
     r = veh.wheel_radius_m
     m = veh.mass_kg
@@ -127,7 +131,7 @@ def pin_coefficients(params: Parameters, k: float) -> PinCoefficients:
     cr = params.motors.rear.loss_coefficient
     b = params.viscous_n_s_per_m
     c_quad = params.quadratic_n_s2_per_m2
-    f0 = params.rolling_force_n + params.grade_force_n
+    f0 = params.constant_road_force_n(grade_percent)
     jf, jr = params.driven_inertia_kgm2
     pf = jf / r + 0.5 * r * (1.0 - k) * m
     pr = jr / r + 0.5 * r * k * m
