@@ -659,6 +659,7 @@ def with_powertrain(result: CycleResult, spec: VehicleSpec | None = None) -> Cyc
         spec = spec.with_overrides({"battery_usable_kwh": result.battery_usable_kwh})
     params = result.params
     totals = {}
+    series = {}
     for strategy in result.strategies:
         trace = result.cycle
         if strategy.spec.optimise_phases:
@@ -678,7 +679,13 @@ def with_powertrain(result: CycleResult, spec: VehicleSpec | None = None) -> Cyc
         if paper and result.battery_usable_kwh is None:
             values["soc_end"] = None
         totals[strategy.name] = values
-    return dataclasses.replace(result, powertrain=totals, vehicle=spec.name)
+        series[strategy.name] = {
+            "time_s": run.time_s, "battery_power_w": run.battery_power_w,
+            "soc": run.soc, "friction_power_w": run.friction_power_w,
+            "motor_power_front_w": run.motor_power_w[0],
+            "motor_power_rear_w": run.motor_power_w[1]}
+    return dataclasses.replace(result, powertrain=totals, vehicle=spec.name,
+                               powertrain_series=series)
 
 
 def _num(text: str) -> float | None:

@@ -625,6 +625,11 @@ class CycleResult:
         powertrain was driven (:func:`recs_model.vehicles.with_powertrain`); None otherwise.
     vehicle : str
         The car's name where ``powertrain`` is set.
+    powertrain_series : dict or None
+        Strategy name to the powertrain's time series on its grid (``time_s`` [s],
+        ``battery_power_w`` [W, > 0 discharging], ``soc`` [–], ``friction_power_w`` [W],
+        ``motor_power_front_w``, ``motor_power_rear_w`` [W, < 0 regenerating]), with
+        ``powertrain``.
     """
 
     cycle: DriveCycle
@@ -638,6 +643,8 @@ class CycleResult:
     battery_usable_kwh: float | None = None
     powertrain: dict[str, dict[str, float]] | None = field(default=None, repr=False)
     vehicle: str = ""
+    powertrain_series: dict[str, dict[str, np.ndarray]] | None = field(default=None,
+                                                                        repr=False)
 
     @property
     def k_opt(self) -> float:
