@@ -184,3 +184,48 @@ def test_cli_shows_one_vehicle_with_its_sources():
     proc = run("vehicles", "--show", "model 3 rwd")
     assert proc.returncode == 0, proc.stderr
     assert "FASTSim mc_max_kw" in proc.stdout and "rule_loss_fractions" in proc.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, start", [
+    (("cases", "--vehicle", "no such car"), "recs: --vehicle: vehicle 'no such car': no such"),
+    (("cycle", "udds", "--vehicle", "tesla"), "recs: --vehicle: vehicle 'tesla': 13 vehicles"),
+    (("cases", "--vehicle", "mdoel 3 rwd"), "recs: --vehicle: vehicle 'mdoel 3 rwd': no such "
+     "vehicle — did you mean '2022 Tesla Model 3 RWD'?"),
+    (("cases", "--vehicle", "missing.json"), "recs: --vehicle: missing.json: cannot read"),
+    (("cases", "--vehicle", "BOLT EV", "--set", "scenario.k_baseline=0.5"),
+     "recs: --set: scenario.k_baseline: must be 0 with drivetrain.driven_axles = front"),
+])
+def test_every_command_refuses_a_bad_vehicle_in_one_line(args, start):
+    proc = run(*args)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(start), lines
+
+
+@pytest.mark.slow
+def test_a_bad_grade_trace_exits_2_with_one_line(tmp_path):
+    trace = tmp_path / "hill.csv"
+    trace.write_text("time_s,speed_kmh,grade_percent\n0,0,0\n10,30,4\n20,0,35\n",
+                     encoding="utf-8")
+    proc = run("cycle", "--trace", str(trace))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "row 3 (line 4): grade_percent 35 is outside ±30 %" in lines[0]
+
+
+@pytest.mark.slow
+def test_a_car_of_ones_own_as_json(tmp_path):
+    """``--vehicle FILE.json``: a VehicleSpec of one's own (here a library car's fields with
+    a larger auxiliary load) runs, and its powertrain counts the change."""
+    spec = find_vehicle("model 3 rwd")
+    own = tmp_path / "my_car.json"
+    own.write_text(spec.with_overrides({"aux_w": 1500.0, "name": "my car"}).model_dump_json(),
+                   encoding="utf-8")
+    import json
+
+    mine = json.loads(run("cycle", "udds", "--vehicle", str(own), "--format", "json").stdout)
+    base = json.loads(run("cycle", "udds", "--vehicle", spec.name, "--format", "json").stdout)
+    assert mine["vehicle"] == "my car"
+    assert (mine["strategies"][0]["wall_kwh_per_100km"]
+            > base["strategies"][0]["wall_kwh_per_100km"])
