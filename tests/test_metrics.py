@@ -78,7 +78,7 @@ def test_f_star_stopping_past_x_is_not_comparable_and_has_no_gain():
         assert rows[name]["model"] == "optimum: no slip, full grip"
         assert rows[name]["best"] is False  # another model: the marker is among A–F
     page = table_html(table, visible=tuple(rows), rev=1)
-    assert page.count("no slip, full grip") >= 2 and "★ best" in page
+    assert page.count("no slip, full grip") >= 4 and "recs-best" in page
     assert "+57" not in page
     # the notes: one compact line per case
     assert page.count("data-case='F*'><b>F*</b>") == 1

@@ -338,7 +338,9 @@ def map_spec(result: SweepResult, case: str, column: str = COLUMN) -> dict:
                                "thickness": 12},
                   "hovertemplate": (f"{x_words} = %{{x:.4g}}<br>{y_words} = %{{y:.4g}}<br>"
                                     f"{words} = %{{z:.4g}} {unit}<extra>case {case}</extra>")}],
-        "layout": {"title": {"text": f"{words} of case {label} (blank: infeasible)"},
+        "layout": {"title": {"text": f"{words} of case {label} (blank: infeasible, "
+                                     "×: the current point)"},
+                   "showlegend": False,
                    "xaxis": {"title": {"text": x_words}},
                    "yaxis": {"title": {"text": y_words}},
                    "height": 430, "template": rf.plot_template()},

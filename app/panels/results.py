@@ -161,11 +161,12 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                         f"border-radius:2px;background:{colors[case.name]};"
                         f"margin-right:5px'></span><b>{case.name}</b>")
                 if catalogue.column("best").value(case, table):
-                    text += (" <span class='recs-best' title='recovers most of the cases "
-                             "A–F (closed loop)' style='color:#b8860b'>★ best</span>")
+                    text += (" <span class='recs-best' title='best: recovers most of the "
+                             "cases A–F (closed loop)' style='color:#b8860b'>★</span>")
                 if case.optimum is not None and case.feasible:
-                    text += ("<br><span class='recs-model' style='font-size:10px;color:#777'"
-                             ">no slip, full grip</span>")
+                    text += (" <span class='recs-model' title=\"the optimum's model: no "
+                             "slip, full grip (not the closed loop)\" style='font-size:9px;"
+                             "color:#777'>no slip</span>")
             elif col.name == "warnings":
                 text = (f"<span title='{html.escape('; '.join(value), quote=True)}'>"
                         f"⚠ {len(value)}</span>") if value else "–"
@@ -184,7 +185,8 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                     gain_notes.append(case.gain_note)
             else:
                 text = html.escape(col.format(value))
-            cells.append(f"<td>{text}</td>")
+            nowrap = " style='white-space:nowrap'" if col.name == "case" else ""
+            cells.append(f"<td{nowrap}>{text}</td>")
         line = []
         if not case.feasible:
             style = " class='recs-infeasible' style='opacity:0.45;font-style:italic'"
@@ -207,8 +209,9 @@ def table_html(table: CaseTable, visible: Iterable[str], rev: int,
                          f"{html.escape('; '.join(line))}</li>")
     notes = [f"<li class='recs-note'><b>gain %</b>: {html.escape(n)}</li>"
              for n in gain_notes] + notes
-    legend = "; ".join(f"<b>{html.escape(col.header)}</b> {html.escape(COLUMN_LEGEND[col.name])}"
-                       for col in columns if col.name in COLUMN_LEGEND)
+    legend = "; ".join(["<b>★</b> best of A–F (closed loop)", *(
+        f"<b>{html.escape(col.header)}</b> {html.escape(COLUMN_LEGEND[col.name])}"
+        for col in columns if col.name in COLUMN_LEGEND)])
     cell = "padding:3px 5px;text-align:right;border-bottom:1px solid #e3e5e8"
     warnings = (f"<ul style='margin:6px 0 0 0;padding-left:18px;font-size:11px;"
                 f"color:#8a5a00'>{''.join(notes)}</ul>") if notes else ""
