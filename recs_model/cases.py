@@ -343,10 +343,18 @@ class CaseTable:
         cols = self.columns(view, csv)
         return [catalogue.row(case, self, cols) for case in self.cases]
 
+    @property
+    def left_out(self) -> tuple[str, ...]:
+        """What a real car spends that the cases' energies do not count: W is at the
+        inverters (−∫Pin dt), so the battery's loss, the auxiliaries, the charger and a
+        reduction's efficiency are outside the closed loop (``recs cycle``'s powertrain
+        columns count them on a cycle)."""
+        return ("battery loss", "auxiliaries", "charger", "reduction efficiency")
+
     def to_dict(self) -> dict:
-        """``{"k_opt": …, "cases": [{"case": "A", …}, …]}``, the CLI's JSON output (with
-        ``"k_best"`` where it was computed)."""
-        out = {"k_opt": self.k_opt}
+        """``{"k_opt": …, "energies_leave_out": […], "cases": [{"case": "A", …}, …]}``,
+        the CLI's JSON output (with ``"k_best"`` where it was computed)."""
+        out = {"k_opt": self.k_opt, "energies_leave_out": list(self.left_out)}
         if self.k_best is not None:
             out["k_best"] = self.k_best
         out["cases"] = self.rows()

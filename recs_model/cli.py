@@ -138,6 +138,9 @@ def _table_text(table) -> str:
         if case.reason:
             lines.append(f"     infeasible: {case.reason}")
         lines.extend(f"     note: {w}" for w in case.warnings)
+    if not table.is_paper_setup:
+        lines.append(f"W is at the inverters: it leaves out {', '.join(table.left_out)} "
+                     "(recs cycle --vehicle counts them on a cycle)")
     return "\n".join(lines)
 
 
