@@ -346,9 +346,12 @@ class CaseTable:
     @property
     def left_out(self) -> tuple[str, ...]:
         """What a real car spends that the cases' energies do not count: W is at the
-        inverters (−∫Pin dt), so the battery's loss, the auxiliaries, the charger and a
-        reduction's efficiency are outside the closed loop (``recs cycle``'s powertrain
-        columns count them on a cycle)."""
+        inverters (−∫Pin dt); the battery's loss and the auxiliaries are in the closed loop
+        only with ``battery.in_loop`` (``into_cells_kws``, ``battery_loss_kws``,
+        ``aux_energy_kws``); the charger and a reduction's efficiency never are
+        (``recs cycle``'s powertrain columns count them on a cycle)."""
+        if self.params.battery.in_loop:  # into_cells_kws and battery_loss_kws count them
+            return ("charger", "reduction efficiency")
         return ("battery loss", "auxiliaries", "charger", "reduction efficiency")
 
     def to_dict(self) -> dict:

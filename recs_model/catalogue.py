@@ -180,6 +180,14 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("slip_loss_j", "J", "Eslip", "Cumulative tire slip loss", state="slip_loss"),
     Signal("resistance_loss_j", "J", "Eres", "Cumulative driving-resistance loss",
            state="resistance_loss"),
+    Signal("battery_energy_j", "J", "Ebat", "Cumulative energy from the cells, ∫Voc I dt "
+           "(negative: charged; with battery.in_loop)", state="battery_energy"),
+    Signal("battery_loss_j", "J", "Ebat,loss", "Cumulative battery loss ∫Rb I² dt",
+           state="battery_loss"),
+    Signal("aux_energy_j", "J", "Eaux", "Cumulative auxiliary energy ∫Paux dt",
+           state="aux_energy"),
+    Signal("p_battery_w", "W", "Pbat", "Battery terminal power, motors and auxiliaries "
+           "(negative charging; with battery.in_loop)", output="battery_power"),
     Signal("potential_energy_j", "J", "Epot", "Cumulative potential energy gained on the "
            "grade, M g sin θ ∫V dt (negative downhill)", state="potential_energy"),
     Signal("f_friction_front_n", "N", "Fb,f", "Friction-brake force of one front wheel, "
@@ -312,6 +320,16 @@ def _run_kws(field_name: str) -> Callable[[Any, Any], Any]:
     return value
 
 
+def _battery(field_name: str, sign: float = 1.0) -> Callable[[Any, Any], Any]:
+    """:func:`_run_kws` of a battery energy, None unless the battery is in the loop."""
+    def value(case, table):
+        summary = case.summary
+        if summary is None or not table.params.battery.in_loop:
+            return None
+        return sign * _kws(getattr(summary, field_name))
+    return value
+
+
 def _use(axle: str, what: str) -> Callable[[Any, Any], Any]:
     """Peak torque or power of one motor of ``axle`` as a fraction of its Table II limit."""
     peak = _run(f"peak_{what}_{axle}_{'nm' if what == 'torque' else 'w'}")
@@ -413,6 +431,9 @@ COLUMNS: tuple[Column, ...] = (
     Column("inverter_loss_kws", "kWs", "inverter", _run_kws("inverter_loss_j")),
     Column("iron_loss_kws", "kWs", "iron", _run_kws("iron_loss_j")),
     Column("mechanical_loss_kws", "kWs", "mechanical", _run_kws("mechanical_loss_j")),
+    Column("into_cells_kws", "kWs", "into the cells", _battery("battery_energy_j", -1.0)),
+    Column("battery_loss_kws", "kWs", "battery loss", _battery("battery_loss_j")),
+    Column("aux_energy_kws", "kWs", "auxiliaries", _battery("aux_energy_j")),
     Column("max_deceleration_mps2", "m/s²", "max decel.",
            lambda c, _t: c.max_deceleration_mps2),
     Column("peak_torque_front_nm", "N m", "Tf peak", _run("peak_torque_front_nm"), display=".0f"),

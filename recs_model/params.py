@@ -287,6 +287,58 @@ Blending = Literal["paper", "max_return"]
 BLENDINGS: tuple[str, ...] = ("paper", "max_return")
 
 
+class Battery(_Frozen):
+    """The battery behind the inverters, in the closed loop when ``in_loop`` (off for the
+    paper, whose energies are at the inverters: Tables III–V).
+
+    An open-circuit voltage behind a resistance: terminal power P = Voc I − R I², loss
+    R I². Regeneration is cut to ``charge_limit_w`` at the terminals (the friction brakes
+    take the rest), driving to ``discharge_limit_w``; ``aux_w`` is drawn all the time. The
+    defaults are assumptions for the paper's car (its 160 V pack; the rest by the library's
+    rules for its mass, ``recs vehicles --show``); a library car brings its own.
+    """
+
+    in_loop: bool = Field(False, title="Battery in the closed loop",
+                          description="Count the battery (limits, loss, SOC) and the "
+                          "auxiliary load in the closed loop (off: energies at the "
+                          "inverters, the paper's)")
+    voc_v: float = Field(160.0, ge=12.0, le=1000.0, title="Open-circuit voltage Voc",
+                         description="Battery voltage at no load",
+                         json_schema_extra=_unit("V", "Voc"))
+    resistance_ohm: float = Field(0.05, ge=0.0, le=5.0, title="Internal resistance Rb",
+                                  description="Battery resistance: loss Rb I²",
+                                  json_schema_extra=_unit("Ω", "Rb"))
+    usable_kwh: float = Field(5.0, gt=0.0, le=500.0, title="Usable energy",
+                              description="Energy between full and empty, for the SOC",
+                              json_schema_extra=_unit("kWh"))
+    charge_limit_w: float = Field(60e3, gt=0.0, le=1e6, title="Charge limit",
+                                  description="Largest charging power at the terminals "
+                                  "(regeneration beyond it goes to the friction brakes)",
+                                  json_schema_extra=_unit("W"))
+    discharge_limit_w: float = Field(60e3, gt=0.0, le=1e6, title="Discharge limit",
+                                     description="Largest discharging power at the terminals",
+                                     json_schema_extra=_unit("W"))
+    initial_soc: float = Field(0.9, ge=0.0, le=1.0, title="Initial SOC",
+                               description="State of charge at the start",
+                               json_schema_extra=_unit("–", "SOC0"))
+    aux_w: float = Field(0.0, ge=0.0, le=20e3, title="Auxiliary load",
+                         description="Constant electrical load beside the motors (heating, "
+                         "cooling, electronics)", json_schema_extra=_unit("W", "Paux"))
+    charger_efficiency: float = Field(1.0, gt=0.0, le=1.0, title="Charger efficiency",
+                                      description="Wall to battery, for energies from the "
+                                      "wall", json_schema_extra=_unit("–", "ηchg"))
+
+    @model_validator(mode="after")
+    def _discharge_fits(self) -> Battery:
+        if self.resistance_ohm > 0.0 and (self.discharge_limit_w
+                                          >= self.voc_v**2 / (4.0 * self.resistance_ohm)):
+            raise ValueError(
+                f"battery.discharge_limit_w: {self.discharge_limit_w:g} W is beyond the most "
+                f"the battery can give, Voc²/(4 Rb) = "
+                f"{self.voc_v**2 / (4.0 * self.resistance_ohm):g} W")
+        return self
+
+
 class Braking(_Frozen):
     """How a braking force is shared between the motors and the friction brakes."""
 
@@ -495,6 +547,7 @@ class Parameters(_Frozen):
     resistance: Resistance = Field(default_factory=Resistance)
     road: Road = Field(default_factory=Road)
     drivetrain: Drivetrain = Field(default_factory=Drivetrain)
+    battery: Battery = Field(default_factory=Battery)
     braking: Braking = Field(default_factory=Braking)
     tire: Tire = Field(default_factory=Tire)
     controller: Controller = Field(default_factory=Controller)

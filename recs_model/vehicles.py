@@ -575,9 +575,10 @@ def vehicle_parameters(spec: VehicleSpec) -> Parameters:
     static loads by :func:`rule_front_load_share`, its CG height with load transfer on,
     each axle's drive as the per-wheel motor of :func:`_wheel_motor` (inverter loss on;
     iron loss as the two axles' mean where a rule gives one), ``max_return`` blending,
-    and the baseline k its rear share (fixed on a two-wheel-drive car). What the closed
-    loop does not model — the battery, the auxiliaries, the charger, the reduction's
-    efficiency — the cycle's powertrain figures count (``recs cycle --vehicle``).
+    and the baseline k its rear share (fixed on a two-wheel-drive car), its battery and
+    auxiliary load in the loop (``battery.in_loop``: charge and discharge limits, loss).
+    What the closed loop does not model — the charger and the reduction's efficiency —
+    the cycle's powertrain figures count (``recs cycle --vehicle``).
 
     Raises
     ------
@@ -612,6 +613,13 @@ def vehicle_parameters(spec: VehicleSpec) -> Parameters:
         "road": {"model": "coefficients", "a_n": spec.a_n, "b_n_per_mps": spec.b_n_per_mps,
                  "c_n_per_mps2": spec.c_n_per_mps2},
         "braking": {"blending": "max_return"},
+        "battery": {"in_loop": True, "voc_v": spec.battery_voc_v,
+                    "resistance_ohm": spec.battery_resistance_ohm,
+                    "usable_kwh": spec.battery_usable_kwh,
+                    "charge_limit_w": spec.battery_charge_limit_w,
+                    "discharge_limit_w": spec.battery_discharge_limit_w,
+                    "initial_soc": spec.initial_soc, "aux_w": spec.aux_w,
+                    "charger_efficiency": spec.charger_efficiency},
         "drivetrain": {"driven_axles": ("front" if spec.motor("rear") is None else
                                         "rear" if spec.motor("front") is None else "both")},
         "losses": {"inverter": True, "inverter_drop_v": INVERTER_EQUIVALENT_V,

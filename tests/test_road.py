@@ -255,3 +255,50 @@ def test_a_bad_grade_in_a_trace_is_one_line():
         parse_trace("time_s,speed_kmh,grade_percent\n0,0,0\n1,5,45\n2,0,0", source="t.csv")
     with pytest.raises(ValueError, match=r"row 1 \(line 2\): grade_percent 'up' is not a"):
         parse_trace("time_s,speed_kmh,grade_percent\n0,0,up\n1,5,1\n", source="t.csv")
+
+
+# ---------------------------------------------------------------- the battery in the loop
+
+
+BATTERY = {"battery.in_loop": True, "battery.voc_v": 160.0, "battery.resistance_ohm": 0.1,
+           "battery.aux_w": 400.0}
+
+
+def test_the_battery_in_the_loop_balances_and_stays_out_of_the_papers_tables():
+    """From the cells ∫Voc I dt = ∫(Σ motor power + Paux) dt + ∫Rb I² dt (Pb = Voc I − Rb
+    I², an identity at every step: to the integration, 1e-6 of the energy that flows); the
+    battery switched off (the paper) leaves every battery state at 0."""
+    p = Parameters().updated(BATTERY)
+    traj = constant_deceleration(p.scenario.v0_mps, p.scenario.distance_m)
+    sim = simulate(p, traj, p.k_opt)
+    t = sim.time_s
+    cells = sim["battery_energy_j"][-1]
+    w = sim["energy_j"][-1]
+    aux = sim["aux_energy_j"][-1]
+    assert aux == pytest.approx(400.0 * t[-1], rel=1e-9)
+    assert cells == pytest.approx(-w + aux + sim["battery_loss_j"][-1], abs=1e-6 * abs(w))
+    assert sim["battery_loss_j"][-1] > 0.0
+    paper = simulate(Parameters(), traj, 0.5)
+    for name in ("battery_energy_j", "battery_loss_j", "aux_energy_j", "p_battery_w"):
+        assert not np.any(paper[name])
+
+
+def test_the_charge_limit_holds_and_friction_takes_the_rest():
+    """100 km/h in 70 m regenerates ~30 kW; a 12 kW charge limit holds at every sample
+    (the motors' torques are scaled until the terminals take no more, to rounding) and
+    the friction brakes take what the cells cannot, so the stop is the same."""
+    base = {**BATTERY, "scenario.v0_kmh": 100.0, "scenario.distance_m": 70.0,
+            "braking.blending": "max_return"}
+    free = Parameters().updated({**base, "battery.charge_limit_w": 200e3})
+    capped = Parameters().updated({**base, "battery.charge_limit_w": 12e3})
+    traj = constant_deceleration(free.scenario.v0_mps, free.scenario.distance_m)
+    run_free = simulate(free, traj, 0.5)
+    run_capped = simulate(capped, traj, 0.5)
+    assert run_free["p_battery_w"].min() < -20e3
+    assert run_capped["p_battery_w"].min() >= -12e3 * (1 + 1e-9)
+    assert (run_capped["friction_loss_j"][-1] > run_free["friction_loss_j"][-1] + 1e3)
+    assert run_capped["position_m"][-1] == pytest.approx(70.0, abs=0.7)
+    assert abs(run_capped.balance_residual) < 1e-4
+    table = compare_cases(capped)
+    assert table.to_dict()["energies_leave_out"] == ["charger", "reduction efficiency"]
+    assert table.rows()[0]["into_cells_kws"] > 0.0

@@ -59,11 +59,13 @@ PARAM_NAMES = ("mass", "radius", "inertia_front", "inertia_rear", "load_front", 
                "rolling_smoothing", "load_transfer", "grip_utilisation", "brake_tau",
                "tmax_front", "tmax_rear", "pmax_front", "pmax_rear", "kt_front", "kt_rear",
                "inverter_v", "inverter_r", "iron_h", "iron_e", "drag_torque", "quadratic",
-               "grade_force", "max_return", "wmax_front", "wmax_rear")
+               "grade_force", "max_return", "wmax_front", "wmax_rear", "battery",
+               "battery_voc", "battery_r", "charge_limit", "discharge_limit", "aux")
 (P_M, P_R, P_JF, P_JR, P_NF, P_NR, P_CF, P_CR, P_F0, P_B, P_MFB, P_MFC, P_MFD, P_MFE, P_KP,
  P_KI, P_SLIP, P_FF, P_K, P_VFLOOR, P_VSMOOTH, P_DN, P_ETA, P_TAUB, P_TMAXF, P_TMAXR,
  P_PMAXF, P_PMAXR, P_KTF, P_KTR, P_INVV, P_INVR, P_FEH, P_FEE, P_DRAG, P_C, P_G,
- P_MAXRET, P_WMAXF, P_WMAXR) = range(len(PARAM_NAMES))
+ P_MAXRET, P_WMAXF, P_WMAXR, P_BAT, P_VOC, P_RB, P_PCHG, P_PDIS,
+ P_AUX) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 # P_DN = M hg / (2 l): the load moved per wheel per m/s² (0 without load transfer)
 # trajectory vector layout (see Trajectory.as_array)
@@ -76,9 +78,13 @@ STATE_NAMES = ("v", "omega_front", "omega_rear", "speed_error_integral", "positi
                "energy_regenerated", "copper_loss", "slip_loss", "resistance_loss",
                "brake_torque_front", "brake_torque_rear", "friction_loss_front",
                "friction_loss_rear", "inverter_loss", "iron_loss", "mechanical_loss",
-               "tracking_error_sq", "potential_energy")
+               "tracking_error_sq", "potential_energy", "battery_energy", "battery_loss",
+               "aux_energy")
 (S_V, S_WF, S_WR, S_Z, S_X, S_EREG, S_ECU, S_ESLIP, S_ERES, S_TBF, S_TBR, S_EFF, S_EFR,
- S_EINV, S_EFE, S_EMECH, S_ESQ, S_EPOT) = range(len(STATE_NAMES))
+ S_EINV, S_EFE, S_EMECH, S_ESQ, S_EPOT, S_EBAT, S_EBL, S_EAUX) = range(len(STATE_NAMES))
+# battery_energy ∫ Voc I dt (from the cells), battery_loss ∫ Rb I² dt, aux_energy ∫ Paux dt:
+# downstream of the inverters (W), so outside the mechanical energy balance; 0 unless the
+# battery is in the loop (P_BAT)
 N_STATES = len(STATE_NAMES)
 N_STIFF = 4  # V, ωf, ωr, z: the first four states
 LOSS_STATES = (S_ECU, S_ESLIP, S_ERES, S_EFF, S_EFR, S_EINV, S_EFE, S_EMECH)
@@ -88,9 +94,9 @@ on a grade, ``potential_energy`` (the energy balance)."""
 OUTPUT_NAMES = ("v_ref", "a_ref", "slip_front", "slip_rear", "force_front", "force_rear",
                 "torque_front", "torque_rear", "power_front", "power_rear",
                 "friction_force_front", "friction_force_rear", "load_front", "load_rear",
-                "torque_limit_front", "torque_limit_rear")
+                "torque_limit_front", "torque_limit_rear", "battery_power")
 (A_VREF, A_AREF, A_SLIP_F, A_SLIP_R, A_FX_F, A_FX_R, A_T_F, A_T_R, A_P_F, A_P_R, A_FB_F,
- A_FB_R, A_N_F, A_N_R, A_TL_F, A_TL_R) = range(len(OUTPUT_NAMES))
+ A_FB_R, A_N_F, A_N_R, A_TL_F, A_TL_R, A_PBAT) = range(len(OUTPUT_NAMES))
 N_ALG = len(OUTPUT_NAMES)
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -272,6 +278,40 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
         # friction brakes take what is left of a braking deficit (not of a driving one)
         brake_cmd_f = max(-def_f, 0.0)
         brake_cmd_r = max(-def_r, 0.0)
+    if p[P_BAT] > 0.0:
+        # the battery's limits at its terminals (Pb = Σ motor power + Paux): every motor's
+        # torque scaled by one λ ∈ [0, 1] until Pb is within them, Pb(λ) = a2 λ² + a1 λ
+        # + a0; what regeneration loses to the charge limit the friction brakes take
+        cq_f = p[P_CF] + p[P_INVR] / (p[P_KTF] * p[P_KTF])
+        cq_r = p[P_CR] + p[P_INVR] / (p[P_KTR] * p[P_KTR])
+        a2 = 2.0 * (cq_f * tq_f * tq_f + cq_r * tq_r * tq_r)
+        a1 = 2.0 * (tq_f * wf + tq_r * wr + p[P_INVV] * (abs(tq_f) / p[P_KTF]
+                                                         + abs(tq_r) / p[P_KTR]))
+        a0 = p[P_AUX] + 2.0 * (p[P_FEH] * (abs(wf) + abs(wr))
+                               + p[P_FEE] * (wf * wf + wr * wr))
+        p_bat = a2 + a1 + a0
+        lam = 1.0
+        if p_bat < -p[P_PCHG]:
+            c0 = a0 + p[P_PCHG]
+            if a2 > 0.0:
+                lam = (-a1 - math.sqrt(max(a1 * a1 - 4.0 * a2 * c0, 0.0))) / (2.0 * a2)
+            else:
+                lam = -c0 / a1
+        elif p_bat > p[P_PDIS]:
+            c0 = a0 - p[P_PDIS]
+            if a2 > 0.0:
+                lam = (-a1 + math.sqrt(max(a1 * a1 - 4.0 * a2 * c0, 0.0))) / (2.0 * a2)
+            else:
+                lam = -c0 / a1
+        lam = min(max(lam, 0.0), 1.0)
+        if lam < 1.0:
+            if p_bat < 0.0:
+                brake_cmd_f += (1.0 - lam) * max(-tq_f, 0.0)
+                brake_cmd_r += (1.0 - lam) * max(-tq_r, 0.0)
+            tq_f *= lam
+            tq_r *= lam
+            free_f = False
+            free_r = False
     # friction brakes: first-order lag, torque opposing the rotation
     tb_f = y[S_TBF]
     tb_r = y[S_TBR]
@@ -323,6 +363,18 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
         p_r += p_fe_r
         p_fe = p_fe_f + p_fe_r
 
+    p_bat = 0.0
+    if p[P_BAT] > 0.0:
+        p_bat = p_f + p_r + p[P_AUX]
+        root = math.sqrt(max(p[P_VOC] * p[P_VOC] - 4.0 * p[P_RB] * p_bat, 0.0))
+        current = 2.0 * p_bat / (p[P_VOC] + root)
+        dy[S_EBAT] = p[P_VOC] * current
+        dy[S_EBL] = p[P_RB] * current * current
+        dy[S_EAUX] = p[P_AUX]
+    else:
+        dy[S_EBAT] = 0.0
+        dy[S_EBL] = 0.0
+        dy[S_EAUX] = 0.0
     dy[S_V] = acc
     dy[S_WF] = (tq_f - tb_f * sw_f - drag_f - r * fx_f) / p[P_JF]
     dy[S_WR] = (tq_r - tb_r * sw_r - drag_r - r * fx_r) / p[P_JR]
@@ -358,6 +410,7 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
     alg[A_N_R] = nr
     alg[A_TL_F] = cap_f
     alg[A_TL_R] = cap_r
+    alg[A_PBAT] = p_bat
 
     # The Jacobian of the stiff part (load transfer's dependence of N on V' left out).
     # A motor at its envelope no longer follows the controller: its torque's terms in

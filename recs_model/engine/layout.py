@@ -37,6 +37,11 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
     p[kern.P_C] = params.quadratic_n_s2_per_m2
     p[kern.P_G] = params.grade_force_n
     p[kern.P_MAXRET] = 1.0 if params.braking.blending == "max_return" else 0.0
+    bat = params.battery
+    p[kern.P_BAT] = 1.0 if bat.in_loop else 0.0
+    p[kern.P_VOC], p[kern.P_RB] = bat.voc_v, bat.resistance_ohm
+    p[kern.P_PCHG], p[kern.P_PDIS] = bat.charge_limit_w, bat.discharge_limit_w
+    p[kern.P_AUX] = bat.aux_w if bat.in_loop else 0.0
     p[kern.P_MFB] = tire.b_stiffness
     p[kern.P_MFC] = tire.c_shape
     p[kern.P_MFD] = tire.d_peak

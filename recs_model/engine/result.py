@@ -262,6 +262,9 @@ iron_loss_j, mechanical_loss_j : float
         Largest |T| of one front and one rear motor [N m].
     peak_power_front_w, peak_power_rear_w : float
         Largest |T ω| of one front and one rear motor [W].
+    battery_energy_j, battery_loss_j, aux_energy_j : float
+        From the cells ∫Voc I dt (< 0: charged), the battery's loss and the auxiliaries'
+        energy [J] (0 unless ``battery.in_loop``).
     """
 
     energy_j: float
@@ -278,6 +281,9 @@ iron_loss_j, mechanical_loss_j : float
     peak_torque_rear_nm: float
     peak_power_front_w: float
     peak_power_rear_w: float
+    battery_energy_j: float = 0.0
+    battery_loss_j: float = 0.0
+    aux_energy_j: float = 0.0
 
     @classmethod
     def from_sim(cls, sim: SimResult) -> RunSummary:
@@ -299,7 +305,9 @@ iron_loss_j, mechanical_loss_j : float
                    mechanical_loss_j=final("mechanical_loss_j"),
                    peak_torque_front_nm=peak("t_front_nm"),
                    peak_torque_rear_nm=peak("t_rear_nm"),
-                   peak_power_front_w=peak_power("front"), peak_power_rear_w=peak_power("rear"))
+                   peak_power_front_w=peak_power("front"), peak_power_rear_w=peak_power("rear"),
+                   battery_energy_j=final("battery_energy_j"),
+                   battery_loss_j=final("battery_loss_j"), aux_energy_j=final("aux_energy_j"))
 
     @classmethod
     def from_row(cls, row: np.ndarray) -> RunSummary:
@@ -311,4 +319,5 @@ iron_loss_j, mechanical_loss_j : float
                    resistance_loss_j=s[kern.S_ERES],
                    friction_loss_j=s[kern.S_EFF] + s[kern.S_EFR],
                    inverter_loss_j=s[kern.S_EINV], iron_loss_j=s[kern.S_EFE],
-                   mechanical_loss_j=s[kern.S_EMECH], **peaks)
+                   mechanical_loss_j=s[kern.S_EMECH], battery_energy_j=s[kern.S_EBAT],
+                   battery_loss_j=s[kern.S_EBL], aux_energy_j=s[kern.S_EAUX], **peaks)
