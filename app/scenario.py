@@ -17,7 +17,7 @@ from urllib.parse import parse_qsl
 
 from recs_model import Parameters
 from recs_model.cli import UsageError, parse_assignment
-from recs_model.params import describe_validation_error
+from recs_model.params import describe_validation_error, shown_name
 
 from .wording import in_user_words
 
@@ -49,7 +49,7 @@ def parse_changes(items: Iterable[str], base: Parameters | None = None
             continue
         except (ValueError, KeyError, TypeError) as err:
             problems.append(in_user_words(describe_validation_error(err))
-                            if isinstance(err, ValueError) else f"{item}: {err}")
+                            if isinstance(err, ValueError) else f"{shown_name(item)}: {err}")
             continue
         changes[path] = value
     return changes, problems

@@ -726,7 +726,9 @@ def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except UsageError as err:
-        print(f"recs: {err}", file=sys.stderr)
+        from .params import one_line
+
+        print(f"recs: {one_line(str(err))}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # `recs cases | head`: the reader left, nothing is wrong
         import os

@@ -441,7 +441,8 @@ class Parameters(_Frozen):
                 if not isinstance(node.get(group), dict):
                     known = [k for k, v in node.items() if isinstance(v, dict)]
                     where = ".".join(groups[:depth + 1])
-                    raise ValueError(f"{path}: no such parameter group {where}"
+                    raise ValueError(f"{shown_name(path)}: no such parameter group "
+                                     f"{shown_name(where)}"
                                      f"{did_you_mean(group, known)} (groups: "
                                      f"{', '.join(known)})")
                 node = node[group]
@@ -477,6 +478,27 @@ def _fields_at(loc: tuple) -> list[str]:
     return list(getattr(model, "model_fields", {}))
 
 
+def shown_name(name: object) -> str:
+    """A user-supplied name as a message shows it: as it is when every character prints,
+    else its ``repr`` (a line break reads ``'a\\nb'``), so that a message stays one line.
+
+    Examples
+    --------
+    >>> shown_name("v0_kph"), shown_name("a\\nb")
+    ('v0_kph', "'a\\\\nb'")
+    """
+    text = str(name)
+    return text if text.isprintable() else repr(text)
+
+
+def one_line(message: str) -> str:
+    """``message`` with every character that does not print (a line break, a tab, a
+    control character) written as its escape: the last guard of a one-line message."""
+    if message.isprintable():
+        return message
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
+
+
 def did_you_mean(name: str, known: list[str]) -> str:
     """`` — did you mean X?`` for the closest of ``known`` to ``name``, or ``""``."""
     import difflib
@@ -493,11 +515,11 @@ def describe_validation_error(err: Exception) -> str:
     """
     errors = getattr(err, "errors", None)
     if errors is None:
-        return str(err)
+        return one_line(str(err))
     parts = []
     for item in errors():
         loc_parts = tuple(item.get("loc", ()))
-        loc = ".".join(str(x) for x in loc_parts)
+        loc = ".".join(shown_name(x) for x in loc_parts)
         msg = item.get("msg", "")
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
@@ -507,7 +529,7 @@ def describe_validation_error(err: Exception) -> str:
         if item.get("type") == "extra_forbidden" and loc_parts:
             name = str(loc_parts[-1])
             known = _fields_at(loc_parts)
-            parts.append(f"{loc}: unknown field {name}{did_you_mean(name, known)}"
+            parts.append(f"{loc}: unknown field {shown_name(name)}{did_you_mean(name, known)}"
                          + (f" (known: {', '.join(known)})" if known else ""))
             continue
         text = f"{loc}: {msg}" if loc else msg
@@ -516,7 +538,7 @@ def describe_validation_error(err: Exception) -> str:
             got = repr(item["input"])
             text += f" (got {got[:40]})"
         parts.append(text)
-    return "; ".join(parts)
+    return one_line("; ".join(parts))
 
 
 def load_parameters(path) -> Parameters:

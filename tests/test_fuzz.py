@@ -9,6 +9,8 @@ Counts per test are in ``EXAMPLES``; the whole file is in the slow tier.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import subprocess
@@ -28,7 +30,7 @@ from recs_model.params import describe_validation_error, load_json_object, param
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
-EXAMPLES = {"dicts": 830, "json": 500, "traces": 600, "balance": 60, "cli": 12}
+EXAMPLES = {"dicts": 830, "json": 500, "traces": 600, "balance": 60, "cli": 12, "cli_set": 300}
 BALANCE_RTOL = 5e-3
 
 
@@ -43,9 +45,11 @@ def _groups(model: type[BaseModel]) -> dict[str, object]:
 
 
 TREE = _groups(Parameters)
-# unknown keys without control characters: a key holding a line break is echoed raw into
-# the message, which then spans lines (test_a_key_with_a_line_break_..., a known finding)
-KEY_TEXT = st.text(alphabet=st.characters(blacklist_categories=("Cc", "Cs")), max_size=10)
+# unknown keys of any characters, line breaks and control characters too (a key is
+# echoed in the message: shown_name quotes it; only lone surrogates are left out, which
+# no JSON text or URL can carry)
+KEY_TEXT = st.one_of(st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=10),
+                     st.sampled_from(["\n", "a\nb", "\r\n", "\x00", "\t", "\u2028", "\x1b[2J"]))
 NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                     st.floats(-1e3, 1e3), st.integers(-10**30, 10**30),
                     st.sampled_from([0, 1, -1, 0.5, 1e-300, 1e308, -0.0]))
@@ -70,7 +74,16 @@ def _group_dict(tree: dict) -> st.SearchStrategy:
 
 
 def _one_line(message: str) -> bool:
-    return bool(message) and "\n" not in message and "Traceback" not in message
+    """A message is one line: not empty, no line break of any kind (``splitlines`` knows
+    them all: \\r, \\x0b, \\x1c, \\u2028 …), every character prints, and no traceback."""
+    return (bool(message) and len(message.splitlines()) == 1 and message.isprintable()
+            and "Traceback" not in message)
+
+
+def test_one_line_tells_a_line_break_and_a_control_character():
+    assert _one_line("scenario.v0_kmh: too high (got 400)")
+    for bad in ["", "a\nb", "a\rb", "a\u2028b", "a\x00b", "a\x1b[2Jb", "Traceback (most"]:
+        assert not _one_line(bad), bad
 
 
 def _check_accepted(params: Parameters) -> None:
@@ -92,17 +105,20 @@ def test_parameters_from_random_dicts_are_accepted_or_refused_in_one_line(data):
     _check_accepted(params)
 
 
-@pytest.mark.xfail(strict=True, reason="found by this fuzz: a key with a line break is "
-                   "echoed raw by describe_validation_error (recs_model/params.py), so its "
-                   "message spans lines; fix there by quoting names (repr), then drop this mark")
-@pytest.mark.parametrize("key", ["\n", "a\nb"])
+@pytest.mark.parametrize("key", ["\n", "a\nb", "\r", "\x00", "\u2028", "\x1b[2J"])
 def test_a_key_with_a_line_break_is_refused_in_one_line(key):
+    """Found by this fuzz: a key with a line break was echoed raw into the message."""
     with pytest.raises(ValidationError) as info:
         Parameters.model_validate({key: None})
-    assert _one_line(describe_validation_error(info.value)), describe_validation_error(info.value)
+    message = describe_validation_error(info.value)
+    assert _one_line(message) and repr(key) in message, message
     with pytest.raises(ValidationError) as info:
         Parameters.model_validate({"scenario": {key: 1}})
-    assert _one_line(describe_validation_error(info.value)), describe_validation_error(info.value)
+    message = describe_validation_error(info.value)
+    assert _one_line(message) and message.startswith(f"scenario.{key!r}: unknown field"), message
+    with pytest.raises(ValueError) as info:
+        Parameters().updated({f"{key}.v0_kmh": 1})
+    assert _one_line(describe_validation_error(info.value)), str(info.value)
 
 
 @st.composite
@@ -230,3 +246,49 @@ def test_the_cli_answers_any_config_with_a_table_or_one_line_and_exit_2(tmp_path
     else:
         assert proc.returncode == 2, (proc.returncode, proc.stderr)
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def _leaf_paths(tree: dict, prefix: str = "") -> list[str]:
+    out = []
+    for name, sub in tree.items():
+        path = f"{prefix}{name}"
+        out.extend(_leaf_paths(sub, path + ".") if isinstance(sub, dict) else [path])
+    return out
+
+
+LEAF_PATHS = _leaf_paths(TREE)
+HOSTILE_TEXT = st.sampled_from([
+    "", "nan", "NaN", "inf", "-inf", "Infinity", "1e309", "-1e309", "--1", "1e-400", "0x10",
+    "1_000", " 40 ", "4\n0", "40\x00", "\x1b[2J", "\u2028", "null", "true", "[]", "{}",
+    '"40"', "9" * 400, "a" * 5000, "%0A", "40;rm -rf /", "=", "==40"])
+
+
+@st.composite
+def set_items(draw):
+    """A ``--set`` item: a real path or a hostile one, = or not, a value that is a number
+    of the field's order, hostile text, or any text."""
+    path = draw(st.one_of(st.sampled_from(LEAF_PATHS), st.sampled_from(LEAF_PATHS),
+                          KEY_TEXT, st.sampled_from(["scenario.", ".", "scenario..v0_kmh",
+                                                     "scenario.v0_kmh.x", "vehicle"])))
+    value = draw(st.one_of(NUMBERS.map(repr), HOSTILE_TEXT, st.text(max_size=12)))
+    return draw(st.sampled_from([f"{path}={value}", f"{path}={value}", path, f"={value}"]))
+
+
+@settings(max_examples=EXAMPLES["cli_set"], deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(st.lists(set_items(), min_size=1, max_size=3))
+def test_the_cli_answers_any_set_with_a_table_or_one_line_and_exit_2(items):
+    """``recs cases --set=ITEM …`` in process (the CLI's own entry point; a subprocess a
+    case would take minutes): a table and exit 0, or exit 2 and one line on stderr."""
+    from recs_model.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["cases", *(f"--set={item}" for item in items)])
+    if code == 0:
+        assert out.getvalue().splitlines()[1].startswith("case "), out.getvalue()
+        assert not err.getvalue()
+    else:
+        assert code == 2, (code, err.getvalue())
+        message = err.getvalue().removesuffix("\n")
+        assert message.startswith("recs: ") and _one_line(message), (items, message)
