@@ -26,6 +26,15 @@ without touching code:
     Messages a second one session may send on average (twice that at once); more are
     slowed down to it, not dropped. A browser sends at most 20 widget and 50 camera
     updates a second.
+``RECS_BUSY_NOTICE_S`` (default 1.0)
+    An input whose results are not on screen after this long gets a "Still computing…
+    (N s)" line above the results table, counting up each second, removed when they
+    arrive [s]: a wait is never silent.
+``RECS_TEST_COMPUTE_DELAY_S`` (default 0.0: off)
+    A test hook: every recompute of a session sleeps this long on its worker, before
+    the model runs [s]. It makes a slow computation on demand, for the test of the
+    busy notice (``tests/test_dashboard_busy.py``) and for trying the page's behaviour
+    on a slow machine; never set it on a real server.
 
 A value that is not a number in range stops the server at start-up with a message that
 names the variable (:class:`ConfigError`), rather than being ignored.
@@ -46,6 +55,8 @@ DEFAULT_MAX_PARALLEL_SWEEPS = 2
 DEFAULT_MAX_SWEEP_POINTS = 2000
 DEFAULT_IDLE_TIMEOUT_S = 1800.0
 DEFAULT_MAX_MESSAGES_PER_S = 100
+DEFAULT_BUSY_NOTICE_S = 1.0
+DEFAULT_TEST_COMPUTE_DELAY_S = 0.0
 
 # Upper bounds guard against typos (an extra zero or two) as much as against abuse.
 _MAX_SESSIONS_LIMIT = 10_000
@@ -55,6 +66,8 @@ _MAX_PARALLEL_SWEEPS_LIMIT = 256
 _MAX_SWEEP_POINTS_LIMIT = 1_000_000
 _MAX_IDLE_TIMEOUT_LIMIT_S = 7 * 86400.0
 _MAX_MESSAGES_PER_S_LIMIT = 10_000
+_MAX_BUSY_NOTICE_LIMIT_S = 60.0
+_MAX_TEST_COMPUTE_DELAY_LIMIT_S = 60.0
 
 
 class ConfigError(ValueError):
@@ -81,6 +94,10 @@ class Config:
         A session with no message from its page for this long is closed [s]; 0: never.
     max_messages_per_s : int
         Average rate of a session's messages; faster ones are slowed to it.
+    busy_notice_s : float
+        An input not answered after this long says "Still computing…" [s].
+    test_compute_delay_s : float
+        Test hook: sleep before every recompute [s]; 0 (off) on a real server.
     """
 
     max_sessions: int = DEFAULT_MAX_SESSIONS
@@ -90,6 +107,8 @@ class Config:
     max_sweep_points: int = DEFAULT_MAX_SWEEP_POINTS
     idle_timeout_s: float = DEFAULT_IDLE_TIMEOUT_S
     max_messages_per_s: int = DEFAULT_MAX_MESSAGES_PER_S
+    busy_notice_s: float = DEFAULT_BUSY_NOTICE_S
+    test_compute_delay_s: float = DEFAULT_TEST_COMPUTE_DELAY_S
 
 
 def _int_var(env: Mapping[str, str], name: str, default: int, upper: int) -> int:
@@ -153,6 +172,11 @@ def load_config(env: Mapping[str, str] | None = None) -> Config:
                                   _MAX_IDLE_TIMEOUT_LIMIT_S),
         max_messages_per_s=_int_var(env, "RECS_MAX_MESSAGES_PER_S",
                                     DEFAULT_MAX_MESSAGES_PER_S, _MAX_MESSAGES_PER_S_LIMIT),
+        busy_notice_s=_float_var(env, "RECS_BUSY_NOTICE_S", DEFAULT_BUSY_NOTICE_S,
+                                 _MAX_BUSY_NOTICE_LIMIT_S),
+        test_compute_delay_s=_float_var(env, "RECS_TEST_COMPUTE_DELAY_S",
+                                        DEFAULT_TEST_COMPUTE_DELAY_S,
+                                        _MAX_TEST_COMPUTE_DELAY_LIMIT_S),
     )
 
 

@@ -6,6 +6,9 @@ viser callbacks (thread pool)
     Only read the widgets into a :class:`~app.panels.controls.ControlState` and submit
     it (:meth:`Publisher.submit`) to the session's :class:`~app.worker.LatestWins`
     worker. They never compute.
+busy notice (one thread per session, :class:`~app.worker.BusyNotice`)
+    An input whose results are not on screen after ``config.busy_notice_s`` gets a
+    "Still computing… (N s)" line above the results table, until they are.
 worker thread (one per session)
     Validates the newest widget state into :class:`~recs_model.Parameters`, runs
     :func:`~recs_model.compare_cases`, and sends the status, the table, the plots and
@@ -42,7 +45,7 @@ from .panels.results import SLOT_DEFAULTS, ResultViews, build_figures, table_htm
 from .scene.braking import CASE_NAMES, Kinematics
 from .scene.stage import Stage, kinematics_of
 from .wording import in_user_words
-from .worker import LatestWins, NumbersFirst
+from .worker import BusyNotice, LatestWins, NumbersFirst
 
 timing_logger = logging.getLogger("recs.timing")  # RECS_LOG_TIMING=1 turns it on
 
@@ -99,7 +102,7 @@ class Publisher:
     ----------
     client : viser.ClientHandle
     config : Config
-        ``min_recompute_interval_s``.
+        ``min_recompute_interval_s``, ``busy_notice_s``, ``test_compute_delay_s``.
     stage : Stage
         The 3D view.
     on_new_table : callable
@@ -139,6 +142,11 @@ class Publisher:
         """The parameter controls, once they exist."""
         self.results: ResultViews | None = None
         """The Results tab (the table and the plots), once it exists."""
+        self._delay_s = config.test_compute_delay_s  # the test hook (0: off)
+        self._answering = 0  # the number of the input being processed (BusyNotice)
+        self.notice = BusyNotice(self._show_busy, config.busy_notice_s,
+                                 name=f"recs-busy-{client.client_id}")
+        """Says "still computing" for an input not answered in time."""
         self.worker = LatestWins(self._process,
                                  min_interval_s=config.min_recompute_interval_s,
                                  name=f"recs-worker-{client.client_id}")
@@ -168,7 +176,11 @@ class Publisher:
             # and a snapshot taken earlier but submitted later would win with old values.
             with self._submit_lock:
                 self._rejection = None  # a new input: the refusal of an earlier one is past
-                self.worker.submit(self.controls.snapshot())
+                self.submit_state(self.controls.snapshot())
+
+    def submit_state(self, state: ControlState) -> None:
+        """Compute ``state`` (on the worker, latest wins): numbered for the busy notice."""
+        self.worker.submit((self.notice.submitted(), state))
 
     def load(self, params: Parameters, *, shown: tuple[tuple[str, ...], bool] | None = None,
              status: str | None = None) -> None:
@@ -224,6 +236,7 @@ class Publisher:
         """Stop the worker (the session is closing)."""
         self._closed = True
         self.worker.stop()
+        self.notice.stop()
 
     # -- worker thread ------------------------------------------------------------------
     def _compute(self, state: ControlState) -> tuple[CaseTable | None, str, str]:
@@ -243,6 +256,8 @@ class Publisher:
         except ValidationError as err:
             return None, (f"{describe_validation_error(err)} — the results shown are the "
                           "last valid ones."), "error"
+        if self._delay_s:
+            time.sleep(self._delay_s)  # the test hook RECS_TEST_COMPUTE_DELAY_S (0: off)
         started = time.perf_counter()
         table = compare_cases(params, optimum=state.optimum)
         elapsed_s = time.perf_counter() - started
@@ -255,10 +270,23 @@ class Publisher:
             self._data, self._table = key, table
         return table, *ok_message(table, elapsed_s)
 
-    def _process(self, state: ControlState) -> None:
-        """Worker: bring the screen up to date with ``state`` (the newest one)."""
-        if self._closed or not self._ready:
-            return
+    def _process(self, item: tuple[int, ControlState]) -> None:
+        """Worker: bring the screen up to date with input ``item`` (its number, its
+        state: the newest one); then it is answered (the busy notice goes)."""
+        number, state = item
+        self._answering = number
+        try:
+            if not self._closed and self._ready:
+                self._update(state)
+        finally:
+            self.notice.answered(number)
+
+    def _show_busy(self, elapsed_s: float | None) -> None:
+        """The busy notice's ``show`` (see :class:`~app.worker.BusyNotice`)."""
+        if self.results is not None and not self._closed:
+            self.results.show_busy(elapsed_s)
+
+    def _update(self, state: ControlState) -> None:
         started = time.perf_counter()
         self._compute_s = 0.0
         self._paused_s = 0.0
@@ -357,6 +385,7 @@ class Publisher:
                 self.show_status(*status)
             if prepared is not None:
                 results.apply(prepared)
+            self.notice.answered(self._answering)  # its numbers are here: no notice
             if new_table:
                 controls = self.controls
                 controls.show_k_opt(table.k_opt)

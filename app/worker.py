@@ -9,6 +9,7 @@ newest when it is free, so intermediate values are skipped, never queued.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import logging
 import math
@@ -202,3 +203,117 @@ class NumbersFirst:
         finally:
             with self._lock:
                 self._waiting.discard(worker)
+
+
+class BusyNotice:
+    """Says "still computing" for an input not yet answered after ``after_s``, every
+    second until it is, and takes it back when it is: a wait is never silent.
+
+    A session calls :meth:`submitted` for each input (any thread) and :meth:`answered`
+    with that input's number once its results (or its message) are on screen (the
+    worker); a thread of the notice's own calls ``show(elapsed_s)`` for a wait of
+    ``elapsed_s`` [s] since the oldest unanswered input (the latest-wins worker skips
+    inputs: an answer to a later one answers them too), and ``show(None)`` to remove
+    it. ``show`` is called under the notice's lock, so a removal is never overtaken by
+    a late notice.
+
+    Parameters
+    ----------
+    show : callable
+        ``show(elapsed_s: float | None)``.
+    after_s : float
+        The wait before the first notice [s].
+    name : str, optional
+        Thread name.
+
+    Examples
+    --------
+    >>> seen = []
+    >>> notice = BusyNotice(seen.append, after_s=0.05)
+    >>> n = notice.submitted()
+    >>> notice.wait_shown(2.0)
+    True
+    >>> notice.answered(n)
+    >>> notice.stop()
+    >>> seen[0] >= 0.05, seen[-1]
+    (True, None)
+    """
+
+    def __init__(self, show: Callable[[float | None], None], after_s: float, *,
+                 name: str = "recs-busy-notice") -> None:
+        self._show = show
+        self._after_s = float(after_s)
+        self._cond = threading.Condition()
+        self._submitted = 0  # inputs numbered 1, 2, …
+        self._waiting: collections.deque[tuple[int, float]] = collections.deque()
+        # (number, monotonic time submitted) of every unanswered input, oldest first
+        self._shown = False
+        self._stopping = False
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    @property
+    def shown(self) -> bool:
+        """The notice is on screen now."""
+        with self._cond:
+            return self._shown
+
+    def submitted(self) -> int:
+        """A new input: its number (for :meth:`answered`)."""
+        with self._cond:
+            self._submitted += 1
+            self._waiting.append((self._submitted, time.monotonic()))
+            self._cond.notify_all()
+            return self._submitted
+
+    def answered(self, number: int) -> None:
+        """Input ``number`` is answered on screen (and so is every earlier one); the
+        notice goes, unless a newer input has waited ``after_s`` already."""
+        with self._cond:
+            while self._waiting and self._waiting[0][0] <= number:
+                self._waiting.popleft()
+            if self._waiting and time.monotonic() - self._waiting[0][1] >= self._after_s:
+                return  # a newer input has waited that long itself: the notice stays
+            if self._shown:
+                self._shown = False
+                self._show(None)
+            self._cond.notify_all()
+
+    def wait_shown(self, timeout: float) -> bool:
+        """Block until the notice is on screen; False if ``timeout`` [s] passed."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while not self._shown:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or self._stopping:
+                    return False
+                self._cond.wait(remaining)
+        return True
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """End the thread (the notice, if shown, stays: its session is closing)."""
+        with self._cond:
+            self._stopping = True
+            self._cond.notify_all()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    def _run(self) -> None:
+        shown_count = -1  # the whole seconds of the wait the notice says
+        with self._cond:
+            while not self._stopping:
+                if not self._waiting:
+                    self._cond.wait()
+                    continue
+                elapsed = time.monotonic() - self._waiting[0][1]
+                if elapsed < self._after_s:
+                    self._cond.wait(self._after_s - elapsed)
+                    continue
+                if not self._shown or int(elapsed) != shown_count:
+                    try:
+                        self._show(elapsed)
+                    except Exception:  # the notice must outlive a failed send
+                        logger.exception("%s: showing the notice failed", self._thread.name)
+                    self._shown, shown_count = True, int(elapsed)
+                    self._cond.notify_all()
+                self._cond.wait(int(elapsed) + 1 - elapsed)  # the next whole second

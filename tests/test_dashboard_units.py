@@ -383,13 +383,13 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
     session = app_session.Session(StandInClient(viser_server), Config())
     try:
         for v0 in range(31, 61):  # a slider dragged from 31 to 60 km/h
-            session.worker.submit(_state(session, v0_kmh=float(v0)))
+            session.publisher.submit_state(_state(session, v0_kmh=float(v0)))
             time.sleep(0.005)
         assert session.worker.wait_idle(IDLE_S)
         assert calls[-1] == 60.0 and len(calls) <= 4
         assert session.table.params.scenario.v0_kmh == 60.0
         # An invalid state keeps the last valid table and reports the field.
-        session.worker.submit(_state(session, v0_kmh=60.0, distance_m=1.5))
+        session.publisher.submit_state(_state(session, v0_kmh=60.0, distance_m=1.5))
         assert session.worker.wait_idle(IDLE_S)
         assert session.table.params.scenario.distance_m == 27.38
         assert "scenario.distance_m" in session.status.content
@@ -418,9 +418,9 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
                                            publish_scene(table, *a)))
 
     def second_input_while_first_computes(first_m: float, second_m: float) -> None:
-        session.worker.submit(_state(session, distance_m=first_m))
+        session.publisher.submit_state(_state(session, distance_m=first_m))
         time.sleep(0.02)
-        session.worker.submit(_state(session, distance_m=second_m))
+        session.publisher.submit_state(_state(session, distance_m=second_m))
         assert session.worker.wait_idle(IDLE_S)
 
     try:
@@ -467,9 +467,9 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
                                            publish_scene(table, *a)))
     def two_inputs_apart(first_m: float, second_m: float) -> float:
         started = session.stage.sent_at = time.monotonic()
-        session.worker.submit(_state(session, distance_m=first_m))
+        session.publisher.submit_state(_state(session, distance_m=first_m))
         time.sleep(0.3)  # the first one's numbers are sent; its 3D view waits
-        session.worker.submit(_state(session, distance_m=second_m))
+        session.publisher.submit_state(_state(session, distance_m=second_m))
         assert session.worker.wait_idle(IDLE_S)
         return started
 
@@ -500,7 +500,7 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
     monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
     session = app_session.Session(StandInClient(viser_server), Config())
     try:
-        session.worker.submit(_state(session, v0_kmh=41.0))
+        session.publisher.submit_state(_state(session, v0_kmh=41.0))
         time.sleep(0.05)  # computing now
         session.reject_input("R [Ω]: 'x' is not a number")
         assert session.worker.wait_idle(IDLE_S)
@@ -542,7 +542,9 @@ def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monk
         first.join()
         second.join()
         # the order they were taken in (the states are equal: compare the objects)
-        assert [id(s) for s in submitted] == [id(s) for s in taken]
+        # (each goes to the worker with its number for the busy notice, in order too)
+        assert [id(s) for _, s in submitted] == [id(s) for s in taken]
+        assert [n for n, _ in submitted] == sorted(n for n, _ in submitted)
     finally:
         session.close()
 
@@ -562,7 +564,7 @@ def test_session_rate_limit(viser_server, monkeypatch):
     session = app_session.Session(StandInClient(viser_server), Config(min_recompute_interval_s=0.3))
     try:
         for v0 in (40.0, 41.0, 42.0, 43.0):
-            session.worker.submit(_state(session, v0_kmh=v0))
+            session.publisher.submit_state(_state(session, v0_kmh=v0))
             time.sleep(0.05)
         assert session.worker.wait_idle(IDLE_S)
         assert starts[-1][1] == 43.0

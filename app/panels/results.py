@@ -32,6 +32,7 @@ from recs_model.report import figures as rf
 from ..page.scripts import cursor_script
 from ..page.viser_compat import run_script
 from ..wording import in_user_words
+from .base import status_html
 
 DISPLAY_POINTS = 150
 """Samples per trace sent to the browser (the exports keep every step)."""
@@ -243,6 +244,22 @@ COLUMN_LEGEND = {
 }
 """The legend under the table, by column name (the columns a header cannot explain)."""
 
+BUSY_CLASS = "recs-busy"
+"""The CSS class of the "Still computing…" line above the table."""
+
+
+def busy_text(elapsed_s: float) -> str:
+    """The busy notice of an input that has waited ``elapsed_s`` [s].
+
+    Examples
+    --------
+    >>> busy_text(2.7)
+    'Still computing… (2 s) — the results below are of an earlier input.'
+    """
+    return (f"Still computing… ({int(elapsed_s)} s) — the results below are of an "
+            "earlier input.")
+
+
 SLOT_DEFAULTS = ("energy_bar", "velocity", "power")
 """The plots shown at first, one per slot; each slot's dropdown picks any plot of
 :data:`recs_model.report.figures.PLOTS`. Only the shown plots are built and sent: redrawing a
@@ -288,6 +305,8 @@ class ResultViews:
         self._container = container
         self._on_select = on_select
         with container:
+            self.busy = gui.add_html("")
+            """The "Still computing…" line (:meth:`show_busy`), empty while none."""
             self.table = gui.add_html(table_html(table, visible, rev))
         self.kinds = list(SLOT_DEFAULTS)
         self.pinned: CaseTable | None = None
@@ -341,6 +360,14 @@ class ResultViews:
         kind = self.kinds[slot]
         self.plots[slot].figure = build_figure(kind, table, tuple(visible), rev, cursor_s,
                                                self.pinned)
+
+    def show_busy(self, elapsed_s: float | None) -> None:
+        """Say that an input has waited ``elapsed_s`` [s] for its results (None: they are
+        here, the line goes)."""
+        content = "" if elapsed_s is None else status_html(
+            busy_text(elapsed_s), "busy", css_class=BUSY_CLASS)
+        if content != self.busy.content:
+            self.busy.content = content
 
     def move_cursor(self, time_s: float) -> None:
         """Move the plots' time cursor to ``time_s`` (cheap; see the module docstring)."""
