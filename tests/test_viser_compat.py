@@ -286,3 +286,16 @@ def test_a_flood_is_paced_not_dropped(server):
     assert len(times) == 150
     assert sum(t < 1.0 for t in times) < 80  # unpaced, all 150 arrive within ~0.1 s
     assert times[-1] > 2.0
+
+
+def test_a_path_too_long_for_the_file_system_is_a_404_not_a_500(server):
+    # viser looks a path up as a file; a segment over 255 bytes raised ENAMETOOLONG
+    # (found by tests/test_fuzz_page.py)
+    import urllib.error
+    import urllib.request
+
+    srv = server[0]
+    for path in ("/" + "b" * 300, "/a/" + "c" * 4000, "/no-such-file"):
+        with pytest.raises(urllib.error.HTTPError) as info:
+            urllib.request.urlopen(f"http://127.0.0.1:{srv.get_port()}{path}", timeout=30)
+        assert info.value.code == 404, (path[:20], info.value.code)

@@ -401,7 +401,15 @@ def _request_hook(viser_hook):
             if page is not None:
                 return plain(503, page.encode("utf-8"), "text/html; charset=utf-8",
                              **{"Retry-After": "10"})
-        return None if viser_hook is None else viser_hook(connection, request)
+        if viser_hook is None:
+            return None
+        try:
+            return viser_hook(connection, request)
+        except OSError:
+            # viser looks the path up as a file: a segment longer than the file system
+            # takes (255 bytes) raises ENAMETOOLONG, which Path.is_file does not swallow,
+            # and websockets answered 500 (found by tests/test_fuzz_page.py)
+            return plain(404, b"NOT FOUND\n", "text/plain; charset=utf-8")
 
     return process_request
 

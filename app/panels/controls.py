@@ -20,7 +20,7 @@ import annotated_types as at
 from pydantic import BaseModel
 
 from recs_model import Parameters, catalogue
-from recs_model.params import LOSS_PRESETS, TIRE_PRESETS
+from recs_model.params import LOSS_PRESETS, TIRE_PRESETS, one_line
 
 from ..page.messages import TYPED
 from ..page.scripts import field_text_script, number_fields_script
@@ -49,7 +49,7 @@ def refused_value(title: str, symbol: str, typed: str, kept: float, allowed: str
     """Why a typed value was refused, for beside its field (the value kept said)."""
     unit = "" if unit in ("", "–", "-") else f" {unit}"
     reason = "is not a number" if not_a_number else "is out of range"
-    return (f"“{typed.strip()[:24]}” {reason}: {title} ({symbol}) takes a number in "
+    return (f"“{one_line(typed.strip()[:24])}” {reason}: {title} ({symbol}) takes a number in "
             f"{allowed}. Kept {number_text(kept)}{unit}.")
 
 
