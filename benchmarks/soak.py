@@ -59,6 +59,17 @@ makes it a smoke run (1, 2 and 4 sessions x 15 s, no refinement): it shows the r
 works, not the machine's capacity. Exit status 0 when a capacity was found (at least
 the first step under the target), 1 if not even that held.
 
+``--overload N`` (issue 23.4) runs none of the phases either: it checks admission at
+twice the capacity. The servers get ``RECS_MAX_SESSIONS=N``; first one live session
+alone for ``--minutes`` gives the quiet figure (its clients' p95), then 2 N sessions (per
+replica) arrive 50 ms apart, each as a browser does: the page (``GET /``; a 503 busy
+page is a refusal), then the websocket (the "Busy — N sessions" message in the
+dashboard's place is one too, when page loads raced), and the admitted ones drive as
+live sessions for ``--minutes``. Printed: admitted, refused (by the page, by the
+message), the admitted sessions' p95 against the quiet figure (target: within 2x),
+unanswered inputs (no table or message within 10 s) and mismatches (one came, not the
+model's); both must be 0.
+
 Traffic goes to 127.0.0.1 only; every loop is bounded in count and time. Exit status 0
 when every check passed.
 """
@@ -135,6 +146,23 @@ def table_energies(client: ViserClient) -> dict[str, str] | None:
             out[case] = cells[col]
         return out
     return None
+
+
+def table_content(client: ViserClient) -> str:
+    """The results table's HTML as last received ("" before it)."""
+    for _, content in client.texts():
+        if "recs-table" in content:
+            return content
+    return ""
+
+
+def failure_counts(failures: list[str]) -> dict[str, int]:
+    """Failures of :func:`drive_session` by kind: unanswered, mismatch, other."""
+    out = {"unanswered": 0, "mismatch": 0, "other": 0}
+    for line in failures:
+        kind = line.split(":", 1)[0]
+        out[kind if kind in out else "other"] += 1
+    return out
 
 
 def status_text(client: ViserClient) -> str:
@@ -361,14 +389,19 @@ def plan_sessions(seeds: list[int], seconds: float) -> dict[int, list[tuple[dict
 
 async def drive_session(url: str, seconds: float, seed: int, latencies: list, failures: list,
                         ready: asyncio.Barrier | None = None,
-                        plan: list[tuple[dict, object]] | None = None):
+                        plan: list[tuple[dict, object]] | None = None,
+                        client: ViserClient | None = None):
     """Change V0, X and k for ``seconds`` (the states of :func:`session_states`, with
     what the table must show from ``plan``), checking each table against the model;
     appends ``(time sent [s since the epoch], latency [s])`` per verified update.
-    With ``ready``, the session waits there once connected (for the others)."""
+    With ``ready``, the session waits there once connected (for the others); with
+    ``client``, it drives that open session (and closes it at the end).
+
+    A failure starts with its kind: ``unanswered:`` (no table, or no message, arrived
+    within 10 s of the change) or ``mismatch:`` (one did, but not the model's)."""
     pause = random.Random(~seed)  # the sleeps between changes
     plan = list(plan or [])
-    client = await open_session(url)
+    client = client if client is not None else await open_session(url)
     v0s, xs, ks = client.find("V0 ["), client.find("X ["), client.find("k (rear share)")
     if ready is not None:
         await ready.wait()
@@ -383,6 +416,7 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
                 plan.append((state, _expected_of(state)))
             state, want = plan[n]
             sent, sent_wall = time.monotonic(), time.time()
+            before = table_content(client)
             await client.set_value(v0s, state["v0"])
             await client.set_value(xs, state["x"])
             await client.set_value(ks, state["k"])
@@ -391,8 +425,9 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
                 if ok:
                     latencies.append((sent_wall, time.monotonic() - sent))
                 else:
-                    failures.append(f"session {seed}: table {table_energies(client)} != "
-                                    f"model {want} for {state}"
+                    kind = "mismatch" if table_content(client) != before else "unanswered"
+                    failures.append(f"{kind}: session {seed}: table "
+                                    f"{table_energies(client)} != model {want} for {state}"
                                     + (f" ({client.closed_reason})" if client.closed_reason
                                        else ""))
             else:
@@ -404,8 +439,9 @@ async def drive_session(url: str, seconds: float, seed: int, latencies: list, fa
                 kept = table_energies(client)
                 await asyncio.sleep(0.3)
                 if not ok or table_energies(client) != kept:
-                    failures.append(f"session {seed}: reason not shown (or table changed) "
-                                    f"for infeasible {state}: {reason}")
+                    kind = "unanswered" if not status_is_error(client) else "mismatch"
+                    failures.append(f"{kind}: session {seed}: reason not shown (or table "
+                                    f"changed) for infeasible {state}: {reason}")
             await asyncio.sleep(pause.uniform(0.2, 0.8))
     finally:
         await client.__aexit__(None, None, None)
@@ -865,6 +901,12 @@ def main(argv=None) -> int:
     ramp.add_argument("--ramp-refine", type=int, default=2, metavar="K",
                       help="bisection steps between the last step under the target and "
                       "the first over it (default 2)")
+    over = parser.add_argument_group("overload (--overload: instead of the phases)")
+    over.add_argument("--overload", type=int, default=0, metavar="N",
+                      help="RECS_MAX_SESSIONS=N per replica: the quiet figure (1 session "
+                      "alone), then 2 N sessions offered for --minutes each; prints "
+                      "admitted, refused, the admitted p95 against the quiet one, "
+                      "unanswered inputs and mismatches")
     args = parser.parse_args(argv)
     if args.quick and args.ramp:
         args.ramp_start, args.ramp_factor, args.ramp_max = 1, 2.0, 4
@@ -886,8 +928,11 @@ def main(argv=None) -> int:
                  f"{' or '.join(deploy_render.NGINX_PATHS)} (apt-get install -y nginx)")
         print(f"soak: --replicas {args.replicas} needs nginx, and {where}", file=sys.stderr)
         return 2
+    if args.overload < 0 or (args.overload and args.ramp):
+        parser.error("--overload: a positive number of sessions, without --ramp")
     most = args.ramp_max if args.ramp else args.sessions
-    deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": str(max(50, most + 10)),
+    limit = str(args.overload) if args.overload else str(max(50, most + 10))
+    deployment = Deployment(args.replicas, {"RECS_MAX_SESSIONS": limit,
                                             "RECS_LOG_TIMING": "1"}, nginx)
     # The servers and nginx run in sessions of their own, so that neither Ctrl-C nor a
     # SIGTERM to the soak reaches them: the soak stops them in order, below, whatever
@@ -896,7 +941,9 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     ok = interrupted = False
     try:
-        ok = run_ramp(args, deployment) if args.ramp else run_phases(args, deployment)
+        ok = (run_ramp(args, deployment) if args.ramp
+              else run_overload(args, deployment) if args.overload
+              else run_phases(args, deployment))
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -927,6 +974,107 @@ def _interrupt(signum, frame) -> None:
 
 
 RAMP_TARGET_CLIENT_P95_MS = 250.0  # issue 23.4: the clients' p95 a replica must keep
+OVERLOAD_P95_FACTOR = 2.0  # issue 23.4: admitted sessions' p95 within 2x the quiet figure
+FULL_TEXT = "Busy"  # the start of the busy page's and the full session's text (app.server)
+
+
+def page_status(http_url: str, timeout: float = 30.0) -> int:
+    """The status of a page load (``GET /``) as a browser makes it: 200 or 503 (busy)."""
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(http_url + "/", timeout=timeout) as answer:
+            return answer.status
+    except urllib.error.HTTPError as err:
+        return err.code
+
+
+def shows_full(client: ViserClient) -> bool:
+    """The session got the "Busy — N sessions" message in the dashboard's place."""
+    return any(FULL_TEXT in content and "sessions on this server" in content
+               for _, content in client.texts())
+
+
+async def offered_session(url: str, seconds: float, seed: int, latencies: list,
+                          failures: list, plan, outcome: dict) -> None:
+    """A browser's way in: the page first (503: refused, as a browser is by the busy
+    page), then the websocket (the busy message: refused too, a race between page loads);
+    admitted, it drives like a live session (:func:`drive_session`)."""
+    http_url = "http" + url[len("ws"):]
+    if await asyncio.to_thread(page_status, http_url) == 503:
+        outcome["refused_page"] += 1
+        return
+    client = ViserClient(url)
+    await client.__aenter__()
+    arrived = await client.wait_for(
+        lambda: table_energies(client) is not None or shows_full(client), 60)
+    if shows_full(client) or not arrived:
+        outcome["refused_session" if arrived else "never_arrived"] += 1
+        await client.__aexit__(None, None, None)
+        return
+    outcome["admitted"] += 1
+    await drive_session(url, seconds, seed, latencies, failures, plan=plan, client=client)
+
+
+def run_overload(args: argparse.Namespace, deployment: Deployment) -> bool:
+    """``--overload N``: RECS_MAX_SESSIONS = N (per replica); first the quiet figure (one
+    live session alone for ``--minutes``), then 2 N sessions offered at once for
+    ``--minutes``. Printed: admitted, refused (at the page, at the session), the admitted
+    sessions' p95 against the quiet figure, unanswered inputs and mismatches. True when
+    every refusal was a busy page or message, no more than N per replica were admitted,
+    their p95 stayed within OVERLOAD_P95_FACTOR of the quiet figure, and 0 inputs went
+    unanswered and 0 mismatched."""
+    deployment.start()
+    servers, url = deployment.servers, deployment.url
+    limit = args.overload * len(servers)
+    offered = 2 * limit
+    seconds = 60 * args.minutes
+    quiet = asyncio.run(phase_concurrent(url, 1, seconds))
+    _, quiet_p95 = _quantiles_ms([lat for _, lat in quiet["latencies"]])
+    quiet_fail = failure_counts(quiet["failures"])
+    print(f"[overload] quiet: 1 session alone x {args.minutes:g} min: "
+          f"{len(quiet['latencies'])} updates, clients' p95 {quiet_p95:.0f} ms, "
+          f"{quiet_fail['unanswered']} unanswered, {quiet_fail['mismatch']} mismatches; "
+          f"load {quiet['load'][0]:.1f} -> {quiet['load'][1]:.1f} on {os.cpu_count()} CPUs",
+          flush=True)
+    latencies: list = []
+    failures: list[str] = []
+    outcome = {"admitted": 0, "refused_page": 0, "refused_session": 0, "never_arrived": 0}
+    plans = plan_sessions(list(range(offered)), seconds)
+    load_before = os.getloadavg()[0]
+
+    async def offer() -> None:
+        tasks = []
+        for i in range(offered):  # page loads a few ms apart, as a crowd arrives
+            tasks.append(asyncio.create_task(offered_session(
+                url, seconds, i, latencies, failures, plans[i], outcome)))
+            await asyncio.sleep(0.05)
+        await asyncio.gather(*tasks)
+
+    asyncio.run(offer())
+    load_after = os.getloadavg()[0]
+    counts = failure_counts(failures)
+    c_med, c_p95 = _quantiles_ms([lat for _, lat in latencies])
+    refused = outcome["refused_page"] + outcome["refused_session"]
+    ratio = c_p95 / quiet_p95 if quiet_p95 > 0 else math.nan
+    print(f"[overload] RECS_MAX_SESSIONS={args.overload}"
+          f"{f' per replica x {len(servers)}' if len(servers) > 1 else ''}, {offered} sessions "
+          f"offered (2x) x {args.minutes:g} min: {outcome['admitted']} admitted, {refused} "
+          f"refused ({outcome['refused_page']} by the busy page, 503; "
+          f"{outcome['refused_session']} by the busy message in the session), "
+          f"{outcome['never_arrived']} never answered at all")
+    print(f"[overload] admitted sessions: {len(latencies)} verified updates, clients' median "
+          f"{c_med:.0f} ms, p95 {c_p95:.0f} ms = {ratio:.2f}x the quiet p95 "
+          f"{quiet_p95:.0f} ms (target <= {OVERLOAD_P95_FACTOR:g}x); {counts['unanswered']} "
+          f"unanswered inputs, {counts['mismatch']} mismatches, {counts['other']} other "
+          f"failures; load {load_before:.1f} -> {load_after:.1f} on {os.cpu_count()} CPUs "
+          "(the machine is shared: other work runs beside the servers)")
+    for line in failures[:10]:
+        print("   ", line)
+    return (outcome["admitted"] <= limit and outcome["never_arrived"] == 0
+            and outcome["admitted"] + refused == offered and not failures and not quiet_fail
+            ["unanswered"] + quiet_fail["mismatch"] and ratio <= OVERLOAD_P95_FACTOR)
 
 
 def ramp_step(url: str, servers: list[Server], sessions: int, seconds: float) -> dict:
