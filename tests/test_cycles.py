@@ -107,6 +107,7 @@ def test_cycles_are_package_data():
 @pytest.mark.skipif(not os.environ.get("RECS_CYCLE_WHEELS"),
                     reason="set RECS_CYCLE_WHEELS=WLTP_WHEEL:FASTSIM_WHEEL to check the "
                     "shipped cycles against the source wheels")
+@pytest.mark.slow  # a subprocess
 def test_shipped_cycles_regenerate_from_the_wheels():
     wltp, fastsim = os.environ["RECS_CYCLE_WHEELS"].split(":")
     proc = subprocess.run([sys.executable, str(REPO / "assets" / "cycles" / "make_cycles.py"),

@@ -593,6 +593,7 @@ def _run_app(args, env=None, timeout=60):
                           capture_output=True, text=True, env={**os.environ, **(env or {})})
 
 
+@pytest.mark.slow  # a subprocess
 def test_server_exits_non_zero_when_the_port_is_taken():
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -603,6 +604,7 @@ def test_server_exits_non_zero_when_the_port_is_taken():
     assert f"port {port}" in result.stderr and "already in use" in result.stderr
 
 
+@pytest.mark.slow  # a subprocess
 def test_server_exits_non_zero_on_a_bad_environment_variable():
     result = _run_app(["--port", str(free_port())], env={"RECS_MAX_UPLOAD_BYTES": "lots"})
     assert result.returncode == 2

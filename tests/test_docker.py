@@ -58,6 +58,7 @@ def _one(name: str) -> str:
     return found[0]
 
 
+@pytest.mark.slow  # a subprocess
 def test_hadolint_is_clean():
     hadolint = shutil.which("hadolint") or str(Path(sys.executable).parent / "hadolint")
     if not Path(hadolint).exists():

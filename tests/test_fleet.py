@@ -177,6 +177,7 @@ def test_the_optimum_never_uses_more_than_k_opt_or_50_50_on_any_car_and_cycle(cl
             assert r["k_opt_gain_percent"] > 0.0
 
 
+@pytest.mark.slow  # a subprocess
 def test_the_cli_rejects_points_for_fleet():
     proc = subprocess.run([*RECS, "study", "fleet", "--points", "5"], capture_output=True,
                           text=True, timeout=120, cwd=REPO, env=ENV)

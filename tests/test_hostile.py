@@ -105,6 +105,7 @@ def _ws(server) -> str:
     return f"ws://127.0.0.1:{server.port}"
 
 
+@pytest.mark.slow  # a subprocess
 def test_zombie_visits_free_their_sessions_and_health_says_so(server):
     """Connect, wait, one byte that is not msgpack, leave: three times with room for two.
     Each session ends with its connection, so a fourth visitor gets its dashboard."""
@@ -134,6 +135,7 @@ def test_zombie_visits_free_their_sessions_and_health_says_so(server):
     assert "malformed frame" in server.log()
 
 
+@pytest.mark.slow  # a subprocess
 def test_a_full_server_says_busy_with_its_size(server):
     """Both sessions held: a page load gets the busy page (503, Retry-After), /healthz
     and `recs health` say full; one leaves and the page is the dashboard again."""
@@ -161,6 +163,7 @@ def test_a_full_server_says_busy_with_its_size(server):
     assert "page load turned away" in server.log()
 
 
+@pytest.mark.slow  # a subprocess
 def test_an_idle_session_is_closed(server):
     async def scenario():
         client = await _dashboard(_ws(server))
@@ -188,6 +191,7 @@ async def _upload(client: ViserClient, button, name: str, size: int, parts: list
                            "transfer_uuid": transfer, "part_index": i, "content": content})
 
 
+@pytest.mark.slow  # a subprocess
 def test_uploads_past_the_cap_and_the_long_trace_cost_nothing(server):
     """An upload announcing 1 GB is refused at its first message (its 512 KiB parts are
     dropped as they come, the connection survives); one that lies about its size is
@@ -235,6 +239,7 @@ def _render():
     return module
 
 
+@pytest.mark.slow  # a subprocess
 def test_posts_through_nginx_leave_honest_page_loads_alone(server, tmp_path):
     render = _render()
     nginx = render.find_nginx()

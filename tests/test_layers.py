@@ -15,6 +15,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 MODEL = REPO / "recs_model"
 
@@ -127,6 +129,7 @@ def test_the_circle_check_finds_a_circle(tmp_path):
     assert "pkg.a" in imported_modules(pkg / "c.py", "pkg")  # counted: still a dependency
 
 
+@pytest.mark.slow  # a subprocess
 def test_importing_the_model_loads_neither_viser_nor_plotly():
     code = ("import sys, recs_model; "
             "print(sorted({m.split('.')[0] for m in sys.modules} & "

@@ -152,6 +152,7 @@ def test_compose_runs_the_image_behind_the_rendered_conf():
     assert "HEALTHCHECK" in dockerfile  # what service_healthy waits for
 
 
+@pytest.mark.slow  # a subprocess
 def test_rendered_conf_passes_nginx_t(nginx, tmp_path):
     conf = tmp_path / "nginx.conf"
     subprocess.run(_render_args(f"127.0.0.1:{free_port()}", ["127.0.0.1:1", "127.0.0.1:2"],
@@ -242,6 +243,7 @@ def test_nginx_conf_is_hardened():
         assert reason in conf, reason
 
 
+@pytest.mark.slow  # a subprocess
 def test_render_sets_and_turns_off_the_limits():
     text = _active(render.render(["a:1"], max_conns=20, upgrade_rate="30r/m",
                                  upgrade_burst=10))

@@ -213,12 +213,14 @@ def run(*args):
                           cwd=REPO)
 
 
+@pytest.mark.slow  # a subprocess
 def test_cli_bad_target_exits_2_with_one_line():
     proc = run("validate", "nope")
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.strip().splitlines() == ["recs: validate: no target 'nope'; known: epa"]
 
 
+@pytest.mark.slow  # a subprocess
 def test_cli_validate_json_and_out(tmp_path, result):
     proc = run("validate", "epa", "--format", "json", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr

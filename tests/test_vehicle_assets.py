@@ -527,6 +527,7 @@ FASTSIM_WHEEL = mv.fastsim_wheel_from_env(os.environ.get("RECS_CYCLE_WHEELS"))
 @pytest.mark.skipif(FASTSIM_WHEEL is None,
                     reason="set RECS_CYCLE_WHEELS=WLTP_WHEEL:FASTSIM_WHEEL (fastsim==2.1.5) to "
                     "rebuild the shipped vehicle files from the wheel and compare")
+@pytest.mark.slow  # a subprocess
 def test_shipped_vehicle_files_rebuild_byte_identical_from_the_wheel(tmp_path):
     proc = subprocess.run([sys.executable, str(VEHICLES / "make_vehicles.py"), "--out",
                            str(tmp_path), str(FASTSIM_WHEEL)],

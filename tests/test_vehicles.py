@@ -163,6 +163,7 @@ def run(*args):
                           cwd=REPO)
 
 
+@pytest.mark.slow  # a subprocess
 def test_cli_lists_the_teslas_as_json():
     proc = run("vehicles", "--search", "tesla", "--format", "json")
     assert proc.returncode == 0, proc.stderr
@@ -172,6 +173,7 @@ def test_cli_lists_the_teslas_as_json():
 
 
 @pytest.mark.parametrize("name", ["no such car", "tesla"])
+@pytest.mark.slow  # a subprocess
 def test_cli_bad_vehicle_name_exits_2_with_one_line(name):
     proc = run("vehicles", "--show", name)
     assert proc.returncode == 2
@@ -180,6 +182,7 @@ def test_cli_bad_vehicle_name_exits_2_with_one_line(name):
     assert len(lines) == 1 and lines[0].startswith("recs: vehicle ")
 
 
+@pytest.mark.slow  # a subprocess
 def test_cli_shows_one_vehicle_with_its_sources():
     proc = run("vehicles", "--show", "model 3 rwd")
     assert proc.returncode == 0, proc.stderr
