@@ -56,6 +56,8 @@ SCENE_YIELD_S = 0.5  # with other sessions' numbers in flight, a 3D view waits t
 # for them; and a session's 3D view is rebuilt at most every SCENE_INTERVAL_BUSY_S (a
 # newer input within replaces it), so that it lags by about that much under load
 SCENE_INTERVAL_BUSY_S = 1.0
+KEPT = " — the results shown are the last valid ones."
+"""The end of every message of an input that is not shown (the last valid results are)."""
 NUMBERS = NumbersFirst()  # every session of the process: whose numbers are in flight
 
 
@@ -203,7 +205,7 @@ class Publisher:
     def reject_input(self, message: str) -> None:
         """Show why a widget update was refused; the last valid results stay (and an
         update already computing shows this message too, not its own)."""
-        message = f"{message} — the results shown are the last valid ones."
+        message = f"{message}{KEPT}"
         with self._submit_lock:
             self._rejection = message
         self.show_status(message, "error")
@@ -295,6 +297,10 @@ class Publisher:
         rejection = self._rejection  # refused while this state computed: say so still
         if rejection is not None and kind != "error":
             message, kind = rejection, "error"
+        elif rejection is not None and rejection not in message:
+            # both refused: say both (a query with a refused key and values that cannot
+            # be computed lost the refusal; found by tests/test_fuzz_page.py)
+            message = f"{rejection.removesuffix(KEPT)} {message}"
         invalid = table is None
         if invalid:
             table = self.table

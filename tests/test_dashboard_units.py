@@ -513,6 +513,32 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
         session.close()
 
 
+@pytest.mark.slow
+def test_a_refusal_and_an_input_that_cannot_be_computed_are_both_said(viser_server,
+                                                                      monkeypatch):
+    # a query with a refused key and values no case can take said only the latter
+    # (found by tests/test_fuzz_page.py)
+    import app.publish as app_publish
+    import app.session as app_session
+
+    def slow_compare(params, **options):
+        time.sleep(0.2)
+        return compare_cases(params, **options)
+
+    monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
+    session = app_session.Session(StandInClient(viser_server), Config())
+    try:
+        session.publisher.submit_state(_state(session, v0_kmh=110.0, distance_m=5.0))
+        time.sleep(0.05)  # computing now
+        session.reject_input("The page's address: %00: unknown field %00")
+        assert session.worker.wait_idle(IDLE_S)
+        status = html.unescape(session.status.content)
+        assert "unknown field %00" in status and "No case can be computed" in status, status
+        assert status.count("the results shown are the last valid ones") == 1, status
+    finally:
+        session.close()
+
+
 def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monkeypatch):
     # callbacks run on viser's thread pool: a snapshot taken first must not be
     # submitted last (it would win with old values)
