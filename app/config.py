@@ -3,9 +3,12 @@
 The public demo (Docker) runs on a small machine, so a few limits are configurable
 without touching code:
 
-``RECS_MAX_SESSIONS`` (default 50)
+``RECS_MAX_SESSIONS`` (default 14)
     Browser sessions that get a dashboard. A client beyond it sees a "demo is full"
-    message and no recompute state is created for it.
+    message and no recompute state is created for it. The default is the capacity
+    ``benchmarks/soak.py --ramp`` found on a shared two-core machine (clients' p95 <=
+    250 ms; deploy/README.md, "How many sessions one replica holds", says how to find
+    it on another).
 ``RECS_MIN_RECOMPUTE_INTERVAL_S`` (default 0.0)
     Smallest time between the starts of two recomputes of one session [s]. The latest
     widget values still win and the last change is never dropped.
@@ -48,7 +51,7 @@ import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-DEFAULT_MAX_SESSIONS = 50
+DEFAULT_MAX_SESSIONS = 14  # soak.py --ramp, 2026-12-17 (deploy/README.md)
 DEFAULT_MIN_RECOMPUTE_INTERVAL_S = 0.0
 DEFAULT_MAX_UPLOAD_BYTES = 65536
 DEFAULT_MAX_PARALLEL_SWEEPS = 2

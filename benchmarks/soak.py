@@ -992,8 +992,10 @@ def page_status(http_url: str, timeout: float = 30.0) -> int:
 
 def shows_full(client: ViserClient) -> bool:
     """The session got the "Busy — N sessions" message in the dashboard's place."""
+    contents = [str(c.props.get("_markdown", "")) for c in client.components.values()
+                if c.kind == "GuiMarkdownMessage"]  # (viser keeps markdown in _markdown)
     return any(FULL_TEXT in content and "sessions on this server" in content
-               for _, content in client.texts())
+               for content in contents + [content for _, content in client.texts()])
 
 
 async def offered_session(url: str, seconds: float, seed: int, latencies: list,

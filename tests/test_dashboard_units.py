@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from conftest import REPO, StandInClient, free_port, start_server
 
-from app.config import Config, ConfigError, load_config
+from app.config import DEFAULT_MAX_SESSIONS, Config, ConfigError, load_config
 from app.page import scripts
 from app.panels import base, controls
 from app.panels import results as views
@@ -43,11 +43,11 @@ IDLE_S = 30.0  # how long a worker may take to go idle on a loaded machine (ends
 
 
 def test_config_defaults_and_values():
-    assert load_config({}) == Config(50, 0.0, 65536)
+    assert load_config({}) == Config(DEFAULT_MAX_SESSIONS, 0.0, 65536)
     config = load_config({"RECS_MAX_SESSIONS": " 3 ", "RECS_MIN_RECOMPUTE_INTERVAL_S": "0.25",
                           "RECS_MAX_UPLOAD_BYTES": "1000"})
     assert config == Config(3, 0.25, 1000)
-    assert load_config({"RECS_MAX_SESSIONS": ""}).max_sessions == 50
+    assert load_config({"RECS_MAX_SESSIONS": ""}).max_sessions == DEFAULT_MAX_SESSIONS == 14
 
 
 @pytest.mark.parametrize(("name", "value"), [
