@@ -92,7 +92,8 @@ MODULES: dict[str, Module] = {
                            ("tests/test_cycles.py", "tests/test_mutants_physics.py",
                             "tests/test_cycle_loop.py")),
     "powertrain": Module("recs_model/physics/powertrain.py",
-                         ("tests/test_powertrain.py", "tests/test_mutants_physics.py"),
+                         ("tests/test_powertrain.py", "tests/test_powertrain_edges.py",
+                          "tests/test_mutants_physics.py"),
                          optional=True),
 }
 
