@@ -65,3 +65,15 @@ def test_a_coast_that_comes_to_rest_stays_at_rest():
     stopped = np.flatnonzero(v == 0.0)
     assert stopped.size and t[stopped[0]] < 60.0  # 2 m/s against ~150 N stops in ~30 s
     assert np.all(v[stopped[0]:] == 0.0)
+
+
+def test_braking_is_split_by_the_rear_share():
+    # (both axles alike: their motors' torques stand as the shares where neither is at
+    # its limit; with rear_share 0.5 a swapped share could not show)
+    rear = 0.7
+    res = simulate_powertrain(car(rear_share=rear), load_cycle("udds"))
+    gentle = (res.wheel_power_w < 0.0) & (np.abs(res.accel_mps2) < 0.3) & (
+        res.motor_torque_nm[0] < -1.0)
+    assert gentle.sum() > 50
+    ratio = res.motor_torque_nm[1, gentle] / res.motor_torque_nm[0, gentle]
+    np.testing.assert_allclose(ratio, rear / (1.0 - rear), rtol=1e-9)
