@@ -1,8 +1,9 @@
 """Fuzz of the model's inputs (issue 23.5): about 2,000 generated cases through the API
 (parameters from random dicts, JSON configs, CSV traces), 12 configs through the CLI as
 a subprocess and 300 ``--set`` lists through its entry point in process
-(tests/test_fuzz_page.py fuzzes the websocket and the URLs). No input crashes anything: it is accepted, or refused with a ValueError (a
-ValidationError for a dict) whose message is one line; every accepted parameter set that
+(tests/test_fuzz_page.py fuzzes the websocket and the URLs). No input crashes anything:
+it is accepted, or refused with a ValueError (a ValidationError for a dict) whose
+message is one line; every accepted parameter set that
 is simulated closes its energy balance within 0.5 % (``SimResult.balance_residual``).
 
 Counts per test are in ``EXAMPLES``; the whole file is in the slow tier.
