@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from conftest import REPO, StandInClient, free_port, start_server
 
-from app.config import Config, ConfigError, load_config
+from app.config import DEFAULT_MAX_SESSIONS, Config, ConfigError, load_config
 from app.page import scripts
 from app.panels import base, controls, groups
 from app.panels import results as views
@@ -43,11 +43,11 @@ IDLE_S = 30.0  # how long a worker may take to go idle on a loaded machine (ends
 
 
 def test_config_defaults_and_values():
-    assert load_config({}) == Config(50, 0.0, 65536)
+    assert load_config({}) == Config(DEFAULT_MAX_SESSIONS, 0.0, 65536)
     config = load_config({"RECS_MAX_SESSIONS": " 3 ", "RECS_MIN_RECOMPUTE_INTERVAL_S": "0.25",
                           "RECS_MAX_UPLOAD_BYTES": "1000"})
     assert config == Config(3, 0.25, 1000)
-    assert load_config({"RECS_MAX_SESSIONS": ""}).max_sessions == 50
+    assert load_config({"RECS_MAX_SESSIONS": ""}).max_sessions == DEFAULT_MAX_SESSIONS == 14
 
 
 @pytest.mark.parametrize(("name", "value"), [
@@ -383,13 +383,13 @@ def test_session_skips_stale_values_while_busy(viser_server, monkeypatch):
     session = app_session.Session(StandInClient(viser_server), Config())
     try:
         for v0 in range(31, 61):  # a slider dragged from 31 to 60 km/h
-            session.worker.submit(_state(session, v0_kmh=float(v0)))
+            session.publisher.submit_state(_state(session, v0_kmh=float(v0)))
             time.sleep(0.005)
         assert session.worker.wait_idle(IDLE_S)
         assert calls[-1] == 60.0 and len(calls) <= 4
         assert session.table.params.scenario.v0_kmh == 60.0
         # An invalid state keeps the last valid table and reports the field.
-        session.worker.submit(_state(session, v0_kmh=60.0, distance_m=1.5))
+        session.publisher.submit_state(_state(session, v0_kmh=60.0, distance_m=1.5))
         assert session.worker.wait_idle(IDLE_S)
         assert session.table.params.scenario.distance_m == 27.38
         assert "scenario.distance_m" in session.status.content
@@ -418,9 +418,9 @@ def test_a_superseded_update_skips_its_3d_view_and_the_last_one_is_shown(viser_s
                                            publish_scene(table, *a)))
 
     def second_input_while_first_computes(first_m: float, second_m: float) -> None:
-        session.worker.submit(_state(session, distance_m=first_m))
+        session.publisher.submit_state(_state(session, distance_m=first_m))
         time.sleep(0.02)
-        session.worker.submit(_state(session, distance_m=second_m))
+        session.publisher.submit_state(_state(session, distance_m=second_m))
         assert session.worker.wait_idle(IDLE_S)
 
     try:
@@ -467,9 +467,9 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
                                            publish_scene(table, *a)))
     def two_inputs_apart(first_m: float, second_m: float) -> float:
         started = session.stage.sent_at = time.monotonic()
-        session.worker.submit(_state(session, distance_m=first_m))
+        session.publisher.submit_state(_state(session, distance_m=first_m))
         time.sleep(0.3)  # the first one's numbers are sent; its 3D view waits
-        session.worker.submit(_state(session, distance_m=second_m))
+        session.publisher.submit_state(_state(session, distance_m=second_m))
         assert session.worker.wait_idle(IDLE_S)
         return started
 
@@ -500,7 +500,7 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
     monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
     session = app_session.Session(StandInClient(viser_server), Config())
     try:
-        session.worker.submit(_state(session, v0_kmh=41.0))
+        session.publisher.submit_state(_state(session, v0_kmh=41.0))
         time.sleep(0.05)  # computing now
         session.reject_input("R [Ω]: 'x' is not a number")
         assert session.worker.wait_idle(IDLE_S)
@@ -509,6 +509,32 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
         session.publisher.submit()  # the next input: its own status again
         assert session.worker.wait_idle(IDLE_S)
         assert "is not a number" not in session.status.content
+    finally:
+        session.close()
+
+
+@pytest.mark.slow
+def test_a_refusal_and_an_input_that_cannot_be_computed_are_both_said(viser_server,
+                                                                      monkeypatch):
+    # a query with a refused key and values no case can take said only the latter
+    # (found by tests/test_fuzz_page.py)
+    import app.publish as app_publish
+    import app.session as app_session
+
+    def slow_compare(params, **options):
+        time.sleep(0.2)
+        return compare_cases(params, **options)
+
+    monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
+    session = app_session.Session(StandInClient(viser_server), Config())
+    try:
+        session.publisher.submit_state(_state(session, v0_kmh=110.0, distance_m=5.0))
+        time.sleep(0.05)  # computing now
+        session.reject_input("The page's address: %00: unknown field %00")
+        assert session.worker.wait_idle(IDLE_S)
+        status = html.unescape(session.status.content)
+        assert "unknown field %00" in status and "No case can be computed" in status, status
+        assert status.count("the results shown are the last valid ones") == 1, status
     finally:
         session.close()
 
@@ -542,7 +568,9 @@ def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monk
         first.join()
         second.join()
         # the order they were taken in (the states are equal: compare the objects)
-        assert [id(s) for s in submitted] == [id(s) for s in taken]
+        # (each goes to the worker with its number for the busy notice, in order too)
+        assert [id(s) for _, s in submitted] == [id(s) for s in taken]
+        assert [n for n, _ in submitted] == sorted(n for n, _ in submitted)
     finally:
         session.close()
 
@@ -562,7 +590,7 @@ def test_session_rate_limit(viser_server, monkeypatch):
     session = app_session.Session(StandInClient(viser_server), Config(min_recompute_interval_s=0.3))
     try:
         for v0 in (40.0, 41.0, 42.0, 43.0):
-            session.worker.submit(_state(session, v0_kmh=v0))
+            session.publisher.submit_state(_state(session, v0_kmh=v0))
             time.sleep(0.05)
         assert session.worker.wait_idle(IDLE_S)
         assert starts[-1][1] == 43.0
@@ -591,6 +619,7 @@ def _run_app(args, env=None, timeout=60):
                           capture_output=True, text=True, env={**os.environ, **(env or {})})
 
 
+@pytest.mark.slow  # a subprocess
 def test_server_exits_non_zero_when_the_port_is_taken():
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -601,6 +630,7 @@ def test_server_exits_non_zero_when_the_port_is_taken():
     assert f"port {port}" in result.stderr and "already in use" in result.stderr
 
 
+@pytest.mark.slow  # a subprocess
 def test_server_exits_non_zero_on_a_bad_environment_variable():
     result = _run_app(["--port", str(free_port())], env={"RECS_MAX_UPLOAD_BYTES": "lots"})
     assert result.returncode == 2

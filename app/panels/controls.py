@@ -26,7 +26,7 @@ import annotated_types as at
 from pydantic import BaseModel
 
 from recs_model import Parameters, catalogue
-from recs_model.params import LOSS_PRESETS, TIRE_PRESETS, merge_groups
+from recs_model.params import LOSS_PRESETS, TIRE_PRESETS, merge_groups, one_line
 
 from ..page.messages import TYPED
 from ..page.scripts import field_text_script, note_in_view_script, number_fields_script
@@ -70,7 +70,7 @@ def refused_value(title: str, symbol: str, typed: str, kept: float, allowed: str
     plain = symbol in ("", title) or title.endswith(f" {symbol}")
     name = title if plain else f"{title} ({symbol})"
     kind = "a whole number" if integer else "a number"
-    return (f"“{typed.strip()[:24]}” is {why}: {name} takes {kind} in "
+    return (f"“{one_line(typed.strip()[:24])}” is {why}: {name} takes {kind} in "
             f"{allowed}. Kept {number_text(kept)}{unit}.")
 
 
