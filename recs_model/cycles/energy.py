@@ -122,7 +122,13 @@ def linear_interval_energies(coeffs: PinCoefficients, v0, v1, h):
     cuts = np.stack([np.zeros_like(h), np.clip(np.nan_to_num(r1, nan=0.0), 0.0, h),
                      np.clip(np.nan_to_num(r2, nan=0.0), 0.0, h), h])
     cuts.sort(axis=0)
-    prim = c2 * cuts**3 / 3.0 + c1 * cuts**2 / 2.0 + c0 * cuts
+    return _piece_sums(c2 * cuts**3 / 3.0 + c1 * cuts**2 / 2.0 + c0 * cuts, v0, v1)
+
+
+def _piece_sums(prim: np.ndarray, v0, v1):
+    """Net, consumed and regenerated energy of intervals from their primitive ∫Pin at the
+    cuts (rows: cuts in time order, from 0 to h; columns: intervals) [J]; an interval at
+    standstill (v0 = v1 = 0) counts nothing."""
     pieces = np.diff(prim, axis=0)
     moving = (v0 > 0.0) | (v1 > 0.0)
     net = np.where(moving, prim[-1], 0.0)
@@ -175,13 +181,7 @@ def _quartic_interval_energies(c: PinCoefficients, v0, v1, h):
     roots = np.broadcast_to(h[None, :], (_ROOT_GRID, h.size)).copy()
     roots[cell, col] = 0.5 * (lo + hi)
     cuts = np.concatenate([np.zeros_like(h)[None, :], np.sort(roots, axis=0), h[None, :]])
-    values = prim(cuts)
-    pieces = np.diff(values, axis=0)
-    moving = (v0 > 0.0) | (v1 > 0.0)
-    net = np.where(moving, values[-1], 0.0)
-    consumed = np.where(moving, np.sum(np.maximum(pieces, 0.0), axis=0), 0.0)
-    regenerated = np.where(moving, np.sum(np.maximum(-pieces, 0.0), axis=0), 0.0)
-    return net, consumed, regenerated
+    return _piece_sums(prim(cuts), v0, v1)
 
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(24)
