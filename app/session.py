@@ -106,11 +106,13 @@ class Session:
         self.stage.fit_camera(table.params.scenario.distance_m)
         self.stage.start()
         publisher.ready()
-        # a reconnected tab hands back its settings; from now on the tab keeps them
-        run_script(gui, keeper_script() + restore_script())
-        run_script(gui, focus_script(TIME_LABEL, TIME_FOCUS_LABEL))
         self._start_at(start_items(), "recs serve --set")  # (none: the paper's defaults)
         publisher.submit()  # anything changed while the session was being built
+        # a reconnected tab hands back its settings; from now on the tab keeps them. After
+        # the submit above: a snapshot of the controls taken before a restore had set
+        # them, but queued after it, would win (latest wins) and bring the defaults back
+        run_script(gui, keeper_script() + restore_script())
+        run_script(gui, focus_script(TIME_LABEL, TIME_FOCUS_LABEL))
         # Start paused at t = 0: a session costs nothing until someone presses Play.
         self.stage.player.seek(0.0)
 
