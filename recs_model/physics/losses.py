@@ -161,3 +161,46 @@ def pin_coefficients(params: Parameters, k: float, grade_percent=None) -> PinCoe
         a3=c_quad * (1.0 + 4.0 * b * sqq),
         a4=2.0 * c_quad * c_quad * sqq,
     )
+
+
+def max_return_torque_nm(params: Parameters, axle: str, omega_rad_s):
+    """|Torque| of one motor of ``axle`` at which its electrical return is largest [N m].
+
+    Braking at torque magnitude T and speed ω, the power a motor and its inverter draw
+    (negative: returned) is ``−T|ω| + c_tot T² + k_v T`` with
+
+    - ``c_tot = c + r_on/Kt²`` [W/(N m)²]: the copper loss coefficient
+      :attr:`~recs_model.params.Motor.loss_coefficient` plus the inverter's on-resistance
+      referred to the torque (``losses.inverter``; 0 otherwise);
+    - ``k_v = (v_ce + k_sw Vdc)/Kt`` [rad/s]: the inverter's conduction drop and
+      switching loss per ampere referred to the torque (``losses.inverter``; 0 otherwise).
+
+    Its minimum over T is at ``T* = (|ω| − k_v)/(2 c_tot)``, 0 below ``|ω| = k_v``. With
+    ``braking.blending = "max_return"`` the closed loop (``recs_model.engine``) caps a
+    braking motor's torque there and gives the rest to the friction brakes.
+
+    Parameters
+    ----------
+    params : Parameters
+    axle : {"front", "rear"}
+        Which axle's motor.
+    omega_rad_s : array_like
+        Wheel (= motor) speed [rad/s]; its sign is ignored.
+
+    Returns
+    -------
+    ndarray
+        T* [N m], ≥ 0.
+    """
+    if axle not in ("front", "rear"):
+        raise ValueError(f"axle: must be 'front' or 'rear', got {axle!r}")
+    motor = getattr(params.motors, axle)
+    kt = motor.torque_constant_nm_per_a
+    loss = params.losses
+    if loss.inverter:
+        k_v = (loss.inverter_drop_v + loss.switching_coefficient * loss.dc_link_v) / kt
+        c_tot = motor.loss_coefficient + loss.inverter_resistance_ohm / kt**2
+    else:
+        k_v, c_tot = 0.0, motor.loss_coefficient
+    w = np.abs(np.asarray(omega_rad_s, dtype=float))
+    return np.maximum(w - k_v, 0.0) / (2.0 * c_tot)

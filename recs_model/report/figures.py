@@ -24,7 +24,8 @@ import plotly.graph_objects as go
 import plotly.io as pio
 
 from .. import catalogue
-from ..units import KMH_PER_MPS
+from ..physics.losses import max_return_torque_nm
+from ..units import KMH_PER_MPS, rpm_to_rad_s
 
 if TYPE_CHECKING:  # figures read results, they never compute them
     from ..cases import CaseTable
@@ -117,6 +118,8 @@ class Plot:
         ``limits(table)`` → [(label, y)] horizontal limit lines in the display unit,
         drawn where some case comes within half of one (elsewhere they would only
         squash the curves).
+    timed : bool
+        For a ``build`` plot: its x axis is the time [s] (it carries the cursor).
     """
 
     name: str
@@ -128,11 +131,14 @@ class Plot:
     limits: Callable[[CaseTable], list[tuple[str, float]]] | None = None
     x_signal: str = "time_s"
     x_title: str = "time [s]"
+    timed: bool = False
+    """A ``build`` plot whose x axis ``xaxis`` is the time [s] (a time plot without
+    ``build`` is one anyway)."""
 
     @property
     def time_axis(self) -> bool:
         """True for plots against time (they carry the dashboard's playback cursor)."""
-        return self.build is None and self.x_signal == "time_s"
+        return (self.build is None or self.timed) and self.x_signal == "time_s"
 
     @property
     def y_unit(self) -> str:
@@ -234,6 +240,127 @@ def loss_breakdown_spec(table: CaseTable, cases: Iterable[str] | None = None,
     return {"data": traces, "layout": layout}
 
 
+RAD_S_TO_RPM = 60.0 / (2.0 * np.pi)
+ENVELOPE_POINTS = 120
+"""Samples of a motor's envelope and T* curve over its speed range."""
+ENVELOPE_STYLE = {"color": "#444444", "width": 1.5}
+MAX_RETURN_STYLE = {"color": "#17becf", "width": 1.5, "dash": "dash"}
+
+
+def motor_envelope(table: CaseTable, axle: str, points: int = ENVELOPE_POINTS):
+    """The torque–speed envelope of one motor of ``axle``: speeds [rpm] from 0 to the top
+    speed and min(Tmax, Pmax/ω) [N m] there, 0 at the top speed (an axle without motors:
+    0 throughout; the closed loop lets the envelope fall to 0 over the last 2 % of the
+    speed, drawn here as the step at the top speed)."""
+    motor = getattr(table.params.motors, axle)
+    driven = table.params.drivetrain.driven_axles
+    top = rpm_to_rad_s(motor.max_speed_rpm)
+    omega = np.linspace(0.0, top, points)
+    base = motor.max_power_w / motor.max_torque_nm  # where Pmax/ω meets Tmax [rad/s]
+    if 0.0 < base < top:  # the corner drawn exactly
+        omega = np.unique(np.append(omega, base))
+    with np.errstate(divide="ignore"):
+        limit = np.minimum(motor.max_torque_nm, motor.max_power_w / omega)
+    if driven not in ("both", axle):
+        limit = np.zeros_like(omega)
+    rpm = np.append(omega * RAD_S_TO_RPM, motor.max_speed_rpm)
+    return rpm, np.append(limit, 0.0)
+
+
+def torque_speed_spec(axle: str) -> Callable[..., dict]:
+    """The builder of the torque–speed plane of one motor of ``axle``: the envelope
+    ±min(Tmax, Pmax/ω) up to the top speed (driving above, braking below), the torque of
+    largest return −T*(ω) with ``braking.blending = "max_return"``
+    (:func:`recs_model.physics.losses.max_return_torque_nm`), and each case's operating
+    path (its motor's speed [rpm] and torque [N m] over the stop)."""
+
+    def build(table: CaseTable, cases: Iterable[str] | None = None,
+              max_points: int = DEFAULT_MAX_POINTS) -> dict:
+        colors = case_colors()
+        motor = getattr(table.params.motors, axle)
+        rpm, limit = motor_envelope(table, axle)
+        traces = [
+            {"type": "scatter", "x": rpm.tolist(), "y": limit.tolist(), "mode": "lines",
+             "name": "envelope min(Tmax, Pmax/ω)", "legendgroup": "envelope",
+             "line": ENVELOPE_STYLE,
+             "hovertemplate": "envelope: %{y:.4g} N m at %{x:.4g} rpm<extra></extra>"},
+            {"type": "scatter", "x": rpm.tolist(), "y": (-limit).tolist(), "mode": "lines",
+             "name": "envelope, braking", "legendgroup": "envelope", "showlegend": False,
+             "line": ENVELOPE_STYLE,
+             "hovertemplate": "envelope: %{y:.4g} N m at %{x:.4g} rpm<extra></extra>"}]
+        if table.params.braking.blending == "max_return":
+            omega = np.linspace(0.0, rpm_to_rad_s(motor.max_speed_rpm), ENVELOPE_POINTS)
+            t_star = max_return_torque_nm(table.params, axle, omega)
+            shown = t_star <= 1.15 * max(motor.max_torque_nm, 1e-9)
+            traces.append({
+                "type": "scatter", "x": (omega[shown] * RAD_S_TO_RPM).tolist(),
+                "y": (-t_star[shown]).tolist(), "mode": "lines",
+                "name": "largest return −T* = −(ω − k_v)/(2c)", "legendgroup": "max_return",
+                "line": MAX_RETURN_STYLE,
+                "hovertemplate": "T*: %{y:.4g} N m at %{x:.4g} rpm<extra></extra>"})
+        for case in _selected(table, cases):
+            idx = decimate_indices(len(case.sim.time_s), max_points)
+            speed = case.sim[f"omega_{axle}_rad_s"][idx] * RAD_S_TO_RPM
+            torque = case.sim[f"t_{axle}_nm"][idx]
+            dash = "dashdot" if case.spec.optimum else TRAJECTORY_DASH[case.spec.trajectory]
+            traces.append({
+                "type": "scatter", "x": speed.tolist(), "y": torque.tolist(),
+                "mode": "lines", "name": case.name, "legendgroup": case.name,
+                "line": {"color": colors[case.name], "dash": dash},
+                "hovertemplate": f"{case.name}: %{{y:.4g}} N m at %{{x:.4g}} rpm"
+                                 "<extra></extra>"})
+        span = 1.15 * max(motor.max_torque_nm, 1.0)
+        layout = _layout(f"Torque–speed plane, one {axle} motor", "motor speed [rpm]",
+                         "torque [N m]")
+        layout["yaxis"]["range"] = [-span, span]
+        layout["xaxis"]["range"] = [0.0, 1.04 * motor.max_speed_rpm]
+        return {"data": traces, "layout": layout}
+
+    return build
+
+
+AXLE_ROWS = (("front", "y", [0.56, 1.0]), ("rear", "y2", [0.0, 0.44]))
+"""The two rows of :func:`axle_forces_spec`: axle, y axis, its share of the height."""
+
+
+def axle_forces_spec(table: CaseTable, cases: Iterable[str] | None = None,
+                     max_points: int = DEFAULT_MAX_POINTS) -> dict:
+    """Motor and friction-brake force of one wheel per axle against time [N], front
+    above, rear below (one time axis): the motor's force at the tire T/r (the
+    case's colour, solid) and the friction brake's (thin dotted), negative braking. The
+    dash says motor or friction here, not the trajectory."""
+    colors = case_colors()
+    r = table.params.vehicle.wheel_radius_m
+    traces = []
+    for case in _selected(table, cases):
+        idx = decimate_indices(len(case.sim.time_s), max_points)
+        t = case.sim.time_s[idx].tolist()
+        for axle, yaxis, _ in AXLE_ROWS:
+            motor = case.sim[f"t_{axle}_nm"][idx] / r
+            friction = case.sim[f"f_friction_{axle}_n"][idx]
+            first = axle == "front"
+            traces.append({
+                "type": "scatter", "x": t, "y": motor.tolist(), "mode": "lines",
+                "name": case.name, "legendgroup": case.name, "showlegend": first,
+                "yaxis": yaxis, "line": {"color": colors[case.name], "width": 1.8},
+                "hovertemplate": f"{case.name} motor, {axle}: %{{y:.4g}} N at %{{x:.3g}} s"
+                                 "<extra></extra>"})
+            traces.append({
+                "type": "scatter", "x": t, "y": friction.tolist(), "mode": "lines",
+                "name": f"{case.name} friction", "legendgroup": case.name,
+                "showlegend": False, "yaxis": yaxis,
+                "line": {"color": colors[case.name], "dash": "dot", "width": 1},
+                "hovertemplate": f"{case.name} friction, {axle}: %{{y:.4g}} N at "
+                                 "%{x:.3g} s<extra></extra>"})
+    layout = _layout("Motor (T/r) and friction (dotted) force per wheel", "time [s]",
+                     "front [N]", height=380)
+    layout["yaxis"]["domain"] = AXLE_ROWS[0][2]
+    layout["yaxis2"] = {"title": {"text": "rear [N]"}, "domain": AXLE_ROWS[1][2],
+                        "anchor": "x"}
+    layout["xaxis"]["anchor"] = "y2"
+    return {"data": traces, "layout": layout}
+
+
 def to_kmh(speed_mps: np.ndarray) -> np.ndarray:
     """m/s to km/h, for display."""
     return speed_mps * KMH_PER_MPS
@@ -278,6 +405,14 @@ PLOTS: tuple[Plot, ...] = (
          convert=to_kilo, limits=_power_limit),
     Plot("energy", "Regenerated energy", "energy [kWs]", series=(Series("energy_j"),),
          convert=to_kilo),
+    Plot("axle_forces", "Motor and friction force per axle", "force [N]",
+         build=axle_forces_spec, timed=True),
+    Plot("torque_speed_front", "Torque–speed plane, front motor", "torque [N m]",
+         build=torque_speed_spec("front"), x_signal="omega_front_rad_s",
+         x_title="motor speed [rpm]"),
+    Plot("torque_speed_rear", "Torque–speed plane, rear motor", "torque [N m]",
+         build=torque_speed_spec("rear"), x_signal="omega_rear_rad_s",
+         x_title="motor speed [rpm]"),
     Plot("losses", "Where the kinetic energy goes", "energy [kWs]",
          build=loss_breakdown_spec),
 )
@@ -321,17 +456,32 @@ def dashboard_figure(table: CaseTable, cases: Iterable[str] | None = None,
 
     entries = sorted(PLOTS, key=lambda entry: not entry.time_axis)
     parts = [entry.spec(table, cases, max_points) for entry in entries]
-    rows = (len(parts) + 1) // 2
-    fig = make_subplots(rows=rows, cols=2,
-                        subplot_titles=[p["layout"]["title"]["text"] for p in parts],
-                        vertical_spacing=0.09)
-    for i, (entry, part) in enumerate(zip(entries, parts, strict=True)):
+    # a figure with rows of its own (y, y2: axle_forces) takes one cell per row
+    cells = []
+    for entry, part in zip(entries, parts, strict=True):
+        layout = part["layout"]
+        axes = ["y", "y2"] if "yaxis2" in layout else ["y"]
+        for axis in axes:
+            y_title = layout["yaxis" + axis[1:]]["title"]["text"]
+            title = layout["title"]["text"] + (f": {y_title}" if len(axes) > 1 else "")
+            cells.append((entry, part, axis, title, y_title))
+    rows = (len(cells) + 1) // 2
+    fig = make_subplots(rows=rows, cols=2, subplot_titles=[cell[3] for cell in cells],
+                        vertical_spacing=0.3 / rows)
+    seen: set[str] = set()
+    for i, (_entry, part, axis, _, y_title) in enumerate(cells):
         row, col = divmod(i, 2)
         for trace in part["data"]:
-            legend = i == 0 or (not entry.time_axis and trace["type"] == "scatter")
+            if trace.get("yaxis", "y") != axis:
+                continue
+            # each name once in the legend: the cases from the first plot, then only
+            # lines of another name (limits, envelopes, the paper's values)
+            legend = (trace.get("showlegend", True) and trace["name"] not in seen
+                      and (i == 0 or trace["type"] == "scatter"))
+            seen.add(trace["name"])
+            trace = {k: v for k, v in trace.items() if k not in ("xaxis", "yaxis")}
             fig.add_trace(dict(trace, showlegend=legend), row=row + 1, col=col + 1)
-        fig.update_yaxes(title_text=part["layout"]["yaxis"]["title"]["text"], row=row + 1,
-                         col=col + 1)
+        fig.update_yaxes(title_text=y_title, row=row + 1, col=col + 1)
         fig.update_xaxes(title_text=part["layout"]["xaxis"]["title"]["text"], row=row + 1,
                          col=col + 1)
     fig.update_layout(height=round(1000 * rows / 3), template="plotly_white",
