@@ -214,7 +214,9 @@ def build_cycle_figures(result: CycleResult, rev: int,
         spec = entry.build(result, max_points)
         rf.merge(spec["layout"], {
             "meta": {"recs": f"cycle_{entry.name}", "rev": rev},
-            "margin": {"l": 56, "r": 12, "t": 44, "b": 40},
+            # (a right-hand axis, the battery's SOC, needs room for its numbers)
+            "margin": {"l": 56, "r": 52 if "yaxis2" in spec["layout"] else 12, "t": 44,
+                       "b": 40},
             "legend": {"orientation": "h", "yanchor": "bottom", "y": 1.0, "xanchor": "right",
                        "x": 1.0, "font": {"size": 10}},
             "title": {"font": {"size": 14}, "x": 0.02, "xanchor": "left",

@@ -2,7 +2,8 @@
 
 Plain plotly dicts like :mod:`recs_model.report.figures` (no physics here): the speed of the
 cycle against the optimal one, the inverter power and the cumulative energy of every
-strategy, and the net energy of every phase. Display units km/h, kW, Wh. Each plot is an
+strategy, the battery power and state of charge through the car's powertrain, and the
+net energy of every phase. Display units km/h, kW, Wh. Each plot is an
 entry of :data:`CYCLE_PLOTS`; :func:`cycle_figure` puts them all in one figure for
 ``recs cycle --out`` (``cycle.html``). Time traces are decimated to ``max_points``.
 """
@@ -94,6 +95,53 @@ def phase_energy_spec(result: CycleResult, max_points: int = DEFAULT_MAX_POINTS)
     return {"data": traces, "layout": layout}
 
 
+def battery_spec(result: CycleResult, max_points: int = DEFAULT_MAX_POINTS) -> dict:
+    """Battery power [kW] (> 0 discharging) and state of charge [%] of every strategy,
+    from the car's whole powertrain (:attr:`~recs_model.cycles.CycleResult.powertrain_series`,
+    set by :func:`recs_model.vehicles.with_powertrain`): power solid on the left axis,
+    SOC dotted on the right. Without a powertrain run, an empty plot that says so;
+    without a battery size (the paper's car, no ``battery_usable_kwh``), no SOC."""
+    layout = _layout("Battery power and state of charge", "time [s]", "battery power [kW]")
+    series = result.powertrain_series
+    if not series:
+        layout["annotations"] = [{"text": "no powertrain run for this result", "x": 0.5,
+                                  "y": 0.5, "xref": "paper", "yref": "paper",
+                                  "showarrow": False}]
+        return {"data": [], "layout": layout}
+    totals = result.powertrain or {}
+    traces = []
+    with_soc = False
+    for strategy in result.strategies:
+        run = series.get(strategy.name)
+        if run is None:
+            continue
+        spec = strategy.spec
+        idx = decimate_indices(len(run["time_s"]), max_points)
+        t = _rounded(run["time_s"][idx], 3)
+        power = _line(t, _rounded(run["battery_power_w"][idx] * 1e-3, 3), spec.label,
+                      spec.color)
+        power["hovertemplate"] = (f"{spec.label}: %{{y:.3g}} kW at %{{x:.4g}} s"
+                                  "<extra></extra>")
+        traces.append(power)
+        if totals.get(strategy.name, {}).get("soc_end") is not None:
+            with_soc = True
+            soc = _line(t, _rounded(run["soc"][idx] * 100.0, 3), f"{spec.label} SOC",
+                        spec.color, "dot")
+            soc.update(yaxis="y2", legendgroup=spec.label, showlegend=False,
+                       hovertemplate=f"{spec.label} SOC: %{{y:.4g}} % at %{{x:.4g}} s"
+                                     "<extra></extra>")
+            traces.append(soc)
+    if with_soc:
+        layout["yaxis2"] = {"title": {"text": "SOC (dotted) [%]"}, "overlaying": "y",
+                            "side": "right", "showgrid": False}
+        layout["margin"]["r"] = 60
+    else:
+        layout["title"]["text"] += " (SOC: no battery size given)"
+    if result.vehicle:
+        layout["title"]["text"] += f", {result.vehicle}"
+    return {"data": traces, "layout": layout}
+
+
 @dataclass(frozen=True)
 class CyclePlot:
     """One entry of :data:`CYCLE_PLOTS`: a name and ``build(result, max_points)``."""
@@ -106,6 +154,7 @@ CYCLE_PLOTS: tuple[CyclePlot, ...] = (
     CyclePlot("speed", speed_spec),
     CyclePlot("power", power_spec),
     CyclePlot("energy", energy_spec),
+    CyclePlot("battery", battery_spec),
     CyclePlot("phase_energy", phase_energy_spec),
 )
 """Every plot of a drive-cycle result, in page order."""
@@ -123,14 +172,24 @@ def cycle_figure(result: CycleResult, max_points: int = DEFAULT_MAX_POINTS) -> g
     from plotly.subplots import make_subplots
 
     parts = [entry.build(result, max_points) for entry in CYCLE_PLOTS]
+    # a plot with a right-hand axis (battery: SOC) gets a secondary y in its row
     fig = make_subplots(rows=len(parts), cols=1, vertical_spacing=0.06,
-                        subplot_titles=[p["layout"]["title"]["text"] for p in parts])
+                        subplot_titles=[p["layout"]["title"]["text"] for p in parts],
+                        specs=[[{"secondary_y": "yaxis2" in p["layout"]}] for p in parts])
     seen: set[str] = set()
     for i, part in enumerate(parts, start=1):
         for trace in part["data"]:
-            fig.add_trace(dict(trace, showlegend=trace["name"] not in seen), row=i, col=1)
+            right = trace.get("yaxis") == "y2"
+            trace = {k: v for k, v in trace.items() if k != "yaxis"}
+            shown = trace.get("showlegend", True) and trace["name"] not in seen
+            fig.add_trace(dict(trace, showlegend=shown), row=i, col=1,
+                          **({"secondary_y": right} if "yaxis2" in part["layout"] else {}))
             seen.add(trace["name"])
-        fig.update_yaxes(title_text=part["layout"]["yaxis"]["title"]["text"], row=i, col=1)
+        fig.update_yaxes(title_text=part["layout"]["yaxis"]["title"]["text"], row=i, col=1,
+                         **({"secondary_y": False} if "yaxis2" in part["layout"] else {}))
+        if "yaxis2" in part["layout"]:
+            fig.update_yaxes(title_text=part["layout"]["yaxis2"]["title"]["text"], row=i,
+                             col=1, secondary_y=True, showgrid=False)
         fig.update_xaxes(title_text=part["layout"]["xaxis"]["title"]["text"], row=i, col=1)
     fig.update_layout(height=330 * len(parts), template="plotly_white", barmode="group",
                       title=f"RECS on {result.cycle.title}: {result.distance_km:.2f} km, "
