@@ -198,7 +198,7 @@ def test_picking_a_cycle_computes_it_and_the_exports_are_the_clis(panel, udds):
     assert not panel.export_csv.disabled
     panel._export_csv(None)
     panel._export_html(None)
-    files = cycle_export_files(udds)
+    files = cycle_export_files(with_powertrain(udds))  # as `recs cycle --out` writes them
     assert panel.client.downloads["cycle.csv"] == files["cycle.csv"].encode("utf-8")
     assert panel.client.downloads["cycle.html"] == files["cycle.html"].encode("utf-8")
     # Run again with the same parameters: nothing recomputed, the same update shown.
