@@ -244,7 +244,8 @@ def test_entering_hides_the_braking_scene_and_leaving_restores_it(mode, short):
     assert not any(f.visible for f in mode.braking_frames)
     assert mode._root.visible
     camera = mode.client.camera
-    assert camera.position == cs.CAMERA_POSITION and camera.look_at == cs.CAMERA_LOOK_AT
+    pose = cs.cycle_camera(len(mode.motions), cs.largest_lead_m(mode.motions), camera.aspect)
+    assert camera.position == pose.position and camera.look_at == pose.look_at
     assert mode.play_button.label == "Play cycle" and not mode.leave_button.disabled
     mode.player.seek(30.0)
     deadline = time.monotonic() + 5.0
@@ -351,3 +352,70 @@ def test_a_closed_mode_ignores_everything(mode, short):
     mode.close()
     mode.set_result(short)
     assert not mode.enter() and mode.player is None
+
+
+def _car_corners(lanes: int, lead_m: float) -> np.ndarray:
+    """The corners of every lane's car, from the trailing car's place to ``lead_m`` ahead,
+    body and wheels (the mesh's extents, :func:`assets.vehicle_geometry`) [m]."""
+    from assets import vehicle_geometry
+
+    geometry = vehicle_geometry()
+    lo, hi = geometry["body_min_m"], geometry["body_max_m"]
+    corners = []
+    for index in range(lanes):
+        y = cs.lane_y_m(index, lanes)
+        for x0 in (0.0, lead_m):
+            for x in (lo[0], hi[0]):
+                for dy in (lo[1], hi[1]):
+                    for z in (0.0, hi[2]):
+                        corners.append((x0 + x, y + dy, z))
+    return np.array(corners)
+
+
+@pytest.mark.parametrize("aspect", [420 / 720, 0.8, 1.0, 1280 / 720, 2.5])
+@pytest.mark.parametrize("lead_m", [0.0, 17.8, 96.2])  # (UDDS and WLTC's largest leads)
+def test_the_cycle_camera_keeps_every_lane_in_view(aspect, lead_m):
+    """Every car of every lane projects inside the canvas, with the view's margin, for
+    any aspect (420 × 720: the 3D view between the docked panels at 1280 × 720)."""
+    from app.scene.framing import View
+    from app.scene.road_layout import VIEW_FOV_RAD
+
+    pose = cs.cycle_camera(3, lead_m, aspect)
+    ndc, depth = View(pose, VIEW_FOV_RAD, aspect).project(_car_corners(3, lead_m))
+    assert np.all(depth > 1.0)
+    (x0, y0), (x1, y1) = cs.VIEW_RECT
+    assert np.all((ndc[:, 0] >= x0 - 1e-6) & (ndc[:, 0] <= x1 + 1e-6)), ndc[:, 0].min()
+    assert np.all((ndc[:, 1] >= y0 - 1e-6) & (ndc[:, 1] <= y1 + 1e-6))
+    # as close as the margins allow: some point comes near an edge of the rectangle
+    # (within 0.25 NDC: the fit also keeps room for the labels above the cars and the
+    # readouts behind them, which are not the mesh's corners)
+    edges = np.abs(np.concatenate([ndc[:, 0] - x0, ndc[:, 0] - x1, ndc[:, 1] - y0,
+                                   ndc[:, 1] - y1]))
+    assert edges.min() < 0.25
+
+
+def test_the_old_fixed_camera_cut_the_outer_lane_off_at_1280_by_720():
+    """The reason for the fit: the fixed camera of before put the baseline's lane out of
+    a 420 × 720 view (if this stops failing the test above proves less)."""
+    from app.scene.framing import CameraPose, View
+    from app.scene.road_layout import VIEW_FOV_RAD
+
+    old = CameraPose((-17.0, -4.0, 9.5), (40.0, 0.5, 0.0))
+    ndc, _ = View(old, VIEW_FOV_RAD, 420 / 720).project(_car_corners(3, 0.0))
+    assert np.any(np.abs(ndc[:, 0]) > 1.0)
+
+
+def test_a_resized_view_reaims_a_camera_nobody_moved(mode, short):
+    mode.set_result(short)
+    assert mode.enter(play=False)
+    camera = mode.client.camera
+    first = camera.position
+    camera.aspect = 0.6
+    mode.camera_changed(camera)
+    assert camera.position == cs.cycle_camera(3, cs.largest_lead_m(mode.motions), 0.6).position
+    assert camera.position != first
+    camera.position = (1.0, 2.0, 3.0)  # the user moved it: left alone
+    camera.aspect = 1.5
+    mode.camera_changed(camera)
+    assert camera.position == (1.0, 2.0, 3.0)
+    mode.leave()

@@ -31,6 +31,10 @@ controls of the user's; :data:`app.page.scripts.INTERNAL_CSS`); a handler subscr
     "Drive cycle", "n": 3}`` when a tab is clicked, ``{"event": "repick", "label":
     "Cycle", "n": 4}`` when a dropdown's shown option is picked again, and once per page
     ``{"event": "query", "label": "?scenario.v0_kmh=50", …}`` (:mod:`app.scenario`).
+``"Plot time"`` (:data:`PLOT_TIME`)
+    Typed by :func:`~app.page.scripts.plot_seek_script` when a time plot of the Results
+    tab is clicked: ``{"time_s": 3.25, "n": 2}``; the braking playback goes there
+    (:meth:`app.scene.stage.Stage.plot_clicked`).
 
 The other way, from the server to the page, the folder holds the hidden element
 (:attr:`PageChannel.keep`) whose state :func:`~app.page.scripts.keeper_script` copies
@@ -45,6 +49,7 @@ from dataclasses import dataclass
 from .selectors import (
     EVENT_LABEL,
     INTERNAL_CLASS,
+    PLOT_TIME_LABEL,
     RESTORE_LABEL,
     TIME_FOCUS_LABEL,
     TIME_LABEL,
@@ -70,7 +75,9 @@ TYPED = Box(TYPED_LABEL, "", "Set by the page itself: a parameter field's text, 
             "on Enter or when the field loses the focus")
 EVENT = Box(EVENT_LABEL, "", "Set by the page itself: a tab opened, or a dropdown's option "
             "picked again")
-BOXES = (RESTORE, TIME_FOCUS, TYPED, EVENT)
+PLOT_TIME = Box(PLOT_TIME_LABEL, "", "Set by the page itself: the time clicked on a time "
+                "plot, where the playback goes")
+BOXES = (RESTORE, TIME_FOCUS, TYPED, EVENT, PLOT_TIME)
 """Every box, in the order of the folder (the kept-state element stands after the first)."""
 
 

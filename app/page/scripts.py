@@ -71,10 +71,11 @@ selected in a dropdown was picked again (Mantine's ``Select`` does not change, v
 sends nothing). :func:`page_events_script` tells both through the channel, so that the
 drive-cycle tab runs its cycle when it is opened or the cycle re-picked.
 
-The plots' time cursor (:func:`cursor_script`)
-----------------------------------------------
+The plots' time cursor (:func:`cursor_script`, :func:`plot_seek_script`)
+-------------------------------------------------------------------------
 See :mod:`app.panels.results`: the playback moves each time plot's cursor by shifting
-one SVG path.
+one SVG path; a click on a time plot sends its time through the channel, and the
+playback (the 3D view and every plot's cursor) goes there.
 """
 
 from __future__ import annotations
@@ -96,6 +97,7 @@ from .selectors import (
     NOTIFICATION,
     OPTION,
     PLOT,
+    PLOT_AREA,
     PLOT_FULL_LAYOUT,
     PLOT_SHAPE_PATH,
     RESTORE_LABEL,
@@ -257,6 +259,43 @@ def cursor_script(time_s: float) -> str:
         "var xa=fl.xaxis,dx=xa.l2p(t)-xa.l2p(el.layout.shapes[0].x0);"
         "if(isFinite(dx))p.setAttribute('transform','translate('+dx.toFixed(1)+',0)');}})"
         f"({float(time_s):.4f});")
+
+
+SEEK_MOVE_PX = 5
+"""A press that moves farther than this before its release is a zoom or pan of the plot,
+not a click on a time [px]."""
+
+
+def plot_seek_script(channel_label: str) -> str:
+    """JavaScript (idempotent, one listener per page) that types ``{"time_s": T, "n": …}``
+    into the text box ``channel_label`` when a time plot (``layout.meta.cursor``) is
+    clicked inside its plotting area (:data:`~.selectors.PLOT_AREA`): T is the time under
+    the pointer, plotly's ``xaxis.p2l`` of the pixel from the area's left edge.
+
+    A press dragged farther than :data:`SEEK_MOVE_PX` (plotly's zoom box or pan) is not a
+    click. Nothing here throttles: viser's page sends the box through its 50 ms throttle,
+    which keeps only the latest, and a seek costs the server one frame.
+    """
+    label = json.dumps(channel_label)
+    return (
+        "(function(){if(window.__recsPlotSeek)return;var st=window.__recsPlotSeek={n:0};"
+        "var set=Object.getOwnPropertyDescriptor(HTMLInputElement.prototype,'value').set;"
+        f"function box(){{var l=[...document.querySelectorAll('{LABEL}')].find(function(x){{"
+        "return x.textContent.trim()===" + label + ";});"
+        f"while(l&&!l.querySelector('{INPUT}'))l=l.parentElement;"
+        f"return l&&l.querySelector('{INPUT}');}}"
+        "function area(e){var t=e.target;if(!t||!t.closest)return null;"
+        f"var a=t.closest('{PLOT_AREA}'),el=a&&a.closest('{PLOT}');"
+        "var m=el&&el.layout&&el.layout.meta;return m&&m.cursor===true?{a:a,el:el}:null;}"
+        "document.addEventListener('pointerdown',function(e){st.down=area(e)?"
+        "{x:e.clientX,y:e.clientY}:null;},true);"
+        "document.addEventListener('click',function(e){var d=st.down,h=area(e);st.down=null;"
+        f"if(!d||!h||Math.hypot(e.clientX-d.x,e.clientY-d.y)>{SEEK_MOVE_PX})return;"
+        f"var fl=h.el.{PLOT_FULL_LAYOUT};if(!fl||!fl.xaxis||!fl.xaxis.p2l)return;"
+        "var t=fl.xaxis.p2l(e.clientX-h.a.getBoundingClientRect().left);"
+        "if(!isFinite(t))return;var b=box();if(!b)return;"
+        "set.call(b,JSON.stringify({time_s:Math.max(0,t),n:++st.n}));"
+        "b.dispatchEvent(new Event('input',{bubbles:true}));},true);})();")
 
 
 def _field_input_js() -> str:

@@ -54,6 +54,9 @@ PLOT_FULL_LAYOUT = "_fullLayout"
 value to pixels."""
 PLOT_SHAPE_PATH = ".shapelayer path"
 """plotly: the SVG path of a layout shape (a figure's first is its time cursor)."""
+PLOT_AREA = ".nsewdrag"
+"""plotly: the drag rectangle over a subplot's plotting area (one per subplot); its left
+edge is the x axis' pixel 0 of ``xaxis.p2l``."""
 
 # -- the dashboard's own names that the scripts look up -------------------------------------
 
@@ -86,6 +89,9 @@ names in :data:`LISTBOX_OF`."""
 LISTBOX_OF = "aria-controls"
 """Mantine: the attribute of a ``Select``'s input naming its listbox's ``id``; viser
 gives the input the widget's id, which its ``<label for>`` names."""
+PLOT_TIME_LABEL = "Plot time"
+"""Ours: the text box the page types the time clicked on a time plot into
+(:mod:`app.page.messages`)."""
 EVENT_LABEL = "Page event"
 """Ours: the text box the page types a tab opened or a dropdown option picked again
 into (:mod:`app.page.messages`)."""

@@ -56,7 +56,10 @@ from .braking import (
     lane_y_m,
     tint_glb,
 )
+from .framing import CameraPose, fit_position, ground_look_at
 from .playback import PlaybackClock, Player
+from .road_layout import VIEW_FOV_RAD
+from .stage import camera_shape
 
 if TYPE_CHECKING:
     from .stage import Stage
@@ -88,7 +91,20 @@ LINE_PIECE_M = 25.0
 READOUT_X_M = -2.5
 """The readouts stand on the road just behind the trailing car [m]."""
 CAMERA_POSITION = (-17.0, -4.0, 9.5)
-CAMERA_LOOK_AT = (40.0, 0.5, 0.0)
+CAMERA_LOOK_AT = (8.0, 0.5, 0.0)
+"""The view's direction: from behind the cars, a little to the right and above (the
+camera's distance is fitted to the lanes and the view's aspect, :func:`cycle_camera`)."""
+CAR_HALF_WIDTH_M = 0.8
+"""Half a car's width with a margin [m] (the mesh is 1.46 m wide)."""
+CAR_TOP_M = 2.2
+"""Height of a car with the label above it [m]."""
+CAR_FRONT_M = 1.6
+"""From a car's origin to its front bumper, with a margin [m]."""
+VIEW_RECT = ((-0.92, -0.92), (0.92, 0.72))
+"""Where the lanes go in the view (NDC lower-left, upper-right): a margin all round,
+more at the top (the page's notifications)."""
+READOUT_RECT = ((-0.92, -0.5), (0.92, 0.72))
+"""Where the readouts' anchor points go: they hang below it, five lines of text."""
 PLAY_LABEL = "Play cycle in 3D"
 LEAVE_LABEL = "Back to the braking scene"
 
@@ -179,6 +195,49 @@ def lane_motions(result: CycleResult) -> tuple[LaneMotion, ...]:
                               position_m=strategy_positions_m(result, strategy),
                               speed_mps=speed, energy_j=strategy.energy_j))
     return tuple(out)
+
+
+def largest_lead_m(motions: Sequence[LaneMotion]) -> float:
+    """How far the leading car gets ahead of the trailing one over the cycle [m]."""
+    if not motions:
+        return 0.0
+    positions = np.array([m.position_m for m in motions])
+    return float(np.max(positions.max(axis=0) - positions.min(axis=0)))
+
+
+def cycle_camera(lanes: int, lead_m: float, aspect: float,
+                 fov_rad: float = VIEW_FOV_RAD) -> CameraPose:
+    """The camera that keeps every lane in view: each car (from the trailing car at X = 0
+    to ``lead_m`` ahead of it, with its label) and the readouts behind them inside
+    :data:`VIEW_RECT` of a view of ``aspect`` (width/height) and vertical ``fov_rad``,
+    looking along :data:`CAMERA_LOOK_AT` − :data:`CAMERA_POSITION`, as close as that
+    allows (:func:`app.scene.framing.fit_position`).
+
+    Examples
+    --------
+    >>> wide, narrow = cycle_camera(3, 10.0, 16 / 9), cycle_camera(3, 10.0, 0.6)
+    >>> wide.position[0] > narrow.position[0]  # a narrow view stands farther back
+    True
+    """
+    direction = np.subtract(CAMERA_POSITION, CAMERA_LOOK_AT)
+    points, lower, upper = [], [], []
+    for index in range(max(lanes, 1)):
+        y = lane_y_m(index, max(lanes, 1))
+        for x in (-CAR_FRONT_M, max(lead_m, 0.0) + CAR_FRONT_M):
+            for side in (-CAR_HALF_WIDTH_M, CAR_HALF_WIDTH_M):
+                for z in (0.0, CAR_TOP_M):
+                    points.append((x, y + side, z))
+                    lower.append(VIEW_RECT[0])
+                    upper.append(VIEW_RECT[1])
+        for side in (-0.5 * LANE_WIDTH_M, 0.5 * LANE_WIDTH_M):
+            points.append((READOUT_X_M, y + 0.4 * side, 0.0))
+            lower.append(READOUT_RECT[0])
+            upper.append(READOUT_RECT[1])
+    position = fit_position(points, lower, upper, direction, fov_rad, aspect)
+    if position is None:  # (no fit: the view as it always was)
+        return CameraPose(CAMERA_POSITION, CAMERA_LOOK_AT)
+    position = tuple(float(v) for v in position)
+    return CameraPose(position, ground_look_at(position, direction, 40.0))
 
 
 def default_speed_factor(duration_s: float, target_wall_s: float = TARGET_WALL_S,
@@ -327,6 +386,7 @@ class CycleScene:
         self._button_lock = threading.Lock()  # the play button's label, from any thread
         self.play_button = self.factor = self.time_slider = self.leave_button = None
         self.note = None
+        self._aimed: tuple[CameraPose, float] | None = None  # the last aim and its aspect
 
     # -- widgets ---------------------------------------------------------------------
     def add_controls(self, gui) -> None:
@@ -557,10 +617,30 @@ class CycleScene:
             return None
 
     def _aim_camera(self) -> None:
+        """Frame every lane for the view's aspect now (:func:`cycle_camera`)."""
         camera = self.client.camera
-        camera.up_direction = (0.0, 0.0, 1.0)
-        camera.position = CAMERA_POSITION
-        camera.look_at = CAMERA_LOOK_AT  # after the position, which moves look_at too
+        _, aspect = camera_shape(camera)
+        motions = self._motions
+        pose = cycle_camera(len(motions), largest_lead_m(motions), aspect)
+        self._aimed = (pose, aspect)
+        camera.fov = VIEW_FOV_RAD
+        camera.up_direction = pose.up
+        camera.position = pose.position
+        camera.look_at = pose.look_at  # after the position, which moves look_at too
+
+    def camera_changed(self, camera) -> None:
+        """The view's shape changed (a resized window, panels docked): frame the lanes
+        again if nobody moved the camera since it was aimed."""
+        aimed = self._aimed
+        if aimed is None or not self.active:
+            return
+        pose, aspect = aimed
+        _, now = camera_shape(camera)
+        moved = max(abs(a - b) for a, b in zip(camera.position, pose.position,
+                                                 strict=True)) > 0.05
+        if not moved and abs(now / aspect - 1.0) > 0.05:
+            with self._draw_lock, self.client.atomic():
+                self._aim_camera()
 
     def _restore_camera(self) -> None:
         if self._saved_camera is None:

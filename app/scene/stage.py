@@ -24,6 +24,7 @@ player thread
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time
@@ -34,8 +35,9 @@ from typing import Protocol
 from recs_model import CaseTable
 
 from ..page import messages
-from ..page.selectors import TIME_LABEL
-from ..page.viser_compat import resend_value
+from ..page.scripts import plot_seek_script
+from ..page.selectors import PLOT_TIME_LABEL, TIME_LABEL
+from ..page.viser_compat import resend_value, run_script
 from ..panels.base import guarded
 from .braking import Kinematics, RoadScene, close
 from .framing import View
@@ -94,6 +96,9 @@ class Mode(Protocol):
     def reset_view(self) -> bool:
         """Aim the camera at it again; False if it does not hold the view."""
 
+    def camera_changed(self, camera) -> None:
+        """The client's camera reported (e.g. the view's aspect changed)."""
+
 
 _guarded = guarded("dashboard")
 
@@ -151,6 +156,8 @@ class Stage:
             self.loop = gui.add_checkbox("Loop", False, hint="Start again at the end")
             self.loop.on_update(self._loop_changed)
         page.on(messages.TIME_FOCUS, self._time_box_focus)
+        page.on(messages.PLOT_TIME, self.plot_clicked)
+        run_script(gui, plot_seek_script(PLOT_TIME_LABEL))
 
     def build(self, cursor: Callable[[float], None]) -> None:
         """Make the braking scene (empty until :meth:`publish`); ``cursor(time_s)`` moves
@@ -208,6 +215,20 @@ class Stage:
         # The page may still get playback times the server sent before it saw this edit
         # (up to a second late on a machine without a GPU): the typed time goes last.
         resend_value(self.client.gui, self.time_slider)
+
+    @_guarded
+    def plot_clicked(self, text: str) -> None:
+        """The page (:data:`~app.page.messages.PLOT_TIME`): a time plot was clicked at
+        ``{"time_s": T}``; the braking playback (3D view, slider, every plot's cursor)
+        goes there, and a playing playback plays on from it."""
+        try:
+            time_s = float(json.loads(text)["time_s"])
+        except (ValueError, TypeError, KeyError):
+            return  # not a message of the page's script
+        if not math.isfinite(time_s):
+            return
+        self.show_braking()
+        self.player.seek(time_s)
 
     @_guarded
     def _time_box_focus(self, text: str) -> None:
@@ -302,6 +323,9 @@ class Stage:
         fit sees a wider view than the one that ends up on screen; a resized window
         changes it too.
         """
+        mode = self._mode
+        if mode is not None and not self._closed:
+            mode.camera_changed(camera)  # (it refits only while it holds the view)
         fit = self._camera_fit
         if fit is None or self._closed:
             return
