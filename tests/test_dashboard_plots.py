@@ -125,7 +125,8 @@ def test_the_cycle_camera_keeps_every_lane_in_view_at_1280_by_720(browser,
         sent = messages[start:]
         position = _last(sent, "SetCameraPositionMessage", "position")
         look_at = _last(sent, "SetCameraLookAtMessage", "look_at")
-        fov = _last(sent, "SetCameraFovMessage", "fov")
+        # (viser sends a field of view only when it changes: the braking view's is set)
+        fov = _last(messages, "SetCameraFovMessage", "fov")
         assert position is not None and look_at is not None and fov is not None
         canvas = page.locator("canvas").first.bounding_box()
         aspect = canvas["width"] / canvas["height"]
