@@ -36,11 +36,13 @@ ROW_INPUT_JS = """([label, labelSel, inputSel]) => {
   return '';
 }"""
 
-PLOTS_JS = """([plotSel, fullLayout, pathSel]) => [...document.querySelectorAll(plotSel)].map(
+PLOTS_JS = """([plotSel, fullLayout, pathSel, areaSel]) => [
+  ...document.querySelectorAll(plotSel)].map(
   el => ({meta: el.layout && el.layout.meta ? el.layout.meta : null,
           l2p: !!(el[fullLayout] && el[fullLayout].xaxis
-                  && typeof el[fullLayout].xaxis.l2p === 'function'),
-          path: !!el.querySelector(pathSel)}))"""
+                  && typeof el[fullLayout].xaxis.l2p === 'function'
+                  && typeof el[fullLayout].xaxis.p2l === 'function'),
+          path: !!el.querySelector(pathSel), area: !!el.querySelector(areaSel)}))"""
 
 
 def _wait_plots(page) -> None:
@@ -84,13 +86,15 @@ def test_every_selector_of_the_page_contract_matches_the_real_page(dashboard, tm
     check("TAB_SELECTED", selected.count("true") == 1, selected)
 
     # plotly: every plot's element, its private resolved layout and its cursor's path
-    plots = page.evaluate(PLOTS_JS, [sel.PLOT, sel.PLOT_FULL_LAYOUT, sel.PLOT_SHAPE_PATH])
+    plots = page.evaluate(PLOTS_JS, [sel.PLOT, sel.PLOT_FULL_LAYOUT, sel.PLOT_SHAPE_PATH,
+                                     sel.PLOT_AREA])
     ours = [p for p in plots if p["meta"] and p["meta"].get("recs")]
     check("PLOT", len(ours) >= 3, plots)
     timed = [p for p in ours if p["meta"].get("cursor") is True]
     check("PLOT (a time plot)", len(timed) >= 1, ours)
     check("PLOT_FULL_LAYOUT", bool(timed) and all(p["l2p"] for p in timed), timed)
     check("PLOT_SHAPE_PATH", bool(timed) and all(p["path"] for p in timed), timed)
+    check("PLOT_AREA", bool(timed) and all(p["area"] for p in timed), timed)
 
     # Mantine: a widget's hint shows in a tooltip on hover (the X slider's, the field's
     # description)
