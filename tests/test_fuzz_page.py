@@ -57,7 +57,7 @@ pytestmark = pytest.mark.slow
 CASES = {"typed": 260, "widget": 60, "query": 160, "http": 120}
 SEED = 23
 FIELDS = {"scenario.v0_kmh": "V0 [km/h]", "scenario.distance_m": "X [m]",
-          "scenario.k_baseline": None, "vehicle.mass_kg": "M [kg]"}
+          "scenario.k_baseline": None, "vehicle.mass_kg": "Vehicle mass M [kg]"}
 HOSTILE = ["nan", "NaN", "-nan", "inf", "-inf", "Infinity", "1e309", "-1e309", "", " ",
            "--1", "+-1", "1e", "e5", ".", "-", "0x1A", "1_0", "１２", "4\n0", "40\x00",
            "\x1b[2J", "\u2028", "\t", "<b>x</b>", "'; DROP TABLE", "%0A", "1,5,5", "1.2.3",

@@ -77,6 +77,15 @@ def parameter_vector(params: Parameters, k: float) -> np.ndarray:
     return p
 
 
+def trajectory_vector(traj: Trajectory) -> np.ndarray:
+    """An analytic trajectory in the kernel's layout (``_kernel.TRAJECTORY_NAMES``): its
+    seven numbers, and no road-force change of its own (the slots a tabulated interval on
+    a graded trace fills)."""
+    out = np.zeros(len(kern.TRAJECTORY_NAMES))
+    out[:kern.T_DF0] = traj.as_array()
+    return out
+
+
 def initial_state(params: Parameters, traj: Trajectory) -> np.ndarray:
     """Cruising at V0 with freely rolling wheels, controller integrator at zero."""
     y0 = np.zeros(kern.N_STATES)
@@ -186,8 +195,7 @@ def pack(runs) -> Packed:
     hold = np.empty(n_runs)
     for i, (params, traj, k) in enumerate(runs):
         p[i] = parameter_vector(params, k)
-        tr[i, :kern.T_DF0] = traj.as_array()
-        tr[i, kern.T_DF0:] = 0.0
+        tr[i] = trajectory_vector(traj)
         y0[i] = initial_state(params, traj)
         n1[i], n2[i] = step_counts(params, traj)
         hold[i] = params.simulation.hold_s

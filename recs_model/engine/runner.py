@@ -41,6 +41,7 @@ from .layout import (
     reference_steps,
     step_counts,
     subset,
+    trajectory_vector,
 )
 from .result import (
     PEAK_NAMES,
@@ -307,7 +308,7 @@ def simulate_reference(params: Parameters, traj: Trajectory, k: float, rtol: flo
     from scipy.integrate import solve_ivp
 
     p = parameter_vector(params, k)
-    tr = traj.as_array()
+    tr = trajectory_vector(traj)
     dy = np.empty(kern.N_STATES)
     alg = np.empty(kern.N_ALG)
     jac = np.empty((kern.N_STIFF, kern.N_STIFF))
