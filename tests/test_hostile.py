@@ -319,12 +319,15 @@ def test_a_flood_of_updates_does_not_slow_a_bystander(server):
 
     async def scenario():
         bystander = await _dashboard(_ws(server))
-        attacker = await _dashboard(_ws(server))
         await asyncio.sleep(3.0)
         slider = bystander.find("V0 [km/h]")
         for v in (41, 42):
             await update(bystander, slider, v)
         quiet = [await update(bystander, slider, 43 + i) for i in range(8)]
+        # the attacker connects only now: idle through the quiet figure it would pass this
+        # server's RECS_IDLE_TIMEOUT_S (12 s) on a loaded machine and be closed (4000)
+        # before its flood, which then broke against a closed socket
+        attacker = await _dashboard(_ws(server))
         stop = asyncio.Event()
         sent = 0
 
