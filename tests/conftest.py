@@ -7,6 +7,7 @@ chromium at ``/usr/bin/chromium`` is used instead.
 
 from __future__ import annotations
 
+import asyncio
 import math
 import os
 import shutil
@@ -15,6 +16,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -256,3 +258,23 @@ def viser_server():
     yield server
     with contextlib.redirect_stdout(io.StringIO()):
         server.stop()
+
+
+def run_coro(coro, timeout: float = 30.0):
+    """Run ``coro`` to completion on a fresh event loop in a thread of its own, within
+    ``timeout`` [s] (Playwright's sync API keeps a loop running in the main thread once
+    the browser tests have run); its exception is raised in the test's thread."""
+    out: dict = {}
+
+    def target():
+        try:
+            out["value"] = asyncio.run(asyncio.wait_for(coro, timeout))
+        except BaseException as err:  # re-raised in the test's thread
+            out["error"] = err
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    thread.join(timeout + 30)
+    if "error" in out:
+        raise out["error"]
+    return out["value"]

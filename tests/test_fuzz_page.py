@@ -30,20 +30,18 @@ file is in the slow tier (a server subprocess).
 
 from __future__ import annotations
 
-import asyncio
 import html
 import http.client
 import json
 import math
 import random
 import re
-import threading
 import urllib.error
 import urllib.parse
 import urllib.request
 
 import pytest
-from conftest import WAIT_S, start_server
+from conftest import WAIT_S, run_coro, start_server
 
 from app.page.selectors import EVENT_LABEL, TYPED_LABEL
 from app.panels.controls import field_spec, number_text
@@ -157,22 +155,8 @@ def field_note(client: ViserClient, path: str) -> str | None:
 
 
 def _run(coro, timeout: float):
-    """Run ``coro`` on a fresh event loop in a thread of its own (Playwright's sync API
-    may hold the main thread's loop)."""
-    out: dict = {}
-
-    def target():
-        try:
-            out["value"] = asyncio.run(asyncio.wait_for(coro, timeout))
-        except BaseException as err:  # re-raised in the test's thread
-            out["error"] = err
-
-    thread = threading.Thread(target=target)
-    thread.start()
-    thread.join(timeout + 30)
-    if "error" in out:
-        raise out["error"]
-    return out["value"]
+    """:func:`conftest.run_coro` (Playwright's sync API may hold the main thread's loop)."""
+    return run_coro(coro, timeout)
 
 
 class Fuzzer:

@@ -26,7 +26,7 @@ import uuid
 from pathlib import Path
 
 import pytest
-from conftest import free_port, start_server
+from conftest import free_port, run_coro, start_server
 
 from app.viser_client import ViserClient
 
@@ -36,21 +36,8 @@ TRACE = b"time_s,speed_kmh\n0,0\n1000000,50\n"
 
 
 def _run(coro, timeout: float = 120):
-    """Run ``coro`` on a fresh event loop in its own thread (see tests/test_viser_compat)."""
-    out: dict = {}
-
-    def target():
-        try:
-            out["value"] = asyncio.run(asyncio.wait_for(coro, timeout))
-        except BaseException as err:  # re-raised in the test's thread
-            out["error"] = err
-
-    thread = threading.Thread(target=target)
-    thread.start()
-    thread.join(timeout + 30)
-    if "error" in out:
-        raise out["error"]
-    return out["value"]
+    """:func:`conftest.run_coro` with this file's longer default (its scenarios)."""
+    return run_coro(coro, timeout)
 
 
 def _get(url: str, timeout: float = 30) -> tuple[int, str]:

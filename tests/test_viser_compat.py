@@ -16,7 +16,7 @@ import time
 
 import pytest
 import viser
-from conftest import free_port
+from conftest import free_port, run_coro
 
 from app.page import viser_compat
 from app.viser_client import ViserClient
@@ -70,22 +70,8 @@ def server():
 
 
 def _run(coro):
-    """Run ``coro`` to completion on a fresh event loop in its own thread (Playwright's
-    sync API keeps a loop running in the main thread once the browser tests have run)."""
-    out: dict = {}
-
-    def target():
-        try:
-            out["value"] = asyncio.run(asyncio.wait_for(coro, 30))
-        except BaseException as err:  # re-raised in the test's thread
-            out["error"] = err
-
-    thread = threading.Thread(target=target)
-    thread.start()
-    thread.join(60)
-    if "error" in out:
-        raise out["error"]
-    return out["value"]
+    """:func:`conftest.run_coro` within 30 s."""
+    return run_coro(coro, 30.0)
 
 
 def test_an_update_viser_cannot_cast_reaches_the_callback(server):
