@@ -23,6 +23,20 @@ logger = logging.getLogger(__name__)
 _EMPTY = object()
 
 
+def _wait(cond: threading.Condition, done: Callable[[], bool],
+          stopping: Callable[[], bool], timeout: float) -> bool:
+    """Under ``cond``, block until ``done()``; False once ``timeout`` [s] has passed or
+    ``stopping()`` while still not done (both read under the lock)."""
+    deadline = time.monotonic() + timeout
+    with cond:
+        while not done():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or stopping():
+                return False
+            cond.wait(remaining)
+    return True
+
+
 class LatestWins:
     """Run ``process(value)`` on a dedicated thread for the newest submitted value.
 
@@ -95,14 +109,8 @@ class LatestWins:
 
     def wait_idle(self, timeout: float) -> bool:
         """Block until nothing is pending or running; False if ``timeout`` [s] passed."""
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while self._busy or self._pending is not _EMPTY:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or self._stopping:
-                    return False
-                self._cond.wait(remaining)
-        return True
+        return _wait(self._cond, lambda: not self._busy and self._pending is _EMPTY,
+                     lambda: self._stopping, timeout)
 
     def stop(self, timeout: float = 2.0) -> None:
         """Drop what is pending, let a running call finish, and end the thread."""
@@ -281,14 +289,7 @@ class BusyNotice:
 
     def wait_shown(self, timeout: float) -> bool:
         """Block until the notice is on screen; False if ``timeout`` [s] passed."""
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while not self._shown:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or self._stopping:
-                    return False
-                self._cond.wait(remaining)
-        return True
+        return _wait(self._cond, lambda: self._shown, lambda: self._stopping, timeout)
 
     def stop(self, timeout: float = 2.0) -> None:
         """End the thread (the notice, if shown, stays: its session is closing)."""
