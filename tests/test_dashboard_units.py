@@ -487,9 +487,10 @@ def test_under_load_a_sessions_3d_view_is_rebuilt_at_most_once_a_second(viser_se
         session.close()
 
 
-@pytest.mark.slow
-def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_server,
-                                                                       monkeypatch):
+@pytest.fixture
+def slow_session(viser_server, monkeypatch):
+    """A session whose every compute takes 0.2 s longer (an input is still computing
+    while the next thing happens)."""
     import app.publish as app_publish
     import app.session as app_session
 
@@ -499,44 +500,36 @@ def test_a_refusal_is_not_overwritten_by_an_update_already_computing(viser_serve
 
     monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
     session = app_session.Session(StandInClient(viser_server), Config())
-    try:
-        session.publisher.submit_state(_state(session, v0_kmh=41.0))
-        time.sleep(0.05)  # computing now
-        session.reject_input("R [Ω]: 'x' is not a number")
-        assert session.worker.wait_idle(IDLE_S)
-        assert session.table.params.scenario.v0_kmh == 41.0  # the update was drawn ...
-        assert "is not a number" in session.status.content  # ... under the refusal
-        session.publisher.submit()  # the next input: its own status again
-        assert session.worker.wait_idle(IDLE_S)
-        assert "is not a number" not in session.status.content
-    finally:
-        session.close()
+    yield session
+    session.close()
 
 
 @pytest.mark.slow
-def test_a_refusal_and_an_input_that_cannot_be_computed_are_both_said(viser_server,
-                                                                      monkeypatch):
+def test_a_refusal_is_not_overwritten_by_an_update_already_computing(slow_session):
+    session = slow_session
+    session.publisher.submit_state(_state(session, v0_kmh=41.0))
+    time.sleep(0.05)  # computing now
+    session.reject_input("R [Ω]: 'x' is not a number")
+    assert session.worker.wait_idle(IDLE_S)
+    assert session.table.params.scenario.v0_kmh == 41.0  # the update was drawn ...
+    assert "is not a number" in session.status.content  # ... under the refusal
+    session.publisher.submit()  # the next input: its own status again
+    assert session.worker.wait_idle(IDLE_S)
+    assert "is not a number" not in session.status.content
+
+
+@pytest.mark.slow
+def test_a_refusal_and_an_input_that_cannot_be_computed_are_both_said(slow_session):
     # a query with a refused key and values no case can take said only the latter
     # (found by tests/test_fuzz_page.py)
-    import app.publish as app_publish
-    import app.session as app_session
-
-    def slow_compare(params, **options):
-        time.sleep(0.2)
-        return compare_cases(params, **options)
-
-    monkeypatch.setattr(app_publish, "compare_cases", slow_compare)
-    session = app_session.Session(StandInClient(viser_server), Config())
-    try:
-        session.publisher.submit_state(_state(session, v0_kmh=110.0, distance_m=5.0))
-        time.sleep(0.05)  # computing now
-        session.reject_input("The page's address: %00: unknown field %00")
-        assert session.worker.wait_idle(IDLE_S)
-        status = html.unescape(session.status.content)
-        assert "unknown field %00" in status and "No case can be computed" in status, status
-        assert status.count("the results shown are the last valid ones") == 1, status
-    finally:
-        session.close()
+    session = slow_session
+    session.publisher.submit_state(_state(session, v0_kmh=110.0, distance_m=5.0))
+    time.sleep(0.05)  # computing now
+    session.reject_input("The page's address: %00: unknown field %00")
+    assert session.worker.wait_idle(IDLE_S)
+    status = html.unescape(session.status.content)
+    assert "unknown field %00" in status and "No case can be computed" in status, status
+    assert status.count("the results shown are the last valid ones") == 1, status
 
 
 def test_concurrent_callbacks_submit_their_snapshots_in_order(viser_server, monkeypatch):
