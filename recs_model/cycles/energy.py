@@ -737,10 +737,7 @@ def _grid(cycle: DriveCycle, step_s: float):
     """Sub-steps of every interval: (interval index, start, end, fraction start/end)."""
     t, v = cycle.time_s, cycle.speed_mps
     h = np.diff(t)
-    m = np.maximum(1, np.ceil(h / step_s - 1e-9).astype(int))
-    iv = np.repeat(np.arange(len(h)), m)
-    offsets = np.concatenate([[0], np.cumsum(m)])
-    j = np.arange(len(iv)) - offsets[iv]
+    iv, j, m, offsets = cycle.substeps(step_s)
     f0 = j / m[iv]
     f1 = (j + 1) / m[iv]
     ts = t[iv] + h[iv] * f0

@@ -85,6 +85,21 @@ class DriveCycle:
             g.flags.writeable = False
             object.__setattr__(self, "grade_percent", g)
 
+    def substeps(self, step_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                               np.ndarray]:
+        """Every interval cut into equal sub-steps of at most ``step_s`` [s].
+
+        Returns
+        -------
+        iv, j, counts, offsets : ndarray of int
+            Per sub-step its interval and its index within it; per interval its number of
+            sub-steps (≥ 1) and the index of its first sub-step (one more at the end).
+        """
+        counts = np.maximum(1, np.ceil(np.diff(self.time_s) / step_s - 1e-9).astype(int))
+        iv = np.repeat(np.arange(len(counts)), counts)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        return iv, np.arange(len(iv)) - offsets[iv], counts, offsets
+
     @property
     def duration_s(self) -> float:
         """Last minus first sample time [s]."""

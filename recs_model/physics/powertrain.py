@@ -317,10 +317,7 @@ def cycle_grid(cycle: DriveCycle, step_s: float = DEFAULT_STEP_S) -> Grid:
         raise ValueError(f"step_s must be > 0, got {step_s}")
     t, v = cycle.time_s, cycle.speed_mps
     h = np.diff(t)
-    n = np.maximum(1, np.ceil(h / step_s - 1e-9).astype(int))
-    iv = np.repeat(np.arange(len(h)), n)
-    offsets = np.concatenate([[0], np.cumsum(n)])
-    j = np.arange(len(iv)) - offsets[iv]
+    iv, j, n, _ = cycle.substeps(step_s)
     frac = (j + 0.5) / n[iv]
     accel = np.diff(v) / h
     return Grid(time_s=t[iv] + h[iv] * frac, speed_mps=v[iv] + (v[iv + 1] - v[iv]) * frac,
