@@ -537,8 +537,14 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
         # the pinned reference (V0 45, X 27.38) and the open tab came back too
         page.get_by_role("button", name="Unpin (V0 45, X 27.38)").wait_for(
             timeout=UPDATE_TIMEOUT_MS)
-        expect(page.get_by_role("tab", name="Explore")).to_have_attribute(
-            "aria-selected", "true", timeout=UPDATE_TIMEOUT_MS)
+        try:
+            expect(page.get_by_role("tab", name="Explore")).to_have_attribute(
+                "aria-selected", "true", timeout=UPDATE_TIMEOUT_MS)
+        except AssertionError as err:  # the kept tab and every tab's state
+            raise AssertionError(page.evaluate(
+                "() => [sessionStorage.getItem('recs-tab'), [...document.querySelectorAll("
+                "'[role=tab]')].map(e => [e.textContent, e.getAttribute('aria-selected')])]"
+            )) from err
         page.get_by_role("tab", name="Results").click()
         page.locator(".recs-table tbody tr").first.wait_for(timeout=UPDATE_TIMEOUT_MS)
         try:  # the restored results, once computed

@@ -61,3 +61,22 @@ def test_opening_the_tab_runs_the_selected_cycle_and_a_repick_runs_it(page, tmp_
     pick_cycle(page, first)
     wait_cycle(page, 3)
     assert first in cycle_status(page)
+
+
+def test_opening_the_tab_with_the_keys_runs_the_cycle_and_is_kept(page):
+    # viser's dock opens a tab on Enter (or an arrow key from its neighbour), which sends
+    # no click: the page tells the server and keeps the tab for a reconnect all the same
+    first = next(iter(shipped_cycles()))
+    page.get_by_role("tab", name="Results").focus()
+    page.keyboard.press("ArrowRight")  # the neighbour of Results is Drive cycle
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('[role=tab]')].find("
+        "t => t.textContent === 'Drive cycle').getAttribute('aria-selected') === 'true'",
+        timeout=UPDATE_TIMEOUT_MS)
+    wait_cycle(page, 1)
+    assert first in cycle_status(page)
+    assert page.evaluate("() => sessionStorage.getItem('recs-tab')") == "Drive cycle"
+    page.get_by_role("tab", name="Results").focus()
+    page.keyboard.press("Enter")
+    page.wait_for_function("() => sessionStorage.getItem('recs-tab') === 'Results'",
+                           timeout=UPDATE_TIMEOUT_MS)

@@ -111,6 +111,9 @@ STORAGE_KEY = "recs-state"
 """The tab's ``sessionStorage`` key of its kept state."""
 TAB_KEY = "recs-tab"
 """The tab's ``sessionStorage`` key of the results panel's open tab."""
+HOLD_MS = 600_000
+"""How long a reconnected page keeps the kept tab open unless the user picks one [ms]
+(see :func:`restore_script`)."""
 BLUR_DELAY_MS = 150
 """How long the page waits to tell that the time box lost the focus [ms] (see
 :func:`focus_script`)."""
@@ -175,27 +178,49 @@ def keeper_script() -> str:
         "document.addEventListener('click',function(e){var tab=e.target.closest&&"
         f"e.target.closest('{TAB}');if(tab)sessionStorage.setItem("
         + json.dumps(TAB_KEY) + ",tab.textContent);},true);"
+        + _tab_keys_js("function(name){sessionStorage.setItem("
+                       + json.dumps(TAB_KEY) + ",name);}") +
         "window.__recsKeeper=new MutationObserver(keep);"
         "window.__recsKeeper.observe(document.body,{childList:true,subtree:true,"
         "attributes:true,attributeFilter:['data-state']});keep();})();")
 
 
+def _tab_keys_js(callback: str) -> str:
+    """JavaScript that calls the function ``callback`` with the open tab's text after
+    the user opened a tab with the keys (viser's dock: Enter or Space on a tab, or an
+    arrow key to its neighbour), which sends no click."""
+    return (
+        "document.addEventListener('keydown',function(e){var tab=e.isTrusted&&"
+        f"e.target.closest&&e.target.closest('{TAB}');if(!tab||['Enter',' ','ArrowLeft',"
+        "'ArrowRight'].indexOf(e.key)<0)return;var strip=tab.parentElement;"
+        "setTimeout(function(){var on=strip&&[...strip.querySelectorAll("
+        f"'{TAB}')].find(function(x){{return x.getAttribute('{TAB_SELECTED}')==='true';}});"
+        f"if(on)({callback})(on.textContent);}},0);}},true);")
+
+
 def restore_script() -> str:
     """JavaScript that types a kept state into the text box :data:`RESTORE_LABEL` (once
-    it exists) and opens the tab that was open (once it exists)."""
+    it exists) and opens the tab that was open (once it exists), and keeps it open until
+    the user picks a tab (at most :data:`HOLD_MS`)."""
     return (
         "(function(){var s=sessionStorage.getItem(" + json.dumps(STORAGE_KEY) + ");"
-        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),m=0,"
-        "user=false;document.addEventListener('pointerdown',function(e){"
-        f"if(e.target.closest&&e.target.closest('{TAB}'))user=true;}},true);"
-        # the panel's tabs arrive one by one and the first is selected as each arrives:
-        # open the kept one until it stays open for a while (or the user picks a tab)
-        # (on a busy machine the tabs may take long to arrive: wait up to 60 s for them,
-        # then hold the kept one open for 15 s)
+        "if(!s)return;var t=sessionStorage.getItem(" + json.dumps(TAB_KEY) + "),"
+        "user=false;function mine(e){if(e.isTrusted&&e.target.closest&&"
+        f"e.target.closest('{TAB}'))user=true;}}"
+        "document.addEventListener('pointerdown',mine,true);"
+        "document.addEventListener('keydown',mine,true);"
+        # viser's dock opens a tab on a press without motion (pointer down and up) or
+        # on Enter, not on a click event: the page presses Enter on it, then clicks it
+        # (the click tells the server, see page_events_script, and the keeper). The
+        # panel's tabs arrive one by one and the first is selected as each arrives; on a
+        # busy machine they arrive seconds apart. Keep the kept one open until the user
+        # picks a tab (a trusted pointer or key on a tab), for at most HOLD_MS
         "var w=0;if(t)(function open(){if(user)return;var tab=[...document.querySelectorAll("
         f"'{TAB}')].find(function(e){{return e.textContent===t;}});"
-        f"if(tab&&tab.getAttribute('{TAB_SELECTED}')!=='true')tab.click();"
-        "if(tab?m++<60:w++<600)setTimeout(open,tab?250:100);})();"
+        f"if(tab&&tab.getAttribute('{TAB_SELECTED}')!=='true'){{tab.dispatchEvent("
+        "new KeyboardEvent('keydown',{key:'Enter',bubbles:true,cancelable:true}));"
+        "tab.click();}"
+        f"if(250*w++<{HOLD_MS})setTimeout(open,250);}})();"
         "var n=0;(function put(){"
         f"var lab=[...document.querySelectorAll('{LABEL}')].find(function(l){{"
         "return l.textContent.trim()===" + json.dumps(RESTORE_LABEL) + ";});"
@@ -402,6 +427,7 @@ def page_events_script(channel_label: str) -> str:
         f"return l&&l.querySelector('{INPUT}');}}"
         "function send(ev,name){var b=box();if(!b)return;set.call(b,JSON.stringify("
         "{event:ev,label:name,n:++st.n}));b.dispatchEvent(new Event('input',{bubbles:true}));}"
+        + _tab_keys_js("function(name){send('tab',name.trim());}") +
         "document.addEventListener('click',function(e){var t=e.target;if(!t.closest)return;"
         f"var tab=t.closest('{TAB}');if(tab){{send('tab',tab.textContent.trim());return;}}"
         f"var o=t.closest('{OPTION}'),lb=o&&o.closest('{LISTBOX}');if(!lb||!lb.id)return;"

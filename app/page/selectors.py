@@ -30,13 +30,16 @@ CAMERA_KEYS = ("ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight",
 """viser: the key codes its camera controls react to (a ``keydown`` listener on
 ``document``)."""
 
+TAB = "[role=tab]"
+"""viser's dock: a tab of a panel's tab strip (the results panel's Results, Drive cycle,
+Explore); its text is the tab's label. It opens on a press without motion (pointer down
+then up) or on Enter, Space or an arrow key from its neighbour; a ``click`` event alone
+does not open it."""
+TAB_SELECTED = "aria-selected"
+"""viser's dock: the attribute of a tab that is ``"true"`` on the open one."""
+
 # -- Mantine's DOM (viser's UI kit) -------------------------------------------------------
 
-TAB = "[role=tab]"
-"""Mantine: a tab of a ``Tabs`` (the results panel's Results, Drive cycle, Explore); its
-text is the tab's label."""
-TAB_SELECTED = "aria-selected"
-"""Mantine: the attribute of a tab that is ``"true"`` on the open one."""
 TOOLTIP = ".mantine-Tooltip-tooltip"
 """Mantine: a tooltip (viser shows a widget's ``hint`` in one)."""
 NOTIFICATION = ".mantine-Notification-root"
