@@ -284,4 +284,5 @@ def test_a_path_too_long_for_the_file_system_is_a_404_not_a_500(server):
     for path in ("/" + "b" * 300, "/a/" + "c" * 4000, "/no-such-file"):
         with pytest.raises(urllib.error.HTTPError) as info:
             urllib.request.urlopen(f"http://127.0.0.1:{srv.get_port()}{path}", timeout=30)
+        info.value.close()  # an open error response keeps the connection: stop() waits
         assert info.value.code == 404, (path[:20], info.value.code)
