@@ -37,6 +37,7 @@ def results():
     return make_numbers.Results()
 
 
+@pytest.mark.slow  # all the documents' numbers from the model: 22 s on a loaded two-core machine
 def test_every_generated_number_matches_the_model(results):
     stale, problems = make_numbers.run(check=True, results=results)
     assert not problems, "\n".join(problems)
@@ -44,6 +45,7 @@ def test_every_generated_number_matches_the_model(results):
                        + "\n".join(map(str, stale)))
 
 
+@pytest.mark.slow  # all the documents' numbers from the model: 22 s on a loaded two-core machine
 def test_the_check_names_a_changed_number(results, tmp_path):
     # the README's defaults table with E's gain changed from what the model gives
     readme = (REPO / "README.md").read_text(encoding="utf-8")
@@ -70,6 +72,7 @@ def test_the_check_names_a_changed_number(results, tmp_path):
     assert (tmp_path / "README.md").read_text(encoding="utf-8") == changed
 
 
+@pytest.mark.slow  # all the documents' numbers from the model: 22 s on a loaded two-core machine
 def test_an_unknown_or_missing_fragment_is_an_error(results, tmp_path):
     (tmp_path / "README.md").write_text("<!-- numbers: no-such-thing -->\nx\n<!-- /numbers -->\n",
                                         encoding="utf-8")
