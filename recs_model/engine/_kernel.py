@@ -280,8 +280,9 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
         brake_cmd_r = max(-def_r, 0.0)
     if p[P_BAT] > 0.0:
         # the battery's limits at its terminals (Pb = Σ motor power + Paux): every motor's
-        # torque scaled by one λ ∈ [0, 1] until Pb is within them, Pb(λ) = a2 λ² + a1 λ
-        # + a0; what regeneration loses to the charge limit the friction brakes take
+        # torque scaled by one factor s ∈ [0, 1] until Pb is within them, Pb(s) = a2 s²
+        # + a1 s + a0; what regeneration loses to the charge limit the friction brakes
+        # take (``scale``, not ``lam``: that is the slip ratio ∂f/∂t uses below)
         cq_f = p[P_CF] + p[P_INVR] / (p[P_KTF] * p[P_KTF])
         cq_r = p[P_CR] + p[P_INVR] / (p[P_KTR] * p[P_KTR])
         a2 = 2.0 * (cq_f * tq_f * tq_f + cq_r * tq_r * tq_r)
@@ -290,26 +291,26 @@ def evaluate(t, y, p, tr, segment, dy, alg, jac, dfdt):
         a0 = p[P_AUX] + 2.0 * (p[P_FEH] * (abs(wf) + abs(wr))
                                + p[P_FEE] * (wf * wf + wr * wr))
         p_bat = a2 + a1 + a0
-        lam = 1.0
+        scale = 1.0
         if p_bat < -p[P_PCHG]:
             c0 = a0 + p[P_PCHG]
             if a2 > 0.0:
-                lam = (-a1 - math.sqrt(max(a1 * a1 - 4.0 * a2 * c0, 0.0))) / (2.0 * a2)
+                scale = (-a1 - math.sqrt(max(a1 * a1 - 4.0 * a2 * c0, 0.0))) / (2.0 * a2)
             else:
-                lam = -c0 / a1
+                scale = -c0 / a1
         elif p_bat > p[P_PDIS]:
             c0 = a0 - p[P_PDIS]
             if a2 > 0.0:
-                lam = (-a1 + math.sqrt(max(a1 * a1 - 4.0 * a2 * c0, 0.0))) / (2.0 * a2)
+                scale = (-a1 + math.sqrt(max(a1 * a1 - 4.0 * a2 * c0, 0.0))) / (2.0 * a2)
             else:
-                lam = -c0 / a1
-        lam = min(max(lam, 0.0), 1.0)
-        if lam < 1.0:
+                scale = -c0 / a1
+        scale = min(max(scale, 0.0), 1.0)
+        if scale < 1.0:
             if p_bat < 0.0:
-                brake_cmd_f += (1.0 - lam) * max(-tq_f, 0.0)
-                brake_cmd_r += (1.0 - lam) * max(-tq_r, 0.0)
-            tq_f *= lam
-            tq_r *= lam
+                brake_cmd_f += (1.0 - scale) * max(-tq_f, 0.0)
+                brake_cmd_r += (1.0 - scale) * max(-tq_r, 0.0)
+            tq_f *= scale
+            tq_r *= scale
             free_f = False
             free_r = False
     # friction brakes: first-order lag, torque opposing the rotation

@@ -1,0 +1,81 @@
+"""The closed loop's stiff Jacobian and ∂f/∂t are the derivatives of its right-hand side.
+
+ROS2 keeps its order 2 with any Jacobian, but not with a wrong ∂f/∂t: the explicit time
+dependence of the reference enters the step only through it (the kernel's docstring: it
+cut the error about a hundredfold). :func:`recs_model.engine._kernel.evaluate` returns
+both; here they are compared with central differences of its own ``dy`` in the stiff
+states (V, ωf, ωr, z) and in t, on the exponential trajectory 2 mid-stop where no limit
+is reached (where the Jacobian is exact by design), for the paper's cart, for a car
+with aero drag on a grade, and with the battery and its auxiliaries in the loop.
+
+Tolerance: a central difference of step h has error h² f'''/6; with h = 1e-6 of each
+variable's scale and f's magnitude, that and the rounding (ε f / h ≈ 1e-10 f) are below
+1e-6 of the entry's scale, so the check is 1e-5 relative to the row's largest entry.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from recs_model import Parameters, pin_coefficients
+from recs_model.engine import _kernel as kern
+from recs_model.engine import layout
+from recs_model.physics.trajectories import optimal_fixed_distance
+
+CARS = {
+    "paper": {},
+    "aero on a grade": {"road.drag_area_m2": 0.6, "road.grade_percent": -3.0},
+    "battery in the loop": {"battery.in_loop": True, "battery.aux_w": 400.0},
+}
+
+
+def _setup(changes):
+    params = Parameters().updated(changes)
+    k = params.k_opt
+    sc = params.scenario
+    traj = optimal_fixed_distance(pin_coefficients(params, k), sc.v0_mps, sc.distance_m,
+                                  sc.distance_m / (0.5 * sc.v0_mps))
+    p = layout.parameter_vector(params, k)
+    tr = layout.trajectory_vector(traj)
+    t = 0.4 * traj.t1_s
+    v_ref = kern.reference(t, tr, 0)[0]
+    y = np.zeros(kern.N_STATES)
+    r = params.vehicle.wheel_radius_m
+    # a little off the reference, wheels at a braking slip of about 5 %
+    y[kern.S_V] = v_ref * 1.01
+    y[kern.S_WF] = y[kern.S_WR] = 0.95 * y[kern.S_V] / r
+    y[kern.S_Z] = 0.01
+    return p, tr, t, y
+
+
+def _evaluate(t, y, p, tr):
+    dy = np.empty(kern.N_STATES)
+    alg = np.empty(kern.N_ALG)
+    jac = np.empty((kern.N_STIFF, kern.N_STIFF))
+    dfdt = np.empty(kern.N_STIFF)
+    kern.evaluate(t, y, p, tr, 0, dy, alg, jac, dfdt)
+    return dy, alg, jac, dfdt
+
+
+@pytest.mark.parametrize("car", CARS)
+def test_the_jacobian_and_the_time_derivative_are_the_right_hand_sides(car):
+    p, tr, t, y = _setup(CARS[car])
+    _, alg, jac, dfdt = _evaluate(t, y, p, tr)
+    # no limit reached: the motors below their envelopes, no friction brake asked
+    assert abs(alg[kern.A_T_F]) < alg[kern.A_TL_F] and abs(alg[kern.A_T_R]) < alg[kern.A_TL_R]
+    fd = np.empty((kern.N_STIFF, kern.N_STIFF))
+    for j in range(kern.N_STIFF):
+        h = 1e-6 * max(abs(y[j]), 1.0)
+        up, down = y.copy(), y.copy()
+        up[j] += h
+        down[j] -= h
+        fd[:, j] = (_evaluate(t, up, p, tr)[0][:kern.N_STIFF]
+                    - _evaluate(t, down, p, tr)[0][:kern.N_STIFF]) / (2 * h)
+    h = 1e-6 * max(t, 1.0)
+    fd_t = (_evaluate(t + h, y, p, tr)[0][:kern.N_STIFF]
+            - _evaluate(t - h, y, p, tr)[0][:kern.N_STIFF]) / (2 * h)
+    for i in range(kern.N_STIFF):
+        scale = max(np.abs(fd[i]).max(), abs(fd_t[i]), 1e-12)
+        assert np.allclose(jac[i], fd[i], rtol=0, atol=1e-5 * scale), (car, i, jac[i], fd[i])
+        assert dfdt[i] == pytest.approx(fd_t[i], abs=1e-5 * scale), (car, i, dfdt, fd_t)
