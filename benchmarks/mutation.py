@@ -68,7 +68,14 @@ class Module:
     tests: tuple[str, ...]
     functions: tuple[str, ...] | None = None  # qualified names; None: the whole module
     optional: bool = False  # skipped (said so) when the file does not exist
+    touching: tuple[str, ...] | None = None  # only statements under one naming these
 
+
+KERNEL_ROAD_BATTERY = ("P_C", "P_G", "T_DF0", "T_DG", "P_MAXRET", "P_BAT", "P_VOC", "P_RB",
+                       "P_PCHG", "P_PDIS", "P_AUX")
+"""The closed loop's names of this round's physics (aero drag, grade, the max-return blend,
+the battery in the loop): in :func:`~recs_model.engine._kernel.evaluate` the statements
+that name one of them, and every statement under an ``if`` or loop whose test does."""
 
 MODULES: dict[str, Module] = {
     "trajectories": Module("recs_model/physics/trajectories.py",
@@ -84,6 +91,20 @@ MODULES: dict[str, Module] = {
         ("Vehicle.weight_n", "Vehicle.equivalent_mass_kg", "Vehicle.static_wheel_loads_n",
          "Vehicle.load_transfer_kg", "wheel_loads_n", "Parameters.rolling_force_n",
          "Parameters.driving_resistance_n", "Parameters.k_opt")),
+    "params (road load)": Module(
+        "recs_model/params.py",
+        ("tests/test_road.py", "tests/test_params.py", "tests/test_vehicle_params.py",
+         "tests/test_mutants_physics.py"),
+        ("Parameters.viscous_n_s_per_m", "Parameters.quadratic_n_s2_per_m2",
+         "Parameters.grade_force_n", "Parameters.road_force_n",
+         "Parameters.constant_road_force_n", "Parameters.fixed_k",
+         "Parameters.driven_inertia_kgm2")),
+    "kernel (road load, battery)": Module(
+        "recs_model/engine/_kernel.py",
+        ("tests/test_kernel_rhs.py", "tests/test_road.py", "tests/test_limits.py",
+         "tests/test_mutants_physics.py"),
+        ("evaluate",),
+        touching=KERNEL_ROAD_BATTERY),
     "cases (summary)": Module(
         "recs_model/cases.py",
         ("tests/test_cases.py", "tests/test_mutants_physics.py", "tests/test_sweep.py"),
@@ -208,6 +229,35 @@ def _enclosing(tree: ast.Module) -> dict[int, str]:
     return names
 
 
+def _touching(scope: ast.AST, names: set[str]) -> set[int]:
+    """Ids of the nodes in the statements of ``scope`` that name one of ``names``
+    (a simple statement anywhere in it; a compound one in its test), and in every
+    statement under such a compound one."""
+    chosen: set[int] = set()
+
+    def named(node) -> bool:
+        return any(isinstance(n, ast.Name) and n.id in names for n in ast.walk(node))
+
+    def take(node):
+        chosen.update(id(n) for n in ast.walk(node))
+
+    def visit(body, inside):
+        for stmt in body:
+            header = getattr(stmt, "test", None) or getattr(stmt, "iter", None)
+            if not hasattr(stmt, "body"):  # a simple statement
+                if inside or named(stmt):
+                    take(stmt)
+                continue
+            hit = inside or (header is not None and named(header))
+            if hit and header is not None:
+                take(header)
+            visit(stmt.body, hit)
+            visit(getattr(stmt, "orelse", []), hit)
+
+    visit(scope.body, False)
+    return chosen
+
+
 def _key(node: ast.AST, which) -> tuple:
     return (type(node).__name__, node.lineno, node.col_offset, node.end_lineno,
             node.end_col_offset, which)
@@ -227,6 +277,9 @@ def enumerate_mutants(name: str, source: str) -> list[Mutant]:
     for _, scope in _scopes(tree, module.functions):
         skip = _skipped_children(scope)
         nodes = [n for n in ast.walk(scope) if id(n) not in skip and hasattr(n, "lineno")]
+        if module.touching is not None:
+            chosen = _touching(scope, set(module.touching))
+            nodes = [n for n in nodes if id(n) in chosen]
         nodes.sort(key=lambda n: (n.lineno, n.col_offset, type(n).__name__))
         for node in nodes:
             if isinstance(node, (ast.BinOp, ast.AugAssign)) and type(node.op) in BINOPS:

@@ -1,4 +1,9 @@
-"""The closed loop's stiff Jacobian and ∂f/∂t are the derivatives of its right-hand side.
+"""The closed loop's right-hand side, evaluated at one state: its stiff Jacobian and
+∂f/∂t are its derivatives, and a battery's charge limit moves torque from the motors to
+the friction brakes without changing the braking asked.
+
+The derivatives
+---------------
 
 ROS2 keeps its order 2 with any Jacobian, but not with a wrong ∂f/∂t: the explicit time
 dependence of the reference enters the step only through it (the kernel's docstring: it
@@ -11,6 +16,13 @@ with aero drag on a grade, and with the battery and its auxiliaries in the loop.
 Tolerance: a central difference of step h has error h² f'''/6; with h = 1e-6 of each
 variable's scale and f's magnitude, that and the rounding (ε f / h ≈ 1e-10 f) are below
 1e-6 of the entry's scale, so the check is 1e-5 relative to the row's largest entry.
+
+The charge limit
+----------------
+With the limit binding, every motor torque is scaled by one factor s so that the
+battery's power is the limit (a root of a quadratic in s, so to rounding), and each
+axle's friction brake is asked the braking torque its motor gave up: motor plus brake
+torque is the torque the motor alone was asked without the limit.
 """
 
 from __future__ import annotations
@@ -79,3 +91,30 @@ def test_the_jacobian_and_the_time_derivative_are_the_right_hand_sides(car):
         scale = max(np.abs(fd[i]).max(), abs(fd_t[i]), 1e-12)
         assert np.allclose(jac[i], fd[i], rtol=0, atol=1e-5 * scale), (car, i, jac[i], fd[i])
         assert dfdt[i] == pytest.approx(fd_t[i], abs=1e-5 * scale), (car, i, dfdt, fd_t)
+
+
+def test_a_binding_charge_limit_hands_the_lost_braking_torque_to_the_friction_brakes():
+    changes = {"battery.in_loop": True, "battery.aux_w": 400.0, "scenario.v0_kmh": 100.0,
+               "scenario.distance_m": 70.0}
+    p, tr, t, y = _setup(changes)
+    y[kern.S_WF] = y[kern.S_WR] = y[kern.S_V] / p[kern.P_R]  # rolling freely
+
+    def braking(dy, alg):
+        # motor torque less the friction brake's command per axle [N m] (the brake states
+        # are 0 here: the command is τ_b times the brake torque's rate)
+        return [alg[torque] - dy[brake] * p[kern.P_TAUB]
+                for torque, brake in ((kern.A_T_F, kern.S_TBF), (kern.A_T_R, kern.S_TBR))]
+
+    p[kern.P_PCHG] = 1e12
+    dy, alg_free, _, _ = _evaluate(t, y, p, tr)
+    free = braking(dy, alg_free)
+    assert alg_free[kern.A_T_F] < 0 and alg_free[kern.A_T_R] < 0  # both motors brake
+    limit = -0.5 * alg_free[kern.A_PBAT]  # half of what they would return
+    assert limit > 1e3
+    p[kern.P_PCHG] = limit
+    dy, alg, _, _ = _evaluate(t, y, p, tr)
+    assert alg[kern.A_PBAT] == pytest.approx(-limit, rel=1e-9)
+    for axle in (0, 1):
+        assert abs((alg[kern.A_T_F], alg[kern.A_T_R])[axle]) < abs(
+            (alg_free[kern.A_T_F], alg_free[kern.A_T_R])[axle])
+        assert braking(dy, alg)[axle] == pytest.approx(free[axle], rel=1e-12)
