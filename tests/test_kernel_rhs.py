@@ -94,8 +94,9 @@ def test_the_jacobian_and_the_time_derivative_are_the_right_hand_sides(car):
 
 
 def test_a_binding_charge_limit_hands_the_lost_braking_torque_to_the_friction_brakes():
+    # with the inverter's and the iron losses, which enter the quadratic's coefficients
     changes = {"battery.in_loop": True, "battery.aux_w": 400.0, "scenario.v0_kmh": 100.0,
-               "scenario.distance_m": 70.0}
+               "scenario.distance_m": 70.0, "losses.inverter": True, "losses.iron": True}
     p, tr, t, y = _setup(changes)
     y[kern.S_WF] = y[kern.S_WR] = y[kern.S_V] / p[kern.P_R]  # rolling freely
 
@@ -149,3 +150,24 @@ def test_max_return_caps_each_braking_motor_at_its_largest_return_and_never_a_dr
     assert alg[kern.A_T_F] > 0 and alg[kern.A_T_R] > 0
     for name in ("A_T_F", "A_T_R", "A_TL_F", "A_TL_R", "A_PBAT"):
         assert alg[getattr(kern, name)] == alg_paper[getattr(kern, name)], name
+
+
+def test_a_binding_discharge_limit_scales_the_driving_torques_and_asks_no_brake():
+    changes = {"battery.in_loop": True, "battery.aux_w": 400.0, "losses.inverter": True,
+               "losses.iron": True}
+    p, _, t, y = _setup(changes)
+    drive = np.zeros(len(kern.TRAJECTORY_NAMES))  # 1.5 m/s² from 10 m/s: V* = β + s t
+    drive[kern.T_T1], drive[kern.T_BETA], drive[kern.T_SLOPE] = 100.0, 10.0, 1.5
+    y[kern.S_V] = 10.0 + 1.5 * t
+    y[kern.S_WF] = y[kern.S_WR] = y[kern.S_V] / p[kern.P_R]
+    p[kern.P_PDIS] = 1e12
+    _, alg_free, _, _ = _evaluate(t, y, p, drive)
+    assert alg_free[kern.A_T_F] > 0 and alg_free[kern.A_T_R] > 0
+    limit = 0.5 * alg_free[kern.A_PBAT]
+    p[kern.P_PDIS] = limit
+    dy, alg, _, _ = _evaluate(t, y, p, drive)
+    assert alg[kern.A_PBAT] == pytest.approx(limit, rel=1e-9)
+    scale = alg[kern.A_T_F] / alg_free[kern.A_T_F]  # one factor for both motors
+    assert 0 < scale < 1
+    assert alg[kern.A_T_R] == pytest.approx(scale * alg_free[kern.A_T_R], rel=1e-12)
+    assert dy[kern.S_TBF] == 0.0 and dy[kern.S_TBR] == 0.0  # a driving deficit is not braked
