@@ -11,7 +11,8 @@ cut the error about a hundredfold). :func:`recs_model.engine._kernel.evaluate` r
 both; here they are compared with central differences of its own ``dy`` in the stiff
 states (V, ωf, ωr, z) and in t, on the exponential trajectory 2 mid-stop where no limit
 is reached (where the Jacobian is exact by design), for the paper's cart, for a car
-with aero drag on a grade, and with the battery and its auxiliaries in the loop.
+with aero drag on a grade, with the battery and its auxiliaries in the loop, and on an
+interval of a graded trace just before rest (where the smoothed road force turns).
 
 Tolerance: a central difference of step h has error h² f'''/6; with h = 1e-6 of each
 variable's scale and f's magnitude, that and the rounding (ε f / h ≈ 1e-10 f) are below
@@ -70,9 +71,25 @@ def _evaluate(t, y, p, tr):
     return dy, alg, jac, dfdt
 
 
-@pytest.mark.parametrize("car", CARS)
+def _graded_interval_near_rest(p, y):
+    """A tabulated interval of a trace on its own grade (rolling and grade force deltas),
+    V* = β + s t, 8 mm/s at t = 2 s: inside the rolling smoothing (10 mm/s), where the
+    road force's tanh has its slope."""
+    tr = np.zeros(len(kern.TRAJECTORY_NAMES))
+    tr[kern.T_T1], tr[kern.T_SLOPE], tr[kern.T_DF0], tr[kern.T_DG] = 3.0, -0.004, 25.0, -300.0
+    t = 2.0
+    tr[kern.T_BETA] = 0.008 - tr[kern.T_SLOPE] * t
+    y = y.copy()
+    y[kern.S_V] = 0.008 * 1.01
+    y[kern.S_WF] = y[kern.S_WR] = 0.95 * y[kern.S_V] / p[kern.P_R]
+    return tr, t, y
+
+
+@pytest.mark.parametrize("car", [*CARS, "a graded trace near rest"])
 def test_the_jacobian_and_the_time_derivative_are_the_right_hand_sides(car):
-    p, tr, t, y = _setup(CARS[car])
+    p, tr, t, y = _setup(CARS.get(car, CARS["aero on a grade"]))
+    if car not in CARS:
+        tr, t, y = _graded_interval_near_rest(p, y)
     _, alg, jac, dfdt = _evaluate(t, y, p, tr)
     # no limit reached: the motors below their envelopes, no friction brake asked
     assert abs(alg[kern.A_T_F]) < alg[kern.A_TL_F] and abs(alg[kern.A_T_R]) < alg[kern.A_TL_R]

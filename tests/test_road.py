@@ -43,6 +43,39 @@ def test_the_road_loads_are_defined_once():
     assert paper.grade_force_n == 0.0 and paper.quadratic_n_s2_per_m2 == 0.0
 
 
+@pytest.mark.parametrize("changes", [{**AIR, **HILL}, {**FIT, **HILL}])
+def test_the_road_force_at_a_trace_grade_is_the_closed_form(changes):
+    """FDR(V) + M g sin θ at a trace's own grades (an array), θ = atan(grade/100): the
+    rolling part μ0 M g cos θ on the physical road, A on a coast-down fit; at the
+    road's own grade it is the scalar road force."""
+    p = Parameters().updated(changes)
+    grade = np.array([-8.0, 0.0, 2.5, 12.0])
+    v = np.array([0.5, 7.0, 20.0, 35.0])
+    theta = np.arctan(grade / 100.0)
+    weight = 854.0 * GRAVITY_MPS2
+    if p.road.model == "coefficients":
+        rolling, b, c = 140.0, 2.5, 0.42
+    else:
+        rolling, b, c = 8.36e-3 * weight * np.cos(theta), 10.7, 0.5 * 1.204 * 0.6
+    expect = rolling + b * v + c * v * v + weight * np.sin(theta)
+    np.testing.assert_allclose(p.road_force_n(v, grade), expect, rtol=1e-14)
+    np.testing.assert_allclose(p.constant_road_force_n(grade), rolling + weight * np.sin(theta),
+                               rtol=1e-14)
+    assert p.road_force_n(9.0) == pytest.approx(p.road_force_n(9.0, 6.0), rel=1e-14)
+    assert p.constant_road_force_n() == pytest.approx(p.constant_road_force_n(6.0), rel=1e-14)
+
+
+@pytest.mark.parametrize(("driven", "expect"), [("both", (1.1, 0.7)), ("front", (1.8, 0.0)),
+                                                ("rear", (0.0, 1.8))])
+def test_a_driven_axles_motors_spin_up_the_other_axles_wheels(driven, expect):
+    p = Parameters().updated({"drivetrain.driven_axles": driven,
+                              "vehicle.wheel_inertia_front_kgm2": 1.1,
+                              "vehicle.wheel_inertia_rear_kgm2": 0.7,
+                              "scenario.k_baseline": {"front": 0.0, "rear": 1.0}.get(driven,
+                                                                                    0.5)})
+    assert p.driven_inertia_kgm2 == pytest.approx(expect, rel=1e-15)
+
+
 @pytest.mark.parametrize("changes", [AIR, FIT, HILL, {**FIT, **HILL}])
 @pytest.mark.parametrize("k", [0.0, 0.37, 1.0])
 def test_pin_is_output_plus_copper_loss_with_every_road_load(changes, k):
