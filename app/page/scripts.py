@@ -129,9 +129,9 @@ where the scripts type their messages: viser's ``visible=False`` would take them
 
 
 def page_fixes_script() -> str:
-    """JavaScript (idempotent) that installs the key guard, the tooltip CSS and the CSS
-    that hides the channel's folder (:data:`INTERNAL_CSS`)."""
-    return key_guard_script() + (
+    """JavaScript (idempotent) that installs the key guard, the plot purge guard, the
+    tooltip CSS and the CSS that hides the channel's folder (:data:`INTERNAL_CSS`)."""
+    return key_guard_script() + plot_purge_guard_script() + (
         "(function(){if(document.getElementById('recs-page-css'))return;"
         "var s=document.createElement('style');s.id='recs-page-css';"
         f"s.textContent={json.dumps(TOOLTIP_CSS + INTERNAL_CSS)};"
@@ -149,6 +149,33 @@ def key_guard_script() -> str:
         "e.stopPropagation();}"
         "document.body.addEventListener('keydown',guard);"
         "document.body.addEventListener('keyup',guard);})();")
+
+
+def plot_purge_guard_script() -> str:
+    """JavaScript (idempotent) that defers plotly's ``purge`` of a plot until its last
+    ``react`` has finished.
+
+    plotly.js 3.8 ends every ``Plotly.react`` in a promise that reads the plot's
+    ``_fullLayout``; viser purges a plot when React unmounts it, and a purge in the same
+    task as the react (a re-render that drops the plot right after updating it) leaves
+    that promise reading an undefined layout: "Cannot read properties of undefined
+    (reading '_redrawFromAutoMarginCount')", an unhandled rejection in the page (seen once
+    in a loaded suite run, reproduced by ``tests/test_page_fixes.py``). The guard keeps
+    each plot's last draw and purges after it, which is what the purge was for. It waits
+    for viser to load plotly (up to 10 minutes); the originals stay in
+    ``window.__recsPlotly``."""
+    return (
+        "(function(){if(window.__recsPlotlyGuard)return;window.__recsPlotlyGuard=1;"
+        "(function wrap(n){var P=window.Plotly;if(!P||!P.react||!P.purge){"
+        "if(n<3000)setTimeout(function(){wrap(n+1);},200);return;}"
+        "var react=P.react,purge=P.purge;window.__recsPlotly={react:react,purge:purge};"
+        "P.react=function(gd){var out=react.apply(this,arguments);"
+        "if(gd&&out&&out.then)gd.__recsDraw=out;return out;};"
+        "P.purge=function(gd){var draw=gd&&gd.__recsDraw;if(!draw)return purge.apply(this,"
+        "arguments);gd.__recsDraw=null;var self=this,args=arguments;"
+        # a draw that failed still fails where the page sees it (rethrown, unhandled)
+        "function go(){purge.apply(self,args);}draw.then(go,function(err){go();throw err;});"
+        "return gd;};})(0);})();")
 
 
 def hide_upload_toast_script(filename: str) -> str:

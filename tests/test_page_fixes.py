@@ -1,0 +1,44 @@
+"""The page fixes of :func:`app.page.scripts.page_fixes_script` in the real page.
+
+A plot purged in the same task as its last ``Plotly.react`` (viser purges a plot when
+React unmounts it) made plotly.js 3.8's end-of-draw promise read an undefined layout:
+an unhandled error in the page, seen once in a loaded suite run
+(``test_dashboard_car.py``). The page's purge guard defers the purge until the draw has
+finished; plotly's own functions, kept in ``window.__recsPlotly``, still show the race,
+so this test can fail.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = pytest.mark.browser
+
+LOAD_TIMEOUT_MS = 120_000
+RACE_JS = """(fns) => new Promise((done) => {
+  const P = fns === 'plotly' ? window.__recsPlotly : window.Plotly;
+  const d = document.createElement('div');
+  document.body.appendChild(d);
+  P.react(d, [{y: [1, 2, 3]}], {width: 300, height: 200});
+  P.purge(d);  // in the same task: as a re-render that drops the plot right after it
+  d.remove();
+  setTimeout(done, 500);
+})"""
+
+
+def test_a_plot_purged_right_after_its_update_raises_nothing_in_the_page(dashboard):
+    page, record = dashboard
+    page.locator(".recs-table").wait_for(timeout=LOAD_TIMEOUT_MS)
+    page.wait_for_function("() => !!window.__recsPlotly", timeout=LOAD_TIMEOUT_MS)
+    page.evaluate(RACE_JS, "guarded")
+    assert record.page_errors == []
+    # a purge still happens: the node's plot is gone once the draw is done
+    assert page.evaluate("""() => new Promise((done) => {
+      const d = document.createElement('div'); document.body.appendChild(d);
+      Plotly.react(d, [{y: [1, 2]}], {width: 300, height: 200});
+      Plotly.purge(d);
+      setTimeout(() => { done(d._fullLayout === undefined && !d.querySelector('svg')); }, 500);
+    })""")
+    # plotly's own react and purge: the race the guard is for
+    page.evaluate(RACE_JS, "plotly")
+    assert any("_redrawFromAutoMarginCount" in e for e in record.page_errors), record.page_errors
