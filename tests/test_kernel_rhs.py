@@ -138,33 +138,43 @@ def test_a_binding_charge_limit_hands_the_lost_braking_torque_to_the_friction_br
         assert braking(dy, alg)[axle] == pytest.approx(free[axle], rel=1e-12)
 
 
+def _largest_return_and_envelope(p, y):
+    """Per axle (front, rear): T* = (|ω| − k_v)/(2 c_tot), the torque of largest
+    electrical return (params.py: braking.blending), and the motor's envelope [N m]."""
+    out = []
+    for w, kt, c, tmax, pmax, wmax in (
+            (y[kern.S_WF], p[kern.P_KTF], p[kern.P_CF], p[kern.P_TMAXF], p[kern.P_PMAXF],
+             p[kern.P_WMAXF]),
+            (y[kern.S_WR], p[kern.P_KTR], p[kern.P_CR], p[kern.P_TMAXR], p[kern.P_PMAXR],
+             p[kern.P_WMAXR])):
+        t_star = (abs(w) - p[kern.P_INVV] / kt) / (2 * (c + p[kern.P_INVR] / kt ** 2))
+        out.append((t_star, kern.torque_capacity(tmax, pmax, w, wmax)))
+    return out
+
+
 def test_max_return_caps_each_braking_motor_at_its_largest_return_and_never_a_driving_one():
-    # T* = (|ω| − k_v)/(2 c_tot), the torque of largest electrical return (params.py:
-    # braking.blending); a driving motor keeps the paper's envelope
     changes = {"braking.blending": "max_return", "losses.inverter": True}
     p, tr, t, y = _setup(changes)
     paper = p.copy()
     paper[kern.P_MAXRET] = 0.0
-    envelope = [kern.torque_capacity(p[kern.P_TMAXF], p[kern.P_PMAXF], y[kern.S_WF],
-                                     p[kern.P_WMAXF]),
-                kern.torque_capacity(p[kern.P_TMAXR], p[kern.P_PMAXR], y[kern.S_WR],
-                                     p[kern.P_WMAXR])]
     _, alg, _, _ = _evaluate(t, y, p, tr)
-    for w, kt, c, limit, env in ((y[kern.S_WF], p[kern.P_KTF], p[kern.P_CF], kern.A_TL_F,
-                                  envelope[0]),
-                                 (y[kern.S_WR], p[kern.P_KTR], p[kern.P_CR], kern.A_TL_R,
-                                  envelope[1])):
-        t_star = (abs(w) - p[kern.P_INVV] / kt) / (2 * (c + p[kern.P_INVR] / kt ** 2))
-        assert 0 < t_star < env
+    for limit, (t_star, envelope) in zip((kern.A_TL_F, kern.A_TL_R),
+                                         _largest_return_and_envelope(p, y), strict=True):
+        assert 0 < t_star < envelope
         assert alg[limit] == pytest.approx(t_star, rel=1e-12)
-    # accelerating at 1.5 m/s² from 10 m/s (a tabulated interval: V* = β + s t)
+    # accelerating at 1.5 m/s² from 2 m/s (a tabulated interval: V* = β + s t), slowly
+    # enough that T* is below the envelope: a cap there would show
     drive = np.zeros_like(tr)
-    drive[kern.T_T1], drive[kern.T_BETA], drive[kern.T_SLOPE] = 100.0, 10.0, 1.5
-    y[kern.S_V] = 10.0 + 1.5 * t
+    drive[kern.T_T1], drive[kern.T_BETA], drive[kern.T_SLOPE] = 100.0, 2.0, 1.5
+    y[kern.S_V] = 2.0 + 1.5 * t
     y[kern.S_WF] = y[kern.S_WR] = 1.02 * y[kern.S_V] / p[kern.P_R]
     _, alg, _, _ = _evaluate(t, y, p, drive)
     _, alg_paper, _, _ = _evaluate(t, y, paper, drive)
     assert alg[kern.A_T_F] > 0 and alg[kern.A_T_R] > 0
+    for limit, (t_star, envelope) in zip((kern.A_TL_F, kern.A_TL_R),
+                                         _largest_return_and_envelope(p, y), strict=True):
+        assert 0 < t_star < envelope
+        assert alg[limit] == envelope
     for name in ("A_T_F", "A_T_R", "A_TL_F", "A_TL_R", "A_PBAT"):
         assert alg[getattr(kern, name)] == alg_paper[getattr(kern, name)], name
 
