@@ -179,6 +179,27 @@ def test_max_return_caps_each_braking_motor_at_its_largest_return_and_never_a_dr
         assert alg[getattr(kern, name)] == alg_paper[getattr(kern, name)], name
 
 
+def test_max_return_caps_a_motor_braking_its_own_wheel_while_the_car_drives():
+    # k = 0: the front motors take all of the controller's force, here positive (the car
+    # is well below its braking reference); the rear motors only decelerate their own
+    # wheels' inertia, a torque against their rotation: they regenerate, so are capped
+    changes = {"braking.blending": "max_return", "losses.inverter": True}
+    p, tr, t, y = _setup(changes)
+    p[kern.P_K] = 0.0
+    v_ref, a_ref, _ = kern.reference(t, tr, 0)
+    y[kern.S_Z] = 0.0
+    # the speed error that makes the controller's force M a* + kp (V* − V) about +300 N
+    y[kern.S_V] = v_ref - (300.0 - p[kern.P_M] * a_ref) / p[kern.P_KP]
+    y[kern.S_WF] = y[kern.S_WR] = y[kern.S_V] / p[kern.P_R]
+    _, alg, _, _ = _evaluate(t, y, p, tr)
+    assert alg[kern.A_AREF] < 0  # a braking reference
+    assert alg[kern.A_T_F] > 0 > alg[kern.A_T_R]  # the car driven, the rear motor braking
+    (_, front_envelope), (t_star, envelope) = _largest_return_and_envelope(p, y)
+    assert alg[kern.A_TL_F] == front_envelope  # the driving motor: its envelope
+    assert 0 < t_star < envelope
+    assert alg[kern.A_TL_R] == pytest.approx(t_star, rel=1e-12)
+
+
 def test_a_binding_discharge_limit_scales_the_driving_torques_and_asks_no_brake():
     changes = {"battery.in_loop": True, "battery.aux_w": 400.0, "losses.inverter": True,
                "losses.iron": True}
