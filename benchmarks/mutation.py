@@ -19,8 +19,12 @@ static_wheel_loads_n, load_transfer_kg, wheel_loads_n, Parameters.rolling_force_
 driving_resistance_n, k_opt); of recs_model/cases.py the summary (summary_row,
 gain_over_baseline, tracking_failure_at, reference_energy_j); recs_model/cycles/energy.py
 (the cycle energy) whole; recs_model/physics/powertrain.py (the battery and the
-drivetrain) whole when it exists. Docstrings, f-strings and other strings, annotations
-and decorators are not mutated.
+drivetrain) whole when it exists; the road load of params.py (viscous_n_s_per_m,
+quadratic_n_s2_per_m2, grade_force_n, road_force_n, constant_road_force_n, fixed_k,
+driven_inertia_kgm2); and in the compiled kernel's evaluate the statements of this
+round's physics, aero drag, grade, max-return blending and the battery
+(:data:`KERNEL_ROAD_BATTERY`; a kernel mutant recompiles it, ~40 s each). Docstrings,
+f-strings and other strings, annotations and decorators are not mutated.
 
 Why a mutator of its own and not mutmut or cosmic-ray: neither is installed here (the
 machines are offline), and both mutate whole files and run one test command for all;
