@@ -85,6 +85,16 @@ def _graded_interval_near_rest(p, y):
     return tr, t, y
 
 
+def _accelerating(p, y, t, v_start, wheel_slip=0.0):
+    """A tabulated interval accelerating at 1.5 m/s² from ``v_start`` [m/s] (V* = β + s t);
+    ``y`` set on it at time ``t``, wheels at ``wheel_slip`` of driving slip."""
+    drive = np.zeros(len(kern.TRAJECTORY_NAMES))
+    drive[kern.T_T1], drive[kern.T_BETA], drive[kern.T_SLOPE] = 100.0, v_start, 1.5
+    y[kern.S_V] = v_start + 1.5 * t
+    y[kern.S_WF] = y[kern.S_WR] = (1.0 + wheel_slip) * y[kern.S_V] / p[kern.P_R]
+    return drive
+
+
 @pytest.mark.parametrize("car", [*CARS, "a graded trace near rest"])
 def test_the_jacobian_and_the_time_derivative_are_the_right_hand_sides(car):
     p, tr, t, y = _setup(CARS.get(car, CARS["aero on a grade"]))
@@ -164,10 +174,7 @@ def test_max_return_caps_each_braking_motor_at_its_largest_return_and_never_a_dr
         assert alg[limit] == pytest.approx(t_star, rel=1e-12)
     # accelerating at 1.5 m/s² from 2 m/s (a tabulated interval: V* = β + s t), slowly
     # enough that T* is below the envelope: a cap there would show
-    drive = np.zeros_like(tr)
-    drive[kern.T_T1], drive[kern.T_BETA], drive[kern.T_SLOPE] = 100.0, 2.0, 1.5
-    y[kern.S_V] = 2.0 + 1.5 * t
-    y[kern.S_WF] = y[kern.S_WR] = 1.02 * y[kern.S_V] / p[kern.P_R]
+    drive = _accelerating(p, y, t, 2.0, wheel_slip=0.02)
     _, alg, _, _ = _evaluate(t, y, p, drive)
     _, alg_paper, _, _ = _evaluate(t, y, paper, drive)
     assert alg[kern.A_T_F] > 0 and alg[kern.A_T_R] > 0
@@ -204,10 +211,7 @@ def test_a_binding_discharge_limit_scales_the_driving_torques_and_asks_no_brake(
     changes = {"battery.in_loop": True, "battery.aux_w": 400.0, "losses.inverter": True,
                "losses.iron": True}
     p, _, t, y = _setup(changes)
-    drive = np.zeros(len(kern.TRAJECTORY_NAMES))  # 1.5 m/s² from 10 m/s: V* = β + s t
-    drive[kern.T_T1], drive[kern.T_BETA], drive[kern.T_SLOPE] = 100.0, 10.0, 1.5
-    y[kern.S_V] = 10.0 + 1.5 * t
-    y[kern.S_WF] = y[kern.S_WR] = y[kern.S_V] / p[kern.P_R]
+    drive = _accelerating(p, y, t, 10.0)
     p[kern.P_PDIS] = 1e12
     _, alg_free, _, _ = _evaluate(t, y, p, drive)
     assert alg_free[kern.A_T_F] > 0 and alg_free[kern.A_T_R] > 0
