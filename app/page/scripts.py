@@ -152,30 +152,38 @@ def key_guard_script() -> str:
 
 
 def plot_purge_guard_script() -> str:
-    """JavaScript (idempotent) that defers plotly's ``purge`` of a plot until its last
-    ``react`` has finished.
+    """JavaScript (idempotent) that defers plotly's ``purge`` of a plot until its
+    ``react`` calls have finished.
 
-    plotly.js 3.8 ends every ``Plotly.react`` in a promise that reads the plot's
+    plotly.js ends every ``Plotly.react`` in a promise that reads the plot's
     ``_fullLayout``; viser purges a plot when React unmounts it, and a purge in the same
     task as the react (a re-render that drops the plot right after updating it) leaves
     that promise reading an undefined layout: "Cannot read properties of undefined
-    (reading '_redrawFromAutoMarginCount')", an unhandled rejection in the page (seen once
-    in a loaded suite run, reproduced by ``tests/test_page_fixes.py``). The guard keeps
-    each plot's last draw and purges after it, which is what the purge was for. It waits
-    for viser to load plotly (up to 10 minutes); the originals stay in
-    ``window.__recsPlotly``."""
+    (reading '_redrawFromAutoMarginCount')", an unhandled rejection in the page (seen in
+    loaded suite runs, reproduced by ``tests/test_page_fixes.py``). The guard keeps each
+    plot's outstanding draws and purges once they have settled, which is what the purge
+    was for; a draw that fails still fails where the page sees it (an unhandled
+    rejection, when it fails).
+
+    viser sends ``plotly.min.js`` once per session, and the script ends in
+    ``window.Plotly = Plotly``: a page that reconnects to a new session gets a new,
+    unguarded plotly object. So the guard traps that assignment and guards every plotly
+    the page is given, at once (a poll would leave the first draws unguarded). The
+    originals of the newest are in ``window.__recsPlotly``."""
     return (
         "(function(){if(window.__recsPlotlyGuard)return;window.__recsPlotlyGuard=1;"
-        "(function wrap(n){var P=window.Plotly;if(!P||!P.react||!P.purge){"
-        "if(n<3000)setTimeout(function(){wrap(n+1);},200);return;}"
+        "function guard(P){if(!P||P.__recsGuarded||!P.react||!P.purge)return P;"
         "var react=P.react,purge=P.purge;window.__recsPlotly={react:react,purge:purge};"
-        "P.react=function(gd){var out=react.apply(this,arguments);"
-        "if(gd&&out&&out.then)gd.__recsDraw=out;return out;};"
+        "P.react=function(gd){var out=react.apply(this,arguments);if(gd&&out&&out.then){"
+        "var mine=out.then(function(){},function(err){Promise.reject(err);});"
+        "gd.__recsDraw=gd.__recsDraw?Promise.all([gd.__recsDraw,mine]):mine;}return out;};"
         "P.purge=function(gd){var draw=gd&&gd.__recsDraw;if(!draw)return purge.apply(this,"
         "arguments);gd.__recsDraw=null;var self=this,args=arguments;"
-        # a draw that failed still fails where the page sees it (rethrown, unhandled)
-        "function go(){purge.apply(self,args);}draw.then(go,function(err){go();throw err;});"
-        "return gd;};})(0);})();")
+        "draw.then(function(){purge.apply(self,args);});return gd;};"
+        "P.__recsGuarded=1;return P;}"
+        "var cur=guard(window.Plotly);Object.defineProperty(window,'Plotly',{"
+        "configurable:true,enumerable:true,get:function(){return cur;},"
+        "set:function(v){cur=guard(v);}});})();")
 
 
 def hide_upload_toast_script(filename: str) -> str:
