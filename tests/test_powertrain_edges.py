@@ -1,15 +1,24 @@
 """Edges of the powertrain model that benchmarks/mutation.py found untested (survivors of
-its run on recs_model/physics/powertrain.py, 2026-12-17): the battery's bounds, the state
-of charge at the end and out of its range, and a coast that comes to rest."""
+its runs on recs_model/physics/powertrain.py, 2026-12-17): the battery's bounds, the state
+of charge at the end and out of its range, a coast that comes to rest, the grid's
+midpoint times, the distance, two motors per axle, and the coast's step count."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 from test_powertrain import car
 
 from recs_model.cycles import DriveCycle, load_cycle
-from recs_model.physics.powertrain import BatteryModel, coast_down, simulate_powertrain
+from recs_model.physics.powertrain import (
+    AxleDrive,
+    BatteryModel,
+    coast_down,
+    cycle_grid,
+    simulate_powertrain,
+)
 
 
 def battery(**changes) -> BatteryModel:
@@ -33,6 +42,8 @@ def test_the_discharge_limit_must_lie_below_the_matched_load_power():
         battery(discharge_limit_w=612.5e3)
     assert battery(discharge_limit_w=612.4e3).discharge_limit_w == 612.4e3
     assert battery(resistance_ohm=0.0, discharge_limit_w=1e9).max_power_w == np.inf
+    # an ideal battery (R = 0) has no matched-load power: any limit, none (∞) too
+    assert battery(resistance_ohm=0.0, discharge_limit_w=np.inf).discharge_limit_w == np.inf
 
 
 def test_the_current_at_the_matched_load_power_is_voc_over_2r():
@@ -58,6 +69,76 @@ def test_a_state_of_charge_that_leaves_0_1_on_one_side_is_refused(initial_soc, w
     else:
         with pytest.raises(ValueError, match="state of charge leaves"):
             simulate_powertrain(vehicle, cruise, grade=-0.08)
+
+
+def test_the_upper_bound_of_the_state_of_charge_is_1_exactly():
+    # a descent that charges by Δ: starting Δ/2 below full it is refused, 2Δ below not
+    descent = DriveCycle("descent", np.array([0.0, 60.0]), np.full(2, 25.0))
+    rise = simulate_powertrain(car(battery=battery(initial_soc=0.5)), descent, grade=-0.08)
+    delta = rise.soc.max() - 0.5
+    assert 0.001 < delta < 0.1  # small against the bound, so that 1 + Δ/2 is near 1
+    with pytest.raises(ValueError, match="state of charge leaves"):
+        simulate_powertrain(car(battery=battery(initial_soc=1.0 - delta / 2)), descent,
+                            grade=-0.08)
+    ok = simulate_powertrain(car(battery=battery(initial_soc=1.0 - 2 * delta)), descent,
+                             grade=-0.08)
+    assert ok.soc.max() == pytest.approx(1.0 - delta, abs=1e-12)
+
+
+def test_the_grid_points_are_the_midpoints_of_their_sub_steps():
+    # uneven intervals (2, 0.5 and 3 s) cut into sub-steps of at most 1 s
+    cycle = DriveCycle("uneven", np.array([0.0, 2.0, 2.5, 5.5]),
+                       np.array([0.0, 4.0, 5.0, 2.0]))
+    g = cycle_grid(cycle, 1.0)
+    np.testing.assert_allclose(g.dt_s, [1.0, 1.0, 0.5, 1.0, 1.0, 1.0], rtol=1e-15)
+    ends = np.cumsum(g.dt_s)
+    np.testing.assert_allclose(g.time_s, ends - g.dt_s / 2, rtol=1e-15)
+    # the trace is linear in between: the speed there is the interpolated one
+    np.testing.assert_allclose(g.speed_mps, np.interp(g.time_s, cycle.time_s,
+                                                      cycle.speed_mps), rtol=1e-14)
+
+
+def test_the_distance_is_the_traces():
+    cycle = load_cycle("udds")
+    res = simulate_powertrain(car(), cycle)
+    assert res.distance_km * 1000.0 == pytest.approx(cycle.distance_m, rel=1e-12)
+
+
+def two_motor_car(**motor_changes):
+    motor = dataclasses.replace(car().front.motor, **motor_changes)
+    axle = AxleDrive(motor=motor, motors=2, ratio=9.0, gear_efficiency=0.97)
+    return car(front=axle, rear=axle)
+
+
+def test_two_motors_per_axle_share_its_torque_and_add_their_envelopes():
+    r, ratio, eta = 0.33, 9.0, 0.97
+    # braking below the envelope: each of the two motors takes half its axle's share of
+    # the wheel torque, η of it reaching the shaft (braking: shaft = wheel η)
+    res = simulate_powertrain(two_motor_car(), load_cycle("udds"))
+    force = res.wheel_power_w / np.maximum(res.speed_mps, 1e-9)
+    gentle = (force < -50.0) & (res.speed_mps > 2.0) & (
+        np.abs(res.motor_torque_nm[0]) < 0.5 * 300.0)
+    assert gentle.sum() > 100
+    expected = 0.5 * force[gentle] * r * eta / (ratio * 2)
+    for j in (0, 1):
+        np.testing.assert_allclose(res.motor_torque_nm[j, gentle], expected, rtol=1e-9)
+    # driving past the envelope: each axle gives its two motors' T_max ratio η / r
+    weak = simulate_powertrain(two_motor_car(max_torque_nm=40.0, max_power_w=8e3),
+                               load_cycle("us06"))
+    short = weak.shortfall_w > 0.0
+    assert short.sum() > 100
+    omega = weak.speed_mps[short] / r * ratio
+    cap = np.minimum(40.0, 8e3 / omega) * 2 * ratio * eta / r  # per axle [N]
+    np.testing.assert_allclose(weak.shortfall_w[short],
+                               weak.wheel_power_w[short] - 2 * cap * weak.speed_mps[short],
+                               rtol=1e-9)
+
+
+def test_a_coast_whose_length_is_a_whole_number_of_steps_takes_that_many():
+    t, _ = coast_down(car(), 20.0, 10.0, step_s=1.0)
+    np.testing.assert_array_equal(t, np.arange(11.0))
+    t, _ = coast_down(car(), 20.0, 10.5, step_s=1.0)  # 11 steps of 10.5/11 s
+    np.testing.assert_allclose(np.diff(t), 10.5 / 11, rtol=1e-12)
 
 
 def test_a_coast_that_comes_to_rest_stays_at_rest():
