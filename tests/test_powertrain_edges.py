@@ -111,13 +111,16 @@ def two_motor_car(**motor_changes):
 
 
 def test_two_motors_per_axle_share_its_torque_and_add_their_envelopes():
-    r, ratio, eta = 0.33, 9.0, 0.97
+    vehicle = two_motor_car()
+    axle, r = vehicle.front, vehicle.wheel_radius_m
+    ratio, eta = axle.ratio, axle.gear_efficiency
     # braking below the envelope: each of the two motors takes half its axle's share of
-    # the wheel torque, η of it reaching the shaft (braking: shaft = wheel η)
-    res = simulate_powertrain(two_motor_car(), load_cycle("udds"))
+    # the wheel torque, η of it reaching the shaft (braking: shaft = wheel η); the
+    # tolerance is float round-off
+    res = simulate_powertrain(vehicle, load_cycle("udds"))
     force = res.wheel_power_w / np.maximum(res.speed_mps, 1e-9)
     gentle = (force < -50.0) & (res.speed_mps > 2.0) & (
-        np.abs(res.motor_torque_nm[0]) < 0.5 * 300.0)
+        np.abs(res.motor_torque_nm[0]) < 0.5 * axle.motor.max_torque_nm)
     assert gentle.sum() > 100
     expected = 0.5 * force[gentle] * r * eta / (ratio * 2)
     for j in (0, 1):
