@@ -17,6 +17,7 @@ import pytest
 
 from recs_model import Parameters, compare_cases, simulate
 from recs_model.cycles import linear_interval_energies
+from recs_model.cycles.energy import optimal_phase
 from recs_model.engine.runner import simulate_tabulated
 from recs_model.physics.losses import copper_loss_w, output_power_w, pin_coefficients
 from recs_model.physics.trajectories import constant_deceleration
@@ -110,6 +111,29 @@ def test_the_quartic_interval_energies_match_dense_quadrature():
         assert net[i] == pytest.approx(pin.sum() * dt, abs=1e-6 * scale)
         assert cons[i] == pytest.approx(np.maximum(pin, 0).sum() * dt, abs=1e-6 * scale)
         assert regen[i] == pytest.approx(np.maximum(-pin, 0).sum() * dt, abs=1e-6 * scale)
+
+
+def test_an_optimal_phase_with_air_drag_splits_its_energies_at_the_sign_changes():
+    """With C V² the phase's energies are by quadrature (Gauss–Legendre between the power's
+    roots): against a 400,001-point trapezoid of Pin = Pout + Pc (error ~ T² f''/12 N²,
+    below 1e-8 relative here). The phase drives, regenerates, then drives again."""
+    p = Parameters().updated(AIR)
+    k = p.k_opt
+    profile = optimal_phase(pin_coefficients(p, k), 20.0, 2.0, 20.0, 300.0)
+    assert not profile.coeffs.quadratic_form
+    t = np.linspace(0.0, profile.duration_s, 400001)
+    v, a = profile.velocity(t), profile.acceleration(t)
+    pin = output_power_w(p, v, a) + copper_loss_w(p, k, v, a)
+    assert np.any(pin > 0.0) and np.any(pin < 0.0)
+    dt = t[1] - t[0]
+
+    def trapezoid(values):
+        return float(np.sum(0.5 * (values[1:] + values[:-1])) * dt)
+
+    net, cons, regen = profile.energies()
+    assert cons == pytest.approx(trapezoid(np.maximum(pin, 0.0)), rel=1e-8)
+    assert regen == pytest.approx(trapezoid(np.maximum(-pin, 0.0)), rel=1e-8)
+    assert net == pytest.approx(trapezoid(pin), rel=1e-8)
 
 
 @pytest.mark.parametrize("changes", [AIR, HILL, {**FIT, "road.grade_percent": -4.0}])

@@ -38,8 +38,10 @@ def _traj_set(v0, k):
 @pytest.mark.parametrize("v0, k", list(itertools.product(SPEEDS, KS)))
 def test_boundary_conditions_and_distance(v0, k):
     _, x, trajs = _traj_set(v0, k)
-    for traj in trajs:
+    for number, traj in enumerate(trajs, start=1):
+        assert traj.number == number  # the paper's numbering, which the tables show
         assert traj.velocity(0.0) == pytest.approx(v0, rel=1e-12)
+        assert traj.velocity(-1.0) == traj.velocity(0.0)  # held at V0 before the start
         assert traj.velocity(traj.t1_s) == pytest.approx(0.0, abs=1e-10 * v0)
         assert traj.distance() == pytest.approx(x, rel=1e-10)
         # position is the integral of velocity (independent quadrature)
