@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from recs_model import Parameters, compare_cases, simulate
-from recs_model.cycles import linear_interval_energies
-from recs_model.cycles.energy import optimal_phase
+from recs_model.cycles import DriveCycle, linear_interval_energies
+from recs_model.cycles.energy import find_phases, optimal_phase
 from recs_model.engine.runner import simulate_tabulated
 from recs_model.physics.losses import copper_loss_w, output_power_w, pin_coefficients
 from recs_model.physics.trajectories import constant_deceleration
@@ -134,6 +134,21 @@ def test_an_optimal_phase_with_air_drag_splits_its_energies_at_the_sign_changes(
     assert cons == pytest.approx(trapezoid(np.maximum(pin, 0.0)), rel=1e-8)
     assert regen == pytest.approx(trapezoid(np.maximum(-pin, 0.0)), rel=1e-8)
     assert net == pytest.approx(trapezoid(pin), rel=1e-8)
+    # ∫₀ᵗ Pin dt along the phase (by quadrature too), at a third and at the end
+    third = (len(t) - 1) // 3
+    np.testing.assert_allclose(profile.energy_j(np.array([t[third], t[-1]])),
+                               [trapezoid(pin[:third + 1]), trapezoid(pin)], rtol=1e-8)
+
+
+def test_every_moving_interval_of_a_trace_is_in_one_phase():
+    """Phases are maximal runs of rising or falling samples; standing or cruising
+    intervals between them belong to none (one flat interval right before a rise)."""
+    cycle = DriveCycle("flat, rise, fall", np.arange(7.0),
+                       np.array([0.0, 0.0, 5.0, 10.0, 10.0, 4.0, 0.0]))
+    covered = np.zeros(6, dtype=int)
+    for phase in find_phases(cycle):
+        covered[phase.first:phase.last] += 1
+    np.testing.assert_array_equal(covered, [0, 1, 1, 0, 1, 1])
 
 
 @pytest.mark.parametrize("changes", [AIR, HILL, {**FIT, "road.grade_percent": -4.0}])
