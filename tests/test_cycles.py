@@ -199,6 +199,15 @@ def test_constant_cruise_is_resistance_power_plus_copper_loss(k_rule):
     assert np.allclose(result.strategy(name).power_w, expected / duration)
 
 
+def test_the_running_energy_ends_at_the_net_energy(results):
+    # energy_j sums the grid's sub-steps (0.1 s, ten per 1-s interval), net_j the whole
+    # intervals: two quadratures of the same closed form, equal to rounding
+    for name in ("baseline", "k_opt"):
+        s = results["udds"].strategy(name)
+        assert s.energy_j[0] == 0.0
+        assert s.energy_j[-1] == pytest.approx(s.net_j, rel=1e-9)
+
+
 def test_standstill_consumes_nothing():
     pin = pin_coefficients(PARAMS, 0.5)
     assert pin.a0 > 0.0  # Pin(0, 0) of eq. 14 is not zero ...
