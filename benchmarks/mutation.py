@@ -115,7 +115,8 @@ MODULES: dict[str, Module] = {
         touching=KERNEL_ROAD_BATTERY),
     "cases (summary)": Module(
         "recs_model/cases.py",
-        ("tests/test_cases.py", "tests/test_mutants_physics.py", "tests/test_sweep.py"),
+        ("tests/test_cases.py", "tests/test_mutants_physics.py", "tests/test_sweep.py",
+         "tests/test_metrics.py"),
         ("summary_row", "gain_over_baseline", "tracking_failure_at", "reference_energy_j")),
     "cycle energy": Module("recs_model/cycles/energy.py",
                            ("tests/test_cycles.py", "tests/test_mutants_physics.py",
