@@ -1,7 +1,7 @@
 """The page fixes of :func:`app.page.scripts.page_fixes_script` in the real page.
 
 A plot purged in the same task as its last ``Plotly.react`` (viser purges a plot when
-React unmounts it) made plotly.js 3.8's end-of-draw promise read an undefined layout:
+React unmounts it) made plotly.js's end-of-draw promise (3.8 and 4.1) read an undefined layout:
 an unhandled error in the page, seen in loaded suite runs (``test_dashboard_car.py``,
 and after a reconnect in ``test_proxy.py``). The page's purge guard defers the purge
 until the draws have finished; plotly's own functions, kept in ``window.__recsPlotly``,
@@ -34,10 +34,16 @@ RACE_JS = """(fns) => new Promise((done) => {
 })"""
 
 
-def test_a_plot_purged_right_after_its_update_raises_nothing_in_the_page(dashboard):
+def _loaded(dashboard):
+    """The page and its record, once the table is up and plotly is guarded."""
     page, record = dashboard
     page.locator(".recs-table").wait_for(timeout=LOAD_TIMEOUT_MS)
     page.wait_for_function("() => !!window.__recsPlotly", timeout=LOAD_TIMEOUT_MS)
+    return page, record
+
+
+def test_a_plot_purged_right_after_its_update_raises_nothing_in_the_page(dashboard):
+    page, record = _loaded(dashboard)
     page.evaluate(RACE_JS, "guarded")
     assert record.page_errors == []
     # a purge still happens: the node's plot is gone once the draw is done
@@ -53,9 +59,7 @@ def test_a_plot_purged_right_after_its_update_raises_nothing_in_the_page(dashboa
 
 
 def test_a_plotly_sent_again_for_a_new_session_is_guarded_too(dashboard):
-    page, record = dashboard
-    page.locator(".recs-table").wait_for(timeout=LOAD_TIMEOUT_MS)
-    page.wait_for_function("() => !!window.__recsPlotly", timeout=LOAD_TIMEOUT_MS)
+    page, record = _loaded(dashboard)
     first = page.evaluate_handle("() => window.Plotly")
     # what viser does with the plotly.min.js it sends a session (MessageHandler.tsx)
     source = (Path(plotly.__file__).parent / "package_data" / "plotly.min.js").read_text()
