@@ -13,7 +13,6 @@ from test_powertrain import car
 
 from recs_model.cycles import DriveCycle, load_cycle
 from recs_model.physics.powertrain import (
-    AxleDrive,
     BatteryModel,
     coast_down,
     cycle_grid,
@@ -105,8 +104,9 @@ def test_the_distance_is_the_traces():
 
 
 def two_motor_car(**motor_changes):
-    motor = dataclasses.replace(car().front.motor, **motor_changes)
-    axle = AxleDrive(motor=motor, motors=2, ratio=9.0, gear_efficiency=0.97)
+    one = car().front
+    axle = dataclasses.replace(one, motor=dataclasses.replace(one.motor, **motor_changes),
+                               motors=2)
     return car(front=axle, rear=axle)
 
 
