@@ -109,8 +109,23 @@ class ViserClient:
         return self
 
     async def __aexit__(self, *exc) -> None:
-        await self._ws.close()
+        """Close the connection, best effort: a connection the server has dropped (a
+        flood guard, an idle timeout) is already closed, and closing it again must not fail
+        the caller.
+
+        websockets 16 aborts the transport when sending the close frame fails; if asyncio
+        has let the transport go by then, the abort raises AttributeError ('NoneType' ...
+        'call_soon', seen once in test_hostile's flood under pytest-xdist), so that is
+        caught with the rest.
+        """
         self._reader.cancel()
+        transport = self._ws.transport
+        if transport is None or transport.is_closing():
+            return
+        try:
+            await self._ws.close()
+        except (websockets.ConnectionClosed, OSError, AttributeError):
+            pass  # closed either way
 
     async def _read(self) -> None:
         try:

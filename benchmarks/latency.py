@@ -366,10 +366,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
     parser.add_argument("--quick", action="store_true",
                         help="the smoke test of the benchmarks: a real server and page, 3 "
-                        "changes, no drag (a few seconds after the server is up)")
+                        "changes, 3 typed values, no drag (a few seconds after the server "
+                        "is up)")
     args = parser.parse_args(argv)
     if args.quick:
-        args.changes, args.drag = 3, 0
+        args.changes, args.drag, args.typed = 3, 0, min(args.typed, 3)
     process = log_path = None
     if args.url is None:
         process, url, log_path = start_server()

@@ -9,6 +9,8 @@ from scipy.integrate import quad
 from recs_model import Parameters, pin_coefficients
 from recs_model.cases import reference_energy_j
 from recs_model.physics.trajectories import (
+    Trajectory,
+    _grid,
     constant_deceleration,
     free_braking_time_for_distance,
     free_distance_m,
@@ -139,3 +141,24 @@ def test_kopt_maximises_reference_energy_of_trajectory_1():
     energy = [reference_energy_j(PARAMS, k, traj) for k in ks]
     # wheel inertia shifts the optimum slightly from eq. (19); see test_losses
     assert abs(ks[int(np.argmax(energy))] - PARAMS.k_opt) < 0.02
+
+
+@pytest.mark.parametrize("n", [2, 3, 17, 257, 1001])
+@pytest.mark.parametrize("t1", [0.37, 4.4, 61.0])
+def test_the_sampling_grid_is_linspace_bit_for_bit(n, t1):
+    """The checks and quadratures sample [0, t1] on ``_grid``, which claims the bits of
+    ``np.linspace(0, t1, n)``: evenly spaced, both ends included, n points."""
+    grid = _grid(t1, n)
+    assert np.array_equal(grid, np.linspace(0.0, t1, n))
+    assert grid.shape == (n,) and grid[0] == 0.0 and grid[-1] == t1
+
+
+def test_a_car_at_rest_does_not_reverse_and_a_reversing_one_does():
+    """V ≡ 0 touches zero before t1 but never goes below it: not a reversal (the check's
+    tolerance is below zero, −1e-9 V0, not above). A trajectory that dips below zero is."""
+    at_rest = Trajectory(number=1, v0_mps=0.0, t1_s=1.0, beta_mps=0.0)
+    assert not reverses_before_stop(at_rest)
+    coeffs = pin_coefficients(PARAMS, PARAMS.k_opt)
+    v0 = 30 / 3.6
+    too_long = 1.5 * longest_free_braking_time(coeffs, v0)
+    assert reverses_before_stop(optimal_free_distance(coeffs, v0, too_long))

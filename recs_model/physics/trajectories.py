@@ -45,10 +45,10 @@ class Trajectory:
     number: int
     v0_mps: float
     t1_s: float
+    beta_mps: float  # every trajectory has one (V0, the solved β, −a1/(2 a2)): no default
     alpha_per_s: float = 0.0
     c_up_mps: float = 0.0
     c_down_mps: float = 0.0
-    beta_mps: float = 0.0
     slope_mps2: float = 0.0
     multiplier: float = 0.0
 
