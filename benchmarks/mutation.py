@@ -1,7 +1,7 @@
 """Mutation score of the physics (issue 23.3; not part of the test suite).
 
 ``python benchmarks/mutation.py [--per-module N] [--all] [--quick] [--jobs J]
-[--module NAME ...] [--seed S] [--json OUT]``
+[--module NAME ...] [--seed S] [--json OUT] [--survivors-of JSON]``
 
 Each mutant is one small error planted in one place of a physics module: an arithmetic
 operator swapped (+ -, * /, ** *), a comparison flipped (< <=, < >, == !=, ...), a
@@ -30,6 +30,10 @@ Why a mutator of its own and not mutmut or cosmic-ray: neither is installed here
 machines are offline), and both mutate whole files and run one test command for all;
 this one mutates the named functions only and runs each module's own tests, which
 keeps a run practical on two cores.
+
+``--survivors-of JSON`` runs again only the mutants that survived in an earlier run's
+``--json`` file (matched by path, line, function, change and, where the file has it, the
+column): after tests were added for them, which now die.
 
 Sampling: by default at most ``--per-module`` mutants (40) of each module, drawn with
 ``--seed`` (0) uniformly from all its mutants, so the score is an unbiased estimate of
@@ -441,6 +445,14 @@ def run_tests(copy_dir: Path, tests: tuple[str, ...], timeout_s: float,
     return "error", seconds, f"exit {code}: {tail}"
 
 
+def _survived(mutant: Mutant, earlier: list[dict]) -> bool:
+    """Whether ``mutant`` is one of an earlier run's survivors (its --json records)."""
+    path = MODULES[mutant.module].path
+    return any(o["path"] == path and o["line"] == mutant.line
+               and o["function"] == mutant.function and o["change"] == mutant.change
+               and o.get("column", mutant.key[2] + 1) == mutant.key[2] + 1 for o in earlier)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python benchmarks/mutation.py")
     parser.add_argument("--per-module", type=int, default=40, metavar="N",
@@ -454,6 +466,8 @@ def main(argv=None) -> int:
                         help="mutants run at once, each in a copy of its own (default 1)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     parser.add_argument("--json", type=Path, default=None, help="write the outcomes there")
+    parser.add_argument("--survivors-of", type=Path, default=None, metavar="JSON",
+                        help="only the survivors of an earlier run's --json file")
     parser.add_argument("--subprocess", action="store_true",
                         help="each mutant's tests in a new Python (default: a fork of this "
                         "one with numpy, scipy, numba, pydantic and pytest imported)")
@@ -469,6 +483,9 @@ def main(argv=None) -> int:
     plan: dict[str, list[Mutant]] = {}
     sources: dict[str, str] = {}
     totals: dict[str, int] = {}
+    earlier = [] if args.survivors_of is None else [
+        o for o in json.loads(args.survivors_of.read_text(encoding="utf-8"))
+        if o["status"] == "survived"]
     for name in names:
         module = MODULES[name]
         path = REPO / module.path
@@ -483,6 +500,8 @@ def main(argv=None) -> int:
         count = 3 if args.quick else len(mutants) if args.all else args.per_module
         rng = random.Random(f"{args.seed}:{name}")
         chosen = sorted(rng.sample(mutants, min(count, len(mutants))), key=lambda m: m.index)
+        if args.survivors_of is not None:
+            chosen = [m for m in mutants if _survived(m, earlier)]
         plan[name] = chosen
     if args.list:
         for name, mutants in plan.items():
@@ -573,7 +592,8 @@ def main(argv=None) -> int:
     if args.json:
         args.json.write_text(json.dumps([{
             "module": o.mutant.module, "path": MODULES[o.mutant.module].path,
-            "line": o.mutant.line, "function": o.mutant.function, "change": o.mutant.change,
+            "line": o.mutant.line, "column": o.mutant.key[2] + 1,
+            "function": o.mutant.function, "change": o.mutant.change,
             "status": o.status, "seconds": round(o.seconds, 2), "detail": o.detail}
             for o in outcomes], indent=1), encoding="utf-8")
     return 0

@@ -1,6 +1,7 @@
 """Trajectories 1-3: boundary conditions, distance, Euler-Lagrange optimality."""
 
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -8,7 +9,9 @@ from scipy.integrate import quad
 
 from recs_model import Parameters, pin_coefficients
 from recs_model.cases import reference_energy_j
+from recs_model.physics.losses import PinCoefficients
 from recs_model.physics.trajectories import (
+    InfeasibleTrajectoryError,
     Trajectory,
     _grid,
     constant_deceleration,
@@ -162,3 +165,90 @@ def test_a_car_at_rest_does_not_reverse_and_a_reversing_one_does():
     v0 = 30 / 3.6
     too_long = 1.5 * longest_free_braking_time(coeffs, v0)
     assert reverses_before_stop(optimal_free_distance(coeffs, v0, too_long))
+
+
+def test_a_dip_narrower_than_the_grid_is_seen_by_the_slope_at_the_stop():
+    """0.1 % past its longest braking time, trajectory 3 dips below zero only within the
+    check's last grid interval (every sample before t1 is still positive); it arrives from
+    below, dV/dt(t1) > 0, and that is what says it reverses. At the longest time itself it
+    arrives with zero slope (to rounding) and does not."""
+    coeffs = pin_coefficients(PARAMS, PARAMS.k_opt)
+    v0 = 30 / 3.6
+    t_max = longest_free_braking_time(coeffs, v0)
+    just_past = optimal_free_distance(coeffs, v0, 1.001 * t_max)
+    v, acc = just_past.while_braking(np.linspace(0.0, just_past.t1_s, 257))
+    assert np.min(v[:-1]) > 0.0 and acc[-1] > 0.0  # the premise: a sub-grid dip
+    assert reverses_before_stop(just_past)
+    assert not reverses_before_stop(optimal_free_distance(coeffs, v0, t_max))
+
+
+def test_a_reference_that_dips_and_comes_back_reverses_though_it_stops_from_above():
+    """The check holds for any V of the module's form, not only the three optima: with
+    α = 1/s, cu = −10, cd = 10 m/s and s = 1.8 m/s², V falls below zero, rises and comes
+    down to 0 at t1 = 10 s from above (dV/dt(t1) < 0). The car would have backed up."""
+    t1, cu, cd, slope = 10.0, -10.0, 10.0, 1.8
+    beta = -(cu + cd * math.exp(-t1) + slope * t1)  # V(t1) = 0
+    dip = Trajectory(number=2, v0_mps=cu * math.exp(-t1) + cd + beta, t1_s=t1,
+                     alpha_per_s=1.0, c_up_mps=cu, c_down_mps=cd, beta_mps=beta,
+                     slope_mps2=slope)
+    v, acc = dip.while_braking(np.linspace(0.0, t1, 257))
+    assert dip.v0_mps > 0.0 and np.min(v) < -1.0 and acc[-1] < 0.0  # the premise
+    assert reverses_before_stop(dip)
+
+
+def _scaled(coeffs: PinCoefficients, factor: float) -> PinCoefficients:
+    return PinCoefficients(k=coeffs.k, a20=factor * coeffs.a20, a11=factor * coeffs.a11,
+                           a10=factor * coeffs.a10, a2=factor * coeffs.a2,
+                           a1=factor * coeffs.a1, a0=factor * coeffs.a0)
+
+
+def test_the_optima_are_those_of_pin_scaled_by_any_positive_factor():
+    """Minimising c·∫Pin dt is minimising ∫Pin dt: the optima depend on a2/a20 and a1/a2
+    only. Scaled by 1e-4 (a20 ≈ 0.1 W s⁴/m², a loss model in other units or a motor of
+    far lower resistance) the trajectories are the same to rounding."""
+    coeffs = pin_coefficients(PARAMS, PARAMS.k_opt)
+    small = _scaled(coeffs, 1e-4)
+    assert 0.0 < small.a20 < 1.0
+    v0, x, t1 = 30 / 3.6, 27.38, 6.5
+    t = np.linspace(0.0, t1, 33)
+    for make in (lambda c: optimal_fixed_distance(c, v0, x, t1),
+                 lambda c: optimal_free_distance(c, v0, t1)):
+        assert np.allclose(make(small).velocity(t), make(coeffs).velocity(t),
+                           rtol=1e-12, atol=1e-12 * v0)
+    assert longest_free_braking_time(small, v0) == pytest.approx(
+        longest_free_braking_time(coeffs, v0), rel=1e-12)
+
+
+@pytest.mark.parametrize("which", ["a20", "a2"])
+def test_no_optimum_without_winding_or_viscous_resistance(which):
+    """α = √(a2/a20) needs a20 > 0 and a2 > 0; at 0 either is refused in words, not a
+    ZeroDivisionError or a flat α = 0 that divides by zero later."""
+    coeffs = pin_coefficients(PARAMS, PARAMS.k_opt)
+    fields = {name: getattr(coeffs, name) for name in ("k", "a20", "a11", "a10", "a2", "a1",
+                                                         "a0")}
+    fields[which] = 0.0
+    zero = PinCoefficients(**fields)
+    with pytest.raises(InfeasibleTrajectoryError, match="a20 > 0 and a2 > 0"):
+        optimal_free_distance(zero, 30 / 3.6, 6.5)
+    with pytest.raises(InfeasibleTrajectoryError, match="a20 > 0 and a2 > 0"):
+        optimal_fixed_distance(zero, 30 / 3.6, 27.38, 6.5)
+
+
+def test_acceleration_and_jerk_hold_their_start_before_zero_and_brake_until_t1():
+    """Like V, dV/dt and d²V/dt² before t = 0 are those at the start; at t1 itself they
+    are the braking's own (the left limit: −V0²/(2X) for trajectory 1), 0 only after."""
+    coeffs = pin_coefficients(PARAMS, PARAMS.k_opt)
+    v0, x = 30 / 3.6, 27.38
+    one = constant_deceleration(v0, x)
+    assert float(one.acceleration(one.t1_s)) == pytest.approx(-v0**2 / (2 * x), rel=1e-12)
+    assert float(one.acceleration(one.t1_s * (1 + 1e-12))) == 0.0
+    for traj in (one, optimal_fixed_distance(coeffs, v0, x, one.t1_s),
+                 optimal_free_distance(coeffs, v0, one.t1_s)):
+        _, acc = traj.while_braking(np.array([0.0, traj.t1_s]))
+        assert float(traj.acceleration(-1.0)) == acc[0]
+        assert float(traj.acceleration(traj.t1_s)) == acc[1] != 0.0
+        assert float(traj.jerk(-1.0)) == float(traj.jerk(0.0))
+    two = optimal_fixed_distance(coeffs, v0, x, one.t1_s)
+    a = two.alpha_per_s
+    end_jerk = a * a * (two.c_up_mps + two.c_down_mps * math.exp(-a * two.t1_s))
+    assert float(two.jerk(two.t1_s)) == pytest.approx(end_jerk, rel=1e-12) and end_jerk != 0.0
