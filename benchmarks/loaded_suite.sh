@@ -2,8 +2,7 @@
 # The test suite on a busy machine (issue 23.1): a CPU hog on one core while pytest runs,
 # RUNS times over; a safety net that tears when the machine is busy is not one.
 #
-#   bash benchmarks/loaded_suite.sh [pytest arguments]      # default: the whole suite,
-#                                                          # as CI runs it (-n 2)
+#   bash benchmarks/loaded_suite.sh [pytest arguments]      # default: the whole suite
 #   RUNS=3 bash benchmarks/loaded_suite.sh tests/test_dashboard_scene.py
 #   HOG=python bash benchmarks/loaded_suite.sh -m "not browser and not slow"
 #
@@ -29,7 +28,7 @@ else
     python=python3
 fi
 if [ $# -eq 0 ]; then
-    set -- tests -n 2   # README.md's test command: both cores (pytest-xdist)
+    set -- tests
 fi
 
 if [ "$hog_kind" = "stress-ng" ] && ! command -v stress-ng >/dev/null 2>&1; then
