@@ -252,3 +252,20 @@ def test_acceleration_and_jerk_hold_their_start_before_zero_and_brake_until_t1()
     a = two.alpha_per_s
     end_jerk = a * a * (two.c_up_mps + two.c_down_mps * math.exp(-a * two.t1_s))
     assert float(two.jerk(two.t1_s)) == pytest.approx(end_jerk, rel=1e-12) and end_jerk != 0.0
+
+
+def test_a_reference_that_never_slows_down_needs_no_deceleration():
+    """max_deceleration is the largest −dV/dt, floored at 0: a reference that only speeds
+    up (constant +1 m/s², or cu e^{α(t−t1)} with cu > 0) asks no braking of the car, in
+    either of its two ways of computing it (the constant slope, the sampled exponentials)."""
+    t1 = 2.0
+    rising = Trajectory(number=1, v0_mps=1.0, t1_s=t1, beta_mps=1.0, slope_mps2=1.0)
+    assert rising.max_deceleration() == 0.0
+    growing = Trajectory(number=2, v0_mps=math.exp(-t1), t1_s=t1, beta_mps=0.0,
+                         alpha_per_s=1.0, c_up_mps=1.0)
+    _, acc = growing.while_braking(np.linspace(0.0, t1, 9))
+    assert np.min(acc) > 0.0  # the premise: it accelerates throughout
+    assert growing.max_deceleration() == 0.0
+    braking = constant_deceleration(30 / 3.6, 27.38)  # and one that brakes says how hard
+    assert braking.max_deceleration() == pytest.approx((30 / 3.6) ** 2 / (2 * 27.38),
+                                                       rel=1e-12)
