@@ -515,7 +515,8 @@ def main(argv=None) -> int:
     if args.quick:
         tests = {name: files[:1] for name, files in tests.items()}
     copies = [make_copy(Path(tempfile.gettempdir())) for _ in range(max(1, args.jobs))]
-    drawn = ("all" if args.all else "quick" if args.quick
+    drawn = (f"the survivors of {args.survivors_of}" if args.survivors_of is not None
+             else "all" if args.all else "quick" if args.quick
              else f"at most {args.per_module} per module, seed {args.seed}")
     print(f"[setup] {sum(map(len, plan.values()))} mutants of {sum(totals.values())} "
           f"({drawn}); {len(copies)} job(s); copies in {copies[0].parent}")
