@@ -269,3 +269,15 @@ def test_a_reference_that_never_slows_down_needs_no_deceleration():
     braking = constant_deceleration(30 / 3.6, 27.38)  # and one that brakes says how hard
     assert braking.max_deceleration() == pytest.approx((30 / 3.6) ** 2 / (2 * 27.38),
                                                        rel=1e-12)
+
+
+@pytest.mark.parametrize("cu, cd", [(1.5, 0.0), (0.0, 2.5)])
+def test_a_reference_with_alpha_zero_keeps_its_exponential_terms(cu, cd):
+    """With α = 0 the module's form is V = cu + cd + β + s t: the shortcut for trajectory
+    1 (β + s t) is exact only when cu = cd = 0 too, and is taken only then."""
+    t = np.linspace(0.0, 3.0, 7)
+    ref = Trajectory(number=2, v0_mps=cu + cd + 9.0, t1_s=3.0, beta_mps=9.0,
+                     c_up_mps=cu, c_down_mps=cd, slope_mps2=-(cu + cd + 9.0) / 3.0)
+    v, acc = ref.while_braking(t)
+    assert np.allclose(v, cu + cd + 9.0 + ref.slope_mps2 * t, rtol=1e-15, atol=1e-14)
+    assert np.all(acc == ref.slope_mps2)
