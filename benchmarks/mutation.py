@@ -153,9 +153,13 @@ class Mutant:
     change: str
     function: str
 
+    @property
+    def column(self) -> int:
+        """The column where the mutated node starts (1-based)."""
+        return self.key[2] + 1
+
     def label(self) -> str:
-        col = self.key[2] + 1  # the column where the mutated node starts (1-based)
-        return (f"{MODULES[self.module].path}:{self.line}:{col} ({self.function}): "
+        return (f"{MODULES[self.module].path}:{self.line}:{self.column} ({self.function}): "
                 f"{self.change}")
 
 
@@ -450,7 +454,7 @@ def _survived(mutant: Mutant, earlier: list[dict]) -> bool:
     path = MODULES[mutant.module].path
     return any(o["path"] == path and o["line"] == mutant.line
                and o["function"] == mutant.function and o["change"] == mutant.change
-               and o.get("column", mutant.key[2] + 1) == mutant.key[2] + 1 for o in earlier)
+               and o.get("column", mutant.column) == mutant.column for o in earlier)
 
 
 def main(argv=None) -> int:
@@ -498,11 +502,12 @@ def main(argv=None) -> int:
         mutants = enumerate_mutants(name, sources[name])
         totals[name] = len(mutants)
         count = 3 if args.quick else len(mutants) if args.all else args.per_module
-        rng = random.Random(f"{args.seed}:{name}")
-        chosen = sorted(rng.sample(mutants, min(count, len(mutants))), key=lambda m: m.index)
         if args.survivors_of is not None:
-            chosen = [m for m in mutants if _survived(m, earlier)]
-        plan[name] = chosen
+            plan[name] = [m for m in mutants if _survived(m, earlier)]
+        else:
+            rng = random.Random(f"{args.seed}:{name}")
+            plan[name] = sorted(rng.sample(mutants, min(count, len(mutants))),
+                                key=lambda m: m.index)
     if args.list:
         for name, mutants in plan.items():
             print(f"[{name}] {len(mutants)} of {totals[name]} mutants")
@@ -593,7 +598,7 @@ def main(argv=None) -> int:
     if args.json:
         args.json.write_text(json.dumps([{
             "module": o.mutant.module, "path": MODULES[o.mutant.module].path,
-            "line": o.mutant.line, "column": o.mutant.key[2] + 1,
+            "line": o.mutant.line, "column": o.mutant.column,
             "function": o.mutant.function, "change": o.mutant.change,
             "status": o.status, "seconds": round(o.seconds, 2), "detail": o.detail}
             for o in outcomes], indent=1), encoding="utf-8")
