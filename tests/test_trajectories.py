@@ -1,4 +1,5 @@
-"""Trajectories 1-3: boundary conditions, distance, Euler-Lagrange optimality."""
+"""Trajectories 1-3: boundary conditions, distance, Euler-Lagrange optimality, and the edges
+of their checks (reversal, maximum deceleration, the sampling grid, the α = 0 shortcut)."""
 
 import itertools
 import math
