@@ -1,6 +1,7 @@
 """Trajectories 1-3: boundary conditions, distance, Euler-Lagrange optimality, and the edges
 of their checks (reversal, maximum deceleration, the sampling grid, the α = 0 shortcut)."""
 
+import dataclasses
 import itertools
 import math
 
@@ -198,9 +199,10 @@ def test_a_reference_that_dips_and_comes_back_reverses_though_it_stops_from_abov
 
 
 def _scaled(coeffs: PinCoefficients, factor: float) -> PinCoefficients:
-    return PinCoefficients(k=coeffs.k, a20=factor * coeffs.a20, a11=factor * coeffs.a11,
-                           a10=factor * coeffs.a10, a2=factor * coeffs.a2,
-                           a1=factor * coeffs.a1, a0=factor * coeffs.a0)
+    """Every term of Pin times ``factor`` (k as it is)."""
+    return dataclasses.replace(coeffs, **{f.name: factor * getattr(coeffs, f.name)
+                                          for f in dataclasses.fields(coeffs)
+                                          if f.name != "k"})
 
 
 def test_the_optima_are_those_of_pin_scaled_by_any_positive_factor():
@@ -225,10 +227,7 @@ def test_no_optimum_without_winding_or_viscous_resistance(which):
     """α = √(a2/a20) needs a20 > 0 and a2 > 0; at 0 either is refused in words, not a
     ZeroDivisionError or a flat α = 0 that divides by zero later."""
     coeffs = pin_coefficients(PARAMS, PARAMS.k_opt)
-    fields = {name: getattr(coeffs, name) for name in ("k", "a20", "a11", "a10", "a2", "a1",
-                                                         "a0")}
-    fields[which] = 0.0
-    zero = PinCoefficients(**fields)
+    zero = dataclasses.replace(coeffs, **{which: 0.0})
     with pytest.raises(InfeasibleTrajectoryError, match="a20 > 0 and a2 > 0"):
         optimal_free_distance(zero, 30 / 3.6, 6.5)
     with pytest.raises(InfeasibleTrajectoryError, match="a20 > 0 and a2 > 0"):
