@@ -526,11 +526,17 @@ def test_a_dropped_connection_brings_the_settings_back(browser):
                 && s.params.scenario.v0_kmh === 45 && !s.visible.includes('C')
                 && s.pinned !== null && sessionStorage.getItem('recs-tab') === 'Explore'; }""",
                                timeout=UPDATE_TIMEOUT_MS)
+        # the page keeps the dead session's widgets on screen while it is down and for
+        # a moment after it is back (which matched every check below before the new
+        # session was there): mark them, so that the checks wait for new widgets
+        page.evaluate("() => document.querySelectorAll('.recs-status, input').forEach("
+                      "e => e.setAttribute('data-recs-old', ''))")
         assert server.stop() == 0
         server = start_server(port=server.port)
         # ("Restored the settings of this tab" shows while it computes, then the results)
-        page.locator(".recs-status-ok", has_text="X = 40 m").wait_for(
+        page.locator(".recs-status-ok:not([data-recs-old])", has_text="X = 40 m").wait_for(
             timeout=2 * LOAD_TIMEOUT_MS)  # the page's reconnect backs off while it is down
+        assert page.locator("[data-recs-old]").count() == 0  # the old widgets are gone
         wait_field(page, "V0 [km/h]", "45")
         wait_field(page, "C", False, kind="checked")
         assert "V0 = 45 km/h" in status_text(page)

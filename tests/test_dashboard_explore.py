@@ -25,6 +25,7 @@ pytestmark = pytest.mark.browser
 
 LOAD_TIMEOUT_MS = int(1.5 * WAIT_S * 1e3)
 RUN_TIMEOUT_MS = int(WAIT_S * 1e3)
+STALLS_MAX = 5  # wait_plot: periods of RUN_TIMEOUT_MS a moving run may take
 
 PLOT_META_JS = """() => {
   for (const e of document.querySelectorAll('.js-plotly-plot')) {
@@ -74,9 +75,26 @@ def run(page) -> None:
 
 
 def wait_plot(page, rev: int, timeout: int = RUN_TIMEOUT_MS) -> dict:
-    page.wait_for_function(f"(() => {{ const m = ({PLOT_META_JS})(); "
-                           f"return m !== null && m.rev === {rev}; }})()", timeout=timeout)
-    return page.evaluate(PLOT_META_JS)
+    """The Explore figure's meta once it is revision ``rev``. A run that is still
+    moving is waited for: this fails after ``timeout`` [ms] in which the run's status
+    line (its points done) did not change, or after ``STALLS_MAX`` such periods (on a
+    loaded machine a sweep in the background can take minutes; a stalled or lost one
+    still fails)."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    drawn = (f"(() => {{ const m = ({PLOT_META_JS})(); "
+             f"return m !== null && m.rev === {rev}; }})()")
+    seen = None
+    for _ in range(STALLS_MAX):
+        try:
+            page.wait_for_function(drawn, timeout=timeout)
+            return page.evaluate(PLOT_META_JS)
+        except PlaywrightTimeout:
+            status = explore_status(page)
+            if status == seen:
+                raise  # the run's status did not move in the last `timeout`
+            seen = status
+    raise AssertionError(f"the run moved but did not end in {STALLS_MAX} waits: {seen}")
 
 
 def explore_status(page) -> str:

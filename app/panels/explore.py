@@ -815,16 +815,20 @@ class ExplorePanel:
                                            cancel=cancel, max_points=self._max_points)
             except SweepCancelled as err:
                 outcome = "cancelled"
-                if not self._closed:
-                    self._set_progress(None)
-                    self._show_status(f"Cancelled the {spec.title} after {err.done} of "
-                                      f"{err.total} points; the result shown is the last "
-                                      "one.", "warn")
+                if not self._closed:  # the words and the disabled Cancel in one batch
+                    with self.client.atomic():
+                        self.cancel.disabled = True
+                        self._set_progress(None)
+                        self._show_status(f"Cancelled the {spec.title} after {err.done} "
+                                          f"of {err.total} points; the result shown is "
+                                          "the last one.", "warn")
                 return
             except (ValueError, KeyError) as err:
-                self._set_progress(None)
-                self._show_status(f"{_budget_message(err, self._max_points)} — the result "
-                                  "shown is the last valid one.", "error")
+                with self.client.atomic():
+                    self.cancel.disabled = True
+                    self._set_progress(None)
+                    self._show_status(f"{_budget_message(err, self._max_points)} — the "
+                                      "result shown is the last valid one.", "error")
                 return
             outcome = "done"
         finally:
