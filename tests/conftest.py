@@ -27,7 +27,15 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = os.environ.get("RECS_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                 "--enable-unsafe-swiftshader", "--disable-background-networking"]
+                 "--enable-unsafe-swiftshader", "--disable-background-networking",
+                 # Software WebGL draws every frame of the 3D view on the CPU, and viser's
+                 # page draws even an idle view (a 1 Hz heartbeat): at 1600×1000 that cost
+                 # the GPU process 2.1 core-seconds per 4 s idle, half of it multisampling
+                 # (1.07 without; 0.11 with the canvas hidden); four dashboard tests
+                 # took 119-123 core-s without it against 126-129 with (interleaved,
+                 # benchmarks/suite_cpu.py). No test reads an edge's pixels, so the
+                 # tests' browser draws without antialiasing.
+                 "--webgl-antialiasing-mode=none"]
 READY_TEXT = "RECS Explorer ready at"
 LOCAL_HOSTS = {"127.0.0.1", "localhost", "[::1]", "::1"}
 # How long a browser test waits for the event that proves a step (a revision stamp, a

@@ -43,6 +43,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "powertrain_cycle.py": ["--repeat", "1"],
     "validate.py": ["--repeat", "1"],  # the whole EPA validation once (~10 s)
     "fleet.py": ["--repeat", "1"],  # the whole fleet study once (~30 s)
+    "suite_cpu.py": ["--quick"],  # profiles one test module
 }
 # benchmarks added after the smoke test was written, listed with why they are not run yet
 # (each has been run by hand; wiring their short runs in is open work, issue 20's item 3)
