@@ -5,11 +5,12 @@ A pytest plugin and its report. Loaded into a run, it appends one JSON line per 
 (setup, call and teardown) and the CPU time the whole machine was busy meanwhile
 [core-s, from ``/proc/stat``: user, nice, system, irq, softirq, steal], which counts the
 test's subprocesses, servers and browser too (and anything else running: profile a
-quiet machine). The report sums them per module and names the costliest tests; the
-busy total divided by the cores is the suite's floor, the least wall time any
-scheduling of the same work could take on this machine (pytest-xdist included)::
+quiet machine); ``python -m pytest`` run from the repository's root finds it as
+``benchmarks.suite_cpu``. The report sums them per module and names the costliest
+tests; the busy total divided by the cores is the suite's floor, the least wall time
+any scheduling of the same work could take on this machine (pytest-xdist included)::
 
-    PYTHONPATH=benchmarks SUITE_CPU_OUT=/tmp/suite.jsonl python -m pytest -p suite_cpu
+    SUITE_CPU_OUT=/tmp/suite.jsonl python -m pytest -p benchmarks.suite_cpu
     python benchmarks/suite_cpu.py /tmp/suite.jsonl --top 20
 
 Run it serially: under ``-n 2`` two tests share each interval and both count its CPU.
@@ -99,10 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "suite.jsonl"
-            env = {**os.environ, OUT_ENV: str(out),
-                   "PYTHONPATH": os.pathsep.join(filter(None, [
-                       str(REPO / "benchmarks"), os.environ.get("PYTHONPATH")]))}
-            subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "suite_cpu",
+            env = {**os.environ, OUT_ENV: str(out)}
+            subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "benchmarks.suite_cpu",
                             "-p", "no:cacheprovider", "tests/test_catalogue.py"],
                            cwd=REPO, env=env, check=True, capture_output=True)
             rows = read_rows(out)
