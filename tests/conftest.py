@@ -32,9 +32,9 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                  # page draws even an idle view (a 1 Hz heartbeat): at 1600×1000 that cost
                  # the GPU process 2.1 core-seconds per 4 s idle, half of it multisampling
                  # (1.07 without; 0.11 with the canvas hidden); four dashboard tests
-                 # took 119-123 core-s without it against 126-129 with (interleaved,
-                 # benchmarks/suite_cpu.py). No test reads an edge's pixels, so the
-                 # tests' browser draws without antialiasing.
+                 # took 119-123 core-s with this flag against 126-129 without it
+                 # (interleaved, benchmarks/suite_cpu.py). No test reads an edge's
+                 # pixels, so the tests' browser draws without antialiasing.
                  "--webgl-antialiasing-mode=none"]
 READY_TEXT = "RECS Explorer ready at"
 LOCAL_HOSTS = {"127.0.0.1", "localhost", "[::1]", "::1"}
