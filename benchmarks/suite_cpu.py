@@ -66,7 +66,7 @@ def report(rows: list[dict], cores: int, top: int) -> str:
     wall = sum(r["wall_s"] for r in rows)
     busy = sum(r["busy_core_s"] for r in rows)
     lines = [f"{len(rows)} tests: {wall:.0f} s wall, {busy:.0f} core-s busy "
-             f"({busy / max(wall, 1e-9):.2f} cores on average, {cores} here); "
+             f"({busy / max(wall, 1e-9):.2f} cores on average); "
              f"floor on {cores} cores: {busy / cores:.0f} s ({busy / cores / 60:.1f} min)",
              "", f"{'wall [s]':>9} {'busy [core-s]':>14} {'cores':>6} {'tests':>6}  module"]
     modules: dict[str, list[float]] = collections.defaultdict(lambda: [0.0, 0.0, 0])
