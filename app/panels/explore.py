@@ -815,20 +815,14 @@ class ExplorePanel:
                                            cancel=cancel, max_points=self._max_points)
             except SweepCancelled as err:
                 outcome = "cancelled"
-                if not self._closed:  # the words and the disabled Cancel in one batch
-                    with self.client.atomic():
-                        self.cancel.disabled = True
-                        self._set_progress(None)
-                        self._show_status(f"Cancelled the {spec.title} after {err.done} "
-                                          f"of {err.total} points; the result shown is "
-                                          "the last one.", "warn")
+                if not self._closed:
+                    self._end_without_result(
+                        f"Cancelled the {spec.title} after {err.done} of {err.total} "
+                        "points; the result shown is the last one.", "warn")
                 return
             except (ValueError, KeyError) as err:
-                with self.client.atomic():
-                    self.cancel.disabled = True
-                    self._set_progress(None)
-                    self._show_status(f"{_budget_message(err, self._max_points)} — the "
-                                      "result shown is the last valid one.", "error")
+                self._end_without_result(f"{_budget_message(err, self._max_points)} — the "
+                                         "result shown is the last valid one.", "error")
                 return
             outcome = "done"
         finally:
@@ -870,6 +864,15 @@ class ExplorePanel:
         line = result_line(result, self._result_case, OBJECTIVES[self.objective.value])
         return (f"<div class='{RESULT_CLASS}' data-rev='{rev}' style='font-size:12px;"
                 f"padding:0 8px 4px 8px'>{html.escape(line)}</div>")
+
+    def _end_without_result(self, message: str, kind: str) -> None:
+        """A run ended without a result: its words, the hidden progress bar and the
+        disabled Cancel in one batch (the page said "Cancelled" with Cancel still enabled
+        when the button followed in a batch of its own)."""
+        with self.client.atomic():
+            self.cancel.disabled = True
+            self._set_progress(None)
+            self._show_status(message, kind)
 
     def _set_progress(self, value: float | None) -> None:
         if value is None:
