@@ -7,6 +7,10 @@ starts at ``recs serve``'s scenario (passed to the server's sessions in the
 environment variable :data:`START_VARIABLE`); a page whose URL carries a query then
 loads the query's on top. An assignment that the parameters refuse is left out and said
 in one message: the defaults stay for it.
+
+The page's address may also carry the viser client's own parameters (``?darkMode``,
+``?fixedDpr=1``, ``?initialCameraPosition=…``; :data:`VIEWER_PARAMETERS`): those are the
+client's, not the scenario's, and are neither loaded nor refused.
 """
 
 from __future__ import annotations
@@ -55,10 +59,30 @@ def parse_changes(items: Iterable[str], base: Parameters | None = None
     return changes, problems
 
 
+VIEWER_PARAMETERS = frozenset({
+    "websocket", "darkMode", "hideViserLogo", "fixedDpr", "showStats", "logCamera",
+    "playbackPath", "dummyWindowDimensions", "dummyWindowTitle", "forceOrbitOriginTool",
+    "initialCameraPosition", "initialCameraLookAt", "initialCameraUp", "initialCameraFov",
+    "initialCameraNear", "initialCameraFar",
+})
+"""The URL parameters the viser 1.1 client reads itself (``searchParams.get`` in its
+``App.tsx``, ``DevSettingsStore.ts``, ``CameraControls.tsx``, ``SearchParamsUtils.ts``):
+``fixedDpr`` fixes the 3D view's pixel ratio, ``darkMode`` its colours, the
+``initialCamera*`` its first camera, and so on."""
+
+
 def query_items(search: str) -> list[str]:
-    """A URL query (``?a=1&b=2``) as ``PATH=VALUE`` items."""
+    """A URL query (``?a=1&b=2``) as ``PATH=VALUE`` items, without the viser client's
+    own parameters (:data:`VIEWER_PARAMETERS`).
+
+    Examples
+    --------
+    >>> query_items("?scenario.v0_kmh=50&fixedDpr=0.5&darkMode")
+    ['scenario.v0_kmh=50']
+    """
     return [f"{key}={value}" for key, value in parse_qsl(search.lstrip("?"),
-                                                          keep_blank_values=True)]
+                                                          keep_blank_values=True)
+            if key not in VIEWER_PARAMETERS]
 
 
 def start_items(env: Mapping[str, str] | None = None) -> list[str]:

@@ -36,6 +36,14 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                  # (interleaved, benchmarks/suite_cpu.py). No test reads an edge's
                  # pixels, so the tests' browser draws without antialiasing.
                  "--webgl-antialiasing-mode=none"]
+# The 3D view's pixel ratio in the tests' pages (viser's own ``?fixedDpr`` parameter,
+# which the dashboard leaves to the viewer: app.scenario.VIEWER_PARAMETERS). Software
+# WebGL's cost of a frame is its pixels: after a page's load, 12 s of an idle view cost
+# 4.7 core-s at the ratio 1 and 3.0 at 0.5 (1600×1000, interleaved three times each,
+# /proc CPU of chromium's processes). The page's layout, its text and its CSS pixels are
+# the same at either ratio; a test that reads the 3D view's drawn pixels opens its page
+# with ``pixel_ratio=1``. RECS_TEST_PIXEL_RATIO overrides it (1: as a desktop screen).
+PIXEL_RATIO = float(os.environ.get("RECS_TEST_PIXEL_RATIO", "0.5"))
 READY_TEXT = "RECS Explorer ready at"
 LOCAL_HOSTS = {"127.0.0.1", "localhost", "[::1]", "::1"}
 # How long a browser test waits for the event that proves a step (a revision stamp, a
@@ -189,8 +197,9 @@ class PageRecord:
         return out
 
 
-def open_page(browser, url: str, viewport=(1600, 1000)):
-    """A fresh context and page on ``url``, recording errors and requests."""
+def open_page(browser, url: str, viewport=(1600, 1000), pixel_ratio: float = PIXEL_RATIO):
+    """A fresh context and page on ``url``, recording errors and requests; the 3D view
+    drawn at ``pixel_ratio`` (see :data:`PIXEL_RATIO`)."""
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
                                   accept_downloads=True)
     context.set_default_timeout(WAIT_S * 1e3)  # every action and locator wait
@@ -201,8 +210,15 @@ def open_page(browser, url: str, viewport=(1600, 1000)):
     page.on("pageerror", lambda err: record.page_errors.append(str(err)))
     page.on("request", lambda request: record.urls.append(request.url))
     page.on("websocket", lambda ws: record.urls.append(ws.url))
-    page.goto(url)
+    page.goto(with_pixel_ratio(url, pixel_ratio))
     return context, page, record
+
+
+def with_pixel_ratio(url: str, pixel_ratio: float) -> str:
+    """``url`` with viser's ``fixedDpr`` parameter added to its query."""
+    parts = urlparse(url)
+    query = f"{parts.query}&" if parts.query else ""
+    return parts._replace(query=f"{query}fixedDpr={pixel_ratio:g}").geturl()
 
 
 @pytest.fixture

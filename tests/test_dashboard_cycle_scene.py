@@ -83,7 +83,7 @@ def _settled_view(page, tries: int = int(TIMEOUT_S / 0.5)) -> np.ndarray:
 def test_the_cycle_plays_in_3d_and_hands_the_view_back(browser, dashboard_server, tmp_path):
     # at a fixed pixel ratio: viser otherwise lowers it while frames are slow (the cycle
     # playing on a loaded machine), and thin lines then fall on other pixels afterwards
-    context, page, record = open_page(browser, f"{dashboard_server.url}/?fixedDpr=1")
+    context, page, record = open_page(browser, dashboard_server.url, pixel_ratio=1)
     messages = record_messages(page)
     try:
         wait_loaded(page)

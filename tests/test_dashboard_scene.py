@@ -210,7 +210,9 @@ def test_the_road_fits_and_no_label_covers_another_or_a_vehicle(browser, dashboa
                                                                 viewport, final_x_m):
     from PIL import Image
 
-    context, page, record = open_page(browser, dashboard_server.url, viewport=viewport)
+    # at the pixel ratio of a desktop screen: the test reads what is drawn
+    context, page, record = open_page(browser, dashboard_server.url, viewport=viewport,
+                                      pixel_ratio=1)
     received, sent = record_messages(page), record_sent(page)
     try:
         wait_loaded(page)

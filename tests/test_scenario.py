@@ -3,11 +3,16 @@ parsed as the CLI's ``--set``; refused assignments said in one message, defaults
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import pytest
+import viser
 
 from app.cli import main
 from app.scenario import (
     START_VARIABLE,
+    VIEWER_PARAMETERS,
     parse_changes,
     query_items,
     refused_message,
@@ -28,6 +33,26 @@ def test_bad_values_are_left_out_and_said_in_one_message():
     assert len(problems) == 2 and "V0 [km/h] (scenario.v0_kmh)" in problems[0]
     message = refused_message(problems, "The page's address")
     assert message.count("defaults are kept") == 1 and "nope" in message
+
+
+def test_the_viewers_own_parameters_are_neither_loaded_nor_refused():
+    items = query_items("?darkMode&fixedDpr=0.5&scenario.v0_kmh=50"
+                        "&initialCameraPosition=1,2,3&websocket=ws://localhost:1")
+    assert items == ["scenario.v0_kmh=50"]
+    assert parse_changes(items) == ({"scenario.v0_kmh": 50}, [])
+
+
+def test_the_viewers_parameters_are_the_ones_its_client_reads():
+    """Read from the installed viser client's source: a parameter it adds in an upgrade
+    would otherwise be refused as a bad scenario assignment."""
+    source = Path(viser.__file__).parent / "client" / "src"
+    if not source.is_dir():
+        pytest.skip("this viser wheel ships no client source")
+    text = "\n".join(p.read_text() for p in source.rglob("*.ts*"))
+    read = set(re.findall(r'searchParams\.get(?:All)?\(\s*"(\w+)"', text))
+    read |= set(re.findall(r'parse(?:Vec3|Scalar)\("(\w+)"\)', text))
+    read |= set(re.findall(r'searchParamKey\s*=\s*"(\w+)"', text))
+    assert read == VIEWER_PARAMETERS
 
 
 def test_serve_set_is_checked_before_the_server_starts(capsys):
