@@ -44,6 +44,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "validate.py": ["--repeat", "1"],  # the whole EPA validation once (~10 s)
     "fleet.py": ["--repeat", "1"],  # the whole fleet study once (~30 s)
     "suite_cpu.py": ["--quick"],  # profiles one test module
+    "page_cpu.py": ["--quick"],  # one page, 2 s idle
 }
 # benchmarks added after the smoke test was written, listed with why they are not run yet
 # (each has been run by hand; wiring their short runs in is open work, issue 20's item 3)
@@ -52,7 +53,7 @@ NOT_RUN = {
     "mutation.py": "mutants of the physics, minutes even with --quick",
     "fastsim_compare.py": "needs fastsim 2.1.5 in its own environment ('.[compare]')",
 }
-NEEDS_CHROMIUM = {"latency.py"}
+NEEDS_CHROMIUM = {"latency.py", "page_cpu.py"}
 NEEDS_NGINX = {"hostile_proxy.py"}
 MODULES = {"timing_log.py": "a module of latency.py and soak.py, not a script: imported and "
                             "its parser run on a log line"}

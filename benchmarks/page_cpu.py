@@ -1,0 +1,190 @@
+"""What one dashboard page costs the machine, per process, at each 3D pixel ratio.
+
+For each run and each pixel ratio (interleaved, so that a change in the shared host's
+speed falls on every ratio alike), a fresh browser context opens the dashboard with
+viser's ``?fixedDpr=R``, waits until the table and the plots are drawn ("load"), then
+leaves the page idle for ``--idle`` seconds ("idle"). The CPU time of chromium's
+processes (browser, renderer, GPU process) and of the dashboard's server over each
+phase comes from ``/proc/<pid>/stat``; the table gives each ratio's median and range
+and the idle phase's ratio to the first ratio's.
+
+The tests' pages draw the 3D view at ``PIXEL_RATIO`` (``tests/conftest.py``) because
+of this figure: software WebGL (swiftshader, as in the tests and on a machine without a
+GPU) spends a frame's time on its pixels, and viser's page draws an idle view once a
+second. The chromium flags are the tests' (``--webgl-antialiasing-mode=none`` among
+them).
+
+Usage::
+
+    python benchmarks/page_cpu.py                     # ratios 1 and 0.5, 3 runs, 12 s idle
+    python benchmarks/page_cpu.py --ratios 1 0.5 0.25 --runs 5 --viewport 1280x720
+    python benchmarks/page_cpu.py --quick             # the smoke test: one page, 2 s idle
+
+It is not a test: it prints the figures and exits 0 unless the page failed to load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import statistics
+import sys
+from pathlib import Path
+
+from latency import CHROMIUM_ARGS, start_server
+
+TEST_ARGS = [*CHROMIUM_ARGS, "--webgl-antialiasing-mode=none"]
+LOADED_JS = ("() => !!document.querySelector('.recs-table[data-rev]') && "
+             "document.querySelectorAll('.js-plotly-plot').length >= 3")
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def _stat(pid: int) -> tuple[int, float] | None:
+    """(parent pid, user + system CPU [s]) of ``pid``, or None once it is gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(")") + 2:].split()  # after "pid (comm) "
+    return int(fields[1]), (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def _kind(pid: int, server: int) -> str:
+    if pid == server:
+        return "server"
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return "other"
+    argv = [arg for arg in raw.split(b"\0") if arg]
+    if len(argv) == 1:  # chromium's children rewrite their title: one string, spaces
+        argv = argv[0].split(b" ")
+    if not argv or "chrom" not in os.path.basename(argv[0].decode(errors="replace")):
+        return "other"
+    for arg in argv:
+        if arg.startswith(b"--type="):
+            return arg[7:].decode()
+    return "browser"
+
+
+def cpu_by_kind(root: int, server: int) -> dict[str, float]:
+    """CPU time [s] so far of every live process under ``root`` and of ``server``, summed
+    by kind (``browser``, ``renderer``, ``gpu-process``, ``server``, …)."""
+    parents: dict[int, int] = {}
+    times: dict[int, float] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and (found := _stat(int(entry.name))) is not None:
+            parents[int(entry.name)], times[int(entry.name)] = found
+    out: dict[str, float] = {}
+    for pid, seconds in times.items():
+        ancestor = pid
+        while ancestor not in (root, server, 0, 1) and ancestor in parents:
+            ancestor = parents[ancestor]
+        if ancestor in (root, server) and pid != root:
+            kind = _kind(pid, server)
+            out[kind] = out.get(kind, 0.0) + seconds
+    return out
+
+
+def _minus(after: dict[str, float], before: dict[str, float]) -> dict[str, float]:
+    return {kind: after[kind] - before.get(kind, 0.0) for kind in after}
+
+
+def measure(url: str, server_pid: int, ratios: list[float], runs: int, idle_s: float,
+            viewport: tuple[int, int], chromium: str) -> dict[float, list[dict]]:
+    """Per ratio, one ``{"load": {kind: s}, "idle": {kind: s}}`` per run."""
+    from playwright.sync_api import sync_playwright
+
+    found: dict[float, list[dict]] = {ratio: [] for ratio in ratios}
+    me = os.getpid()
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=chromium, args=TEST_ARGS)
+        try:
+            for _ in range(runs):
+                for ratio in ratios:
+                    context = browser.new_context(
+                        viewport={"width": viewport[0], "height": viewport[1]})
+                    start = cpu_by_kind(me, server_pid)
+                    page = context.new_page()
+                    page.goto(f"{url}/?fixedDpr={ratio:g}")
+                    page.wait_for_function(LOADED_JS, timeout=120_000)
+                    loaded = cpu_by_kind(me, server_pid)
+                    page.wait_for_timeout(idle_s * 1e3)
+                    done = cpu_by_kind(me, server_pid)  # (before the renderer is gone)
+                    canvas = page.evaluate("() => Math.max(0, ...[...document."
+                                           "querySelectorAll('canvas')].map(c => c.width))")
+                    context.close()
+                    found[ratio].append({"load": _minus(loaded, start),
+                                         "idle": _minus(done, loaded), "canvas_px": canvas})
+        finally:
+            browser.close()
+    return found
+
+
+def report(found: dict[float, list[dict]], idle_s: float, viewport: tuple[int, int]) -> None:
+    kinds = ("renderer", "gpu-process", "browser", "server")
+    print(f"one dashboard page at {viewport[0]}×{viewport[1]}, {len(next(iter(found.values())))}"
+          f" run(s) per ratio, interleaved; CPU [core-s], median (min–max)")
+    first = None
+    for ratio, rows in found.items():
+        for phase in ("load", "idle"):
+            totals = [sum(row[phase].values()) for row in rows]
+            each = {kind: statistics.median(row[phase].get(kind, 0.0) for row in rows)
+                    for kind in kinds}
+            each["the rest"] = statistics.median(
+                sum(v for k, v in row[phase].items() if k not in kinds) for row in rows)
+            parts = ", ".join(f"{kind} {seconds:.2f}" for kind, seconds in each.items())
+            label = f"{phase} ({idle_s:g} s)" if phase == "idle" else phase
+            print(f"  ratio {ratio:<5g} {label:<11} {statistics.median(totals):6.2f} "
+                  f"({min(totals):.2f}–{max(totals):.2f})   {parts}")
+        idle = statistics.median(sum(row["idle"].values()) for row in rows)
+        first = idle if first is None else first
+        print(f"  ratio {ratio:<5g} canvas width {rows[0]['canvas_px']} px; idle against "
+              f"the first ratio's: {idle / first:.2f}")
+
+
+def _viewport(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--viewport: WIDTHxHEIGHT in px, not {text!r}") from None
+    if not (320 <= width <= 4000 and 240 <= height <= 4000):
+        raise argparse.ArgumentTypeError(
+            f"--viewport: width 320–4000 px and height 240–4000 px, not {text!r}")
+    return width, height
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark (see the module docstring)."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ratios", type=float, nargs="+", default=[1.0, 0.5],
+                        help="3D pixel ratios (viser's fixedDpr), 0.1–3")
+    parser.add_argument("--runs", type=int, default=3, help="runs per ratio, 1–50")
+    parser.add_argument("--idle", type=float, default=12.0, help="idle seconds, 0–120")
+    parser.add_argument("--viewport", type=_viewport, default=(1600, 1000),
+                        help="WIDTHxHEIGHT [px] (default 1600x1000)")
+    parser.add_argument("--chromium", default="/usr/bin/chromium")
+    parser.add_argument("--quick", action="store_true",
+                        help="the smoke test of the benchmarks: one page at 0.5, 2 s idle")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.ratios, args.runs, args.idle = [0.5], 1, 2.0
+    for name, value, low, high in (("--runs", args.runs, 1, 50), ("--idle", args.idle, 0, 120),
+                                   *(("--ratios", r, 0.1, 3.0) for r in args.ratios)):
+        if not low <= value <= high:
+            parser.error(f"{name} must be {low}–{high}, not {value:g}")
+    process, url, _log = start_server()
+    try:
+        found = measure(url, process.pid, args.ratios, args.runs, args.idle, args.viewport,
+                        args.chromium)
+    finally:
+        process.send_signal(signal.SIGTERM)
+        process.wait(15)
+    report(found, args.idle, args.viewport)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
