@@ -16,7 +16,7 @@ them).
 
 Usage::
 
-    python benchmarks/page_cpu.py                     # ratios 1 and 0.5, 3 runs, 12 s idle
+    python benchmarks/page_cpu.py                     # ratios 1 and 0.5, 3 runs, 8 s idle
     python benchmarks/page_cpu.py --ratios 1 0.5 0.25 --runs 5 --viewport 1280x720
     python benchmarks/page_cpu.py --quick             # the smoke test: one page, 2 s idle
 
@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ratios", type=float, nargs="+", default=[1.0, 0.5],
                         help="3D pixel ratios (viser's fixedDpr), 0.1–3")
     parser.add_argument("--runs", type=int, default=3, help="runs per ratio, 1–50")
-    parser.add_argument("--idle", type=float, default=12.0, help="idle seconds, 0–120")
+    parser.add_argument("--idle", type=float, default=8.0, help="idle seconds, 0–120")
     parser.add_argument("--viewport", type=_viewport, default=(1600, 1000),
                         help="WIDTHxHEIGHT [px] (default 1600x1000)")
     parser.add_argument("--chromium", default="/usr/bin/chromium")

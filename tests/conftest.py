@@ -38,9 +38,9 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                  "--webgl-antialiasing-mode=none"]
 # The 3D view's pixel ratio in the tests' pages (viser's own ``?fixedDpr`` parameter,
 # which the dashboard leaves to the viewer: app.scenario.VIEWER_PARAMETERS). Software
-# WebGL's cost of a frame is its pixels: after a page's load, 12 s of an idle view cost
-# 4.7 core-s at the ratio 1 and 3.0 at 0.5 (1600×1000, interleaved three times each,
-# /proc CPU of chromium's processes). The page's layout, its text and its CSS pixels are
+# WebGL's cost of a frame is its pixels: the 8 s after a page's load cost 4.5–5.6
+# core-s at the ratio 1 and 2.8–3.6 at 0.5 (1600×1000, seven interleaved pairs, the CPU
+# of chromium's processes; benchmarks/page_cpu.py measures it). The page's layout, its text and its CSS pixels are
 # the same at either ratio; a test that reads the 3D view's drawn pixels opens its page
 # with ``pixel_ratio=1``. RECS_TEST_PIXEL_RATIO overrides it (1: as a desktop screen).
 PIXEL_RATIO = float(os.environ.get("RECS_TEST_PIXEL_RATIO", "0.5"))
