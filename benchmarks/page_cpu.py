@@ -68,27 +68,34 @@ def _kind(pid: int, server: int) -> str:
     return "browser"
 
 
-def cpu_by_kind(root: int, server: int) -> dict[str, float]:
-    """CPU time [s] so far of every live process under ``root`` and of ``server``, summed
-    by kind (``browser``, ``renderer``, ``gpu-process``, ``server``, …)."""
+def cpu_by_process(root: int, server: int) -> dict[int, tuple[str, float]]:
+    """``{pid: (kind, CPU time so far [s])}`` of every live process under ``root`` (but
+    ``root``) and of ``server``; the kinds are ``browser``, ``renderer``,
+    ``gpu-process``, …, ``server`` and ``other``."""
     parents: dict[int, int] = {}
     times: dict[int, float] = {}
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit() and (found := _stat(int(entry.name))) is not None:
             parents[int(entry.name)], times[int(entry.name)] = found
-    out: dict[str, float] = {}
+    out: dict[int, tuple[str, float]] = {}
     for pid, seconds in times.items():
         ancestor = pid
         while ancestor not in (root, server, 0, 1) and ancestor in parents:
             ancestor = parents[ancestor]
         if ancestor in (root, server) and pid != root:
-            kind = _kind(pid, server)
-            out[kind] = out.get(kind, 0.0) + seconds
+            out[pid] = (_kind(pid, server), seconds)
     return out
 
 
-def _minus(after: dict[str, float], before: dict[str, float]) -> dict[str, float]:
-    return {kind: after[kind] - before.get(kind, 0.0) for kind in after}
+def _spent(before: dict[int, tuple[str, float]], after: dict[int, tuple[str, float]]
+           ) -> dict[str, float]:
+    """CPU [s] spent between two :func:`cpu_by_process` samples, by kind: per process
+    alive at the second (a process gone by then, such as a closed page's renderer, is
+    left out rather than subtracted)."""
+    out: dict[str, float] = {}
+    for pid, (kind, seconds) in after.items():
+        out[kind] = out.get(kind, 0.0) + seconds - before.get(pid, (kind, 0.0))[1]
+    return out
 
 
 def measure(url: str, server_pid: int, ratios: list[float], runs: int, idle_s: float,
@@ -105,18 +112,18 @@ def measure(url: str, server_pid: int, ratios: list[float], runs: int, idle_s: f
                 for ratio in ratios:
                     context = browser.new_context(
                         viewport={"width": viewport[0], "height": viewport[1]})
-                    start = cpu_by_kind(me, server_pid)
+                    start = cpu_by_process(me, server_pid)
                     page = context.new_page()
                     page.goto(f"{url}/?fixedDpr={ratio:g}")
                     page.wait_for_function(LOADED_JS, timeout=120_000)
-                    loaded = cpu_by_kind(me, server_pid)
+                    loaded = cpu_by_process(me, server_pid)
                     page.wait_for_timeout(idle_s * 1e3)
-                    done = cpu_by_kind(me, server_pid)  # (before the renderer is gone)
+                    done = cpu_by_process(me, server_pid)  # (before the renderer is gone)
                     canvas = page.evaluate("() => Math.max(0, ...[...document."
                                            "querySelectorAll('canvas')].map(c => c.width))")
                     context.close()
-                    found[ratio].append({"load": _minus(loaded, start),
-                                         "idle": _minus(done, loaded), "canvas_px": canvas})
+                    found[ratio].append({"load": _spent(start, loaded),
+                                         "idle": _spent(loaded, done), "canvas_px": canvas})
         finally:
             browser.close()
     return found
