@@ -40,9 +40,10 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
 # which the dashboard leaves to the viewer: app.scenario.VIEWER_PARAMETERS). Software
 # WebGL's cost of a frame is its pixels: the 8 s after a page's load cost 4.5–5.6
 # core-s at the ratio 1 and 2.8–3.6 at 0.5 (1600×1000, seven interleaved pairs, the CPU
-# of chromium's processes; benchmarks/page_cpu.py measures it). The page's layout, its text and its CSS pixels are
-# the same at either ratio; a test that reads the 3D view's drawn pixels opens its page
-# with ``pixel_ratio=1``. RECS_TEST_PIXEL_RATIO overrides it (1: as a desktop screen).
+# of chromium's processes; benchmarks/page_cpu.py measures it). The page's layout, its
+# text and its CSS pixels are the same at either ratio; a test that reads the 3D view's
+# drawn pixels opens its page with ``pixel_ratio=1``. RECS_TEST_PIXEL_RATIO overrides it
+# (1: as a desktop screen).
 PIXEL_RATIO = float(os.environ.get("RECS_TEST_PIXEL_RATIO", "0.5"))
 READY_TEXT = "RECS Explorer ready at"
 LOCAL_HOSTS = {"127.0.0.1", "localhost", "[::1]", "::1"}
