@@ -216,8 +216,10 @@ def open_page(browser, url: str, viewport=(1600, 1000), pixel_ratio: float = PIX
 
 
 def with_pixel_ratio(url: str, pixel_ratio: float) -> str:
-    """``url`` with viser's ``fixedDpr`` parameter added to its query."""
+    """``url`` with viser's ``fixedDpr`` parameter added to its query (a test asks for
+    its ratio through :func:`open_page`'s ``pixel_ratio``, never in ``url``)."""
     parts = urlparse(url)
+    assert "fixedDpr=" not in parts.query, f"give open_page pixel_ratio=, not {url}"
     query = f"{parts.query}&" if parts.query else ""
     return parts._replace(query=f"{query}fixedDpr={pixel_ratio:g}").geturl()
 

@@ -110,8 +110,8 @@ def _last(messages, kind: str, field: str):
 
 def test_the_cycle_camera_keeps_every_lane_in_view_at_1280_by_720(browser,
                                                                   dashboard_server):
-    context, page, record = open_page(browser, f"{dashboard_server.url}/?fixedDpr=1",
-                                      viewport=VIEWPORT)
+    context, page, record = open_page(browser, dashboard_server.url, viewport=VIEWPORT,
+                                      pixel_ratio=1)
     messages = record_messages(page)
     try:
         wait_loaded(page)
