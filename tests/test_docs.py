@@ -93,7 +93,8 @@ def test_the_set_up_commands_are_the_first_two_bash_blocks():
     firsts = [lines[i + 1] for i, line in enumerate(lines[:-1]) if line == "```bash"][:2]
     assert firsts == [
         "python3 -m venv .venv && .venv/bin/pip install . && .venv/bin/recs serve",
-        "python3 -m venv .venv && .venv/bin/pip install -e '.[test]' && .venv/bin/python -m pytest",
+        "python3 -m venv .venv && .venv/bin/pip install -e '.[test]' && "
+        ".venv/bin/python -m pytest -n 2",
     ]
     # and the statement of what the tool is comes before them
     intro = "\n".join(lines[:lines.index("```bash")])

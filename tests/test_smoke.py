@@ -66,7 +66,7 @@ SKIPPED = {
         "the first set-up command: installs and serves forever (tests/test_install.py runs "
         "it in a fresh clone, with recs health)",
     ("README.md", "python3 -m venv .venv && .venv/bin/pip install -e '.[test]' && "
-                  ".venv/bin/python -m pytest"):
+                  ".venv/bin/python -m pytest -n 2"):
         "the second set-up command: the whole test suite (.ci/run runs it; "
         "tests/test_install.py installs it in a fresh clone)",
     ("docs/benchmarks.md", "python -m pytest tests/test_smoke.py -m slow -s     # lists every "
