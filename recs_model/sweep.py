@@ -32,12 +32,14 @@ from __future__ import annotations
 
 import itertools
 import math
+import socket
 import threading
 import time
 import typing
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 from pydantic import BaseModel, ValidationError
@@ -590,6 +592,35 @@ def run_sweep(axes: Iterable[Axis | str], params: Parameters | None = None, *,
 SCHEDULER_TIMEOUT_S = 10.0
 
 
+def _check_listening(address: str) -> None:
+    """Refuse at once a ``tcp://HOST:PORT`` scheduler at which nothing listens.
+
+    dask's client retries a refused connection until its whole timeout has passed
+    (:data:`SCHEDULER_TIMEOUT_S`); one plain TCP connect tells a refused port (or an
+    unknown host) in milliseconds. Other schemes (``tls://``, …) are left to dask.
+
+    Raises
+    ------
+    ValueError
+        The address has no host or port, or the connection is refused or times out.
+    """
+    parts = urlsplit(address)
+    if parts.scheme != "tcp":
+        return
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:  # a port that is no number or out of 0–65535
+        host = port = None
+    if not host or port is None:
+        raise ValueError(f"scheduler {address}: cannot connect (expected tcp://HOST:PORT, "
+                         "with a port 1–65535)")
+    try:
+        socket.create_connection((host, port), timeout=SCHEDULER_TIMEOUT_S).close()
+    except OSError as err:
+        why = "nothing listens there" if isinstance(err, ConnectionRefusedError) else err
+        raise ValueError(f"scheduler {address}: cannot connect ({why})") from None
+
+
 def _run_on_cluster(address: str, chunks: Iterator[_Chunk], finish, cancelled, state,
                     total: int, timings: dict) -> None:
     """Submit every chunk to a dask.distributed cluster as it is planned, then take the
@@ -599,6 +630,7 @@ def _run_on_cluster(address: str, chunks: Iterator[_Chunk], finish, cancelled, s
     except ImportError:
         raise ValueError(f"scheduler {address}: needs dask.distributed (pip install "
                          "'recs-explorer[dask]')") from None
+    _check_listening(address)
     try:
         client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from recs_model import Parameters, catalogue, compare_cases
+from recs_model import Parameters, catalogue, compare_cases, sweep
 from recs_model.cases import best_constant_k
 from recs_model.sweep import SweepCancelled, make_axis, parse_axis, run_sweep
 
@@ -394,12 +394,22 @@ def test_a_sweep_on_a_dask_cluster_equals_the_local_one(tmp_path):
             log.close()
 
 
-@pytest.mark.slow  # the client waits out its connect timeout (10 s)
+@pytest.mark.slow  # a subprocess: recs sweep
 def test_an_unreachable_scheduler_is_a_usage_error():
     pytest.importorskip("distributed", reason="dask.distributed is not installed")
     port = _free_port()  # nothing listens there
     proc = _recs("sweep", "scenario.v0_kmh=20:40:2", "--scheduler", f"tcp://127.0.0.1:{port}",
                  check=False, timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines()[-1].startswith(
-        f"recs: sweep: scheduler tcp://127.0.0.1:{port}: cannot connect")
+    # one line, from the plain TCP connect (refused at once), not from dask's client,
+    # which retries a refused port until its whole 10 s timeout has passed
+    assert proc.stderr.strip().splitlines() == [
+        f"recs: sweep: scheduler tcp://127.0.0.1:{port}: cannot connect (nothing listens "
+        "there)"], proc.stderr
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1", "tcp://:8786", "tcp://host:99999",
+                                     "tcp://host:port"])
+def test_a_scheduler_address_without_host_or_port_is_refused_before_dask(address):
+    with pytest.raises(ValueError, match=r"cannot connect \(expected tcp://HOST:PORT"):
+        sweep._check_listening(address)
