@@ -18,7 +18,15 @@ Usage::
 
     python benchmarks/page_cpu.py                     # ratios 1 and 0.5, 3 runs, 8 s idle
     python benchmarks/page_cpu.py --ratios 1 0.5 0.25 --runs 5 --viewport 1280x720
+    python benchmarks/page_cpu.py --ratios 0.5 --runs 1 --js-profile
     python benchmarks/page_cpu.py --quick             # the smoke test: one page, 2 s idle
+
+``--js-profile`` adds one more page, at the last ratio, with V8's sampling profiler on
+the renderer's main thread from the address until the page is drawn, and prints that
+time by what ran: viser's client (its bundle, unpacked from the page and run as one
+inline module, so it has no URL and no code cache), plotly.js (sent by viser over the
+websocket and run as one script), the page's own scripts, and the native work (layout,
+style, compiling) and garbage collection that no script is charged with.
 
 It is not a test: it prints the figures and exits 0 unless the page failed to load.
 """
@@ -129,6 +137,74 @@ def measure(url: str, server_pid: int, ratios: list[float], runs: int, idle_s: f
     return found
 
 
+def _script_name(source_head: str, length: int, url: str) -> str:
+    if "* plotly.js v" in source_head:  # (viser runs it wrapped in a function)
+        return "plotly.js"
+    if url.startswith("wasm://"):
+        return "zstd (wasm)"
+    if url.startswith("http"):
+        return "the page's own scripts"
+    if not url and length > 1_000_000:
+        return "viser's client"
+    return "other scripts"
+
+
+NATIVE = {"(program)": "native (layout, style, compiling)",
+          "(garbage collector)": "garbage collection"}
+
+
+def js_profile(url: str, ratio: float, viewport: tuple[int, int], chromium: str
+               ) -> tuple[float, dict[str, float]]:
+    """(the load's wall time [s], {what ran: main-thread time [s]}) of one fresh page,
+    sampled by V8's profiler every 250 µs from the address until the page is drawn."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=chromium, args=TEST_ARGS)
+        try:
+            context = browser.new_context(
+                viewport={"width": viewport[0], "height": viewport[1]})
+            page = context.new_page()
+            cdp = context.new_cdp_session(page)
+            scripts: dict[str, tuple[int, str]] = {}
+            cdp.on("Debugger.scriptParsed", lambda event: scripts.__setitem__(
+                event["scriptId"], (event.get("length", 0), event.get("url", ""))))
+            cdp.send("Debugger.enable")
+            cdp.send("Profiler.enable")
+            cdp.send("Profiler.setSamplingInterval", {"interval": 250})
+            cdp.send("Profiler.start")
+            page.goto(f"{url}/?fixedDpr={ratio:g}")
+            page.wait_for_function(LOADED_JS, timeout=120_000)
+            profile = cdp.send("Profiler.stop")["profile"]
+            names = {}
+            for script_id, (length, address) in scripts.items():
+                head = "" if address.startswith("wasm://") else cdp.send(
+                    "Debugger.getScriptSource", {"scriptId": script_id})["scriptSource"][:200]
+                names[script_id] = _script_name(head, length, address)
+            context.close()
+        finally:
+            browser.close()
+    frames = {node["id"]: node["callFrame"] for node in profile["nodes"]}
+    spent: dict[str, float] = {}
+    for sample, delta_us in zip(profile["samples"], profile["timeDeltas"], strict=True):
+        frame = frames[sample]
+        name = names.get(frame.get("scriptId", "0"))
+        if name is None:  # no script: a native entry, or a built-in called from one
+            name = NATIVE.get(frame["functionName"], "other native")
+        if frame["functionName"] != "(idle)":
+            spent[name] = spent.get(name, 0.0) + delta_us * 1e-6
+    span = (profile["endTime"] - profile["startTime"]) * 1e-6
+    return span, spent
+
+
+def report_js(span: float, spent: dict[str, float], ratio: float) -> None:
+    busy = sum(spent.values())
+    print(f"one more page at ratio {ratio:g}, V8's profiler on the renderer's main thread "
+          f"from the address until drawn: {span:.2f} s, {busy:.2f} s of it busy")
+    for name, seconds in sorted(spent.items(), key=lambda item: -item[1]):
+        print(f"  {seconds:6.2f} s  {100 * seconds / busy:4.1f} %  {name}")
+
+
 def report(found: dict[float, list[dict]], idle_s: float, viewport: tuple[int, int]) -> None:
     kinds = ("renderer", "gpu-process", "browser", "server")
     print(f"one dashboard page at {viewport[0]}×{viewport[1]}, {len(next(iter(found.values())))}"
@@ -173,11 +249,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--viewport", type=_viewport, default=(1600, 1000),
                         help="WIDTHxHEIGHT [px] (default 1600x1000)")
     parser.add_argument("--chromium", default="/usr/bin/chromium")
+    parser.add_argument("--js-profile", action="store_true",
+                        help="one more page: its load's main-thread time by script")
     parser.add_argument("--quick", action="store_true",
-                        help="the smoke test of the benchmarks: one page at 0.5, 2 s idle")
+                        help="the smoke test of the benchmarks: one page at 0.5, 2 s idle, "
+                             "and --js-profile")
     args = parser.parse_args(argv)
     if args.quick:
-        args.ratios, args.runs, args.idle = [0.5], 1, 2.0
+        args.ratios, args.runs, args.idle, args.js_profile = [0.5], 1, 2.0, True
     for name, value, low, high in (("--runs", args.runs, 1, 50), ("--idle", args.idle, 0, 120),
                                    *(("--ratios", r, 0.1, 3.0) for r in args.ratios)):
         if not low <= value <= high:
@@ -186,10 +265,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         found = measure(url, process.pid, args.ratios, args.runs, args.idle, args.viewport,
                         args.chromium)
+        profiled = (js_profile(url, args.ratios[-1], args.viewport, args.chromium)
+                    if args.js_profile else None)
     finally:
         process.send_signal(signal.SIGTERM)
         process.wait(15)
     report(found, args.idle, args.viewport)
+    if profiled is not None:
+        report_js(*profiled, args.ratios[-1])
     return 0
 
 
