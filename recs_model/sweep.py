@@ -611,7 +611,7 @@ def _check_listening(address: str) -> None:
         host, port = parts.hostname, parts.port
     except ValueError:  # a port that is no number or out of 0–65535
         host = port = None
-    if not host or port is None:
+    if not host or not port:  # (port 0 is no port to connect to)
         raise ValueError(f"scheduler {address}: cannot connect (expected tcp://HOST:PORT, "
                          "with a port 1–65535)")
     try:

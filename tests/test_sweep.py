@@ -409,7 +409,7 @@ def test_an_unreachable_scheduler_is_a_usage_error():
 
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1", "tcp://:8786", "tcp://host:99999",
-                                     "tcp://host:port"])
+                                     "tcp://host:port", "tcp://127.0.0.1:0"])
 def test_a_scheduler_address_without_host_or_port_is_refused_before_dask(address):
     with pytest.raises(ValueError, match=r"cannot connect \(expected tcp://HOST:PORT"):
         sweep._check_listening(address)
