@@ -34,6 +34,7 @@ It is not a test: it prints the figures and exits 0 unless the page failed to lo
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import statistics
@@ -106,34 +107,40 @@ def _spent(before: dict[int, tuple[str, float]], after: dict[int, tuple[str, flo
     return out
 
 
-def measure(url: str, server_pid: int, ratios: list[float], runs: int, idle_s: float,
-            viewport: tuple[int, int], chromium: str) -> dict[float, list[dict]]:
-    """Per ratio, one ``{"load": {kind: s}, "idle": {kind: s}}`` per run."""
+@contextlib.contextmanager
+def chromium_browser(chromium: str):
+    """Headless chromium with the tests' flags, closed on the way out."""
     from playwright.sync_api import sync_playwright
 
-    found: dict[float, list[dict]] = {ratio: [] for ratio in ratios}
-    me = os.getpid()
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=chromium, args=TEST_ARGS)
         try:
-            for _ in range(runs):
-                for ratio in ratios:
-                    context = browser.new_context(
-                        viewport={"width": viewport[0], "height": viewport[1]})
-                    start = cpu_by_process(me, server_pid)
-                    page = context.new_page()
-                    page.goto(f"{url}/?fixedDpr={ratio:g}")
-                    page.wait_for_function(LOADED_JS, timeout=120_000)
-                    loaded = cpu_by_process(me, server_pid)
-                    page.wait_for_timeout(idle_s * 1e3)
-                    done = cpu_by_process(me, server_pid)  # (before the renderer is gone)
-                    canvas = page.evaluate("() => Math.max(0, ...[...document."
-                                           "querySelectorAll('canvas')].map(c => c.width))")
-                    context.close()
-                    found[ratio].append({"load": _spent(start, loaded),
-                                         "idle": _spent(loaded, done), "canvas_px": canvas})
+            yield browser
         finally:
             browser.close()
+
+
+def measure(browser, url: str, server_pid: int, ratios: list[float], runs: int,
+            idle_s: float, viewport: tuple[int, int]) -> dict[float, list[dict]]:
+    """Per ratio, one ``{"load": {kind: s}, "idle": {kind: s}}`` per run."""
+    found: dict[float, list[dict]] = {ratio: [] for ratio in ratios}
+    me = os.getpid()
+    for _ in range(runs):
+        for ratio in ratios:
+            context = browser.new_context(
+                viewport={"width": viewport[0], "height": viewport[1]})
+            start = cpu_by_process(me, server_pid)
+            page = context.new_page()
+            page.goto(f"{url}/?fixedDpr={ratio:g}")
+            page.wait_for_function(LOADED_JS, timeout=120_000)
+            loaded = cpu_by_process(me, server_pid)
+            page.wait_for_timeout(idle_s * 1e3)
+            done = cpu_by_process(me, server_pid)  # (before the renderer is gone)
+            canvas = page.evaluate("() => Math.max(0, ...[...document."
+                                   "querySelectorAll('canvas')].map(c => c.width))")
+            context.close()
+            found[ratio].append({"load": _spent(start, loaded),
+                                 "idle": _spent(loaded, done), "canvas_px": canvas})
     return found
 
 
@@ -153,37 +160,29 @@ NATIVE = {"(program)": "native (layout, style, compiling)",
           "(garbage collector)": "garbage collection"}
 
 
-def js_profile(url: str, ratio: float, viewport: tuple[int, int], chromium: str
+def js_profile(browser, url: str, ratio: float, viewport: tuple[int, int]
                ) -> tuple[float, dict[str, float]]:
     """(the load's wall time [s], {what ran: main-thread time [s]}) of one fresh page,
     sampled by V8's profiler every 250 µs from the address until the page is drawn."""
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=chromium, args=TEST_ARGS)
-        try:
-            context = browser.new_context(
-                viewport={"width": viewport[0], "height": viewport[1]})
-            page = context.new_page()
-            cdp = context.new_cdp_session(page)
-            scripts: dict[str, tuple[int, str]] = {}
-            cdp.on("Debugger.scriptParsed", lambda event: scripts.__setitem__(
-                event["scriptId"], (event.get("length", 0), event.get("url", ""))))
-            cdp.send("Debugger.enable")
-            cdp.send("Profiler.enable")
-            cdp.send("Profiler.setSamplingInterval", {"interval": 250})
-            cdp.send("Profiler.start")
-            page.goto(f"{url}/?fixedDpr={ratio:g}")
-            page.wait_for_function(LOADED_JS, timeout=120_000)
-            profile = cdp.send("Profiler.stop")["profile"]
-            names = {}
-            for script_id, (length, address) in scripts.items():
-                head = "" if address.startswith("wasm://") else cdp.send(
-                    "Debugger.getScriptSource", {"scriptId": script_id})["scriptSource"][:200]
-                names[script_id] = _script_name(head, length, address)
-            context.close()
-        finally:
-            browser.close()
+    context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
+    page = context.new_page()
+    cdp = context.new_cdp_session(page)
+    scripts: dict[str, tuple[int, str]] = {}
+    cdp.on("Debugger.scriptParsed", lambda event: scripts.__setitem__(
+        event["scriptId"], (event.get("length", 0), event.get("url", ""))))
+    cdp.send("Debugger.enable")
+    cdp.send("Profiler.enable")
+    cdp.send("Profiler.setSamplingInterval", {"interval": 250})
+    cdp.send("Profiler.start")
+    page.goto(f"{url}/?fixedDpr={ratio:g}")
+    page.wait_for_function(LOADED_JS, timeout=120_000)
+    profile = cdp.send("Profiler.stop")["profile"]
+    names = {}
+    for script_id, (length, address) in scripts.items():
+        head = "" if address.startswith("wasm://") else cdp.send(
+            "Debugger.getScriptSource", {"scriptId": script_id})["scriptSource"][:200]
+        names[script_id] = _script_name(head, length, address)
+    context.close()
     frames = {node["id"]: node["callFrame"] for node in profile["nodes"]}
     spent: dict[str, float] = {}
     for sample, delta_us in zip(profile["samples"], profile["timeDeltas"], strict=True):
@@ -263,10 +262,11 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"{name} must be {low}–{high}, not {value:g}")
     process, url, _log = start_server()
     try:
-        found = measure(url, process.pid, args.ratios, args.runs, args.idle, args.viewport,
-                        args.chromium)
-        profiled = (js_profile(url, args.ratios[-1], args.viewport, args.chromium)
-                    if args.js_profile else None)
+        with chromium_browser(args.chromium) as browser:
+            found = measure(browser, url, process.pid, args.ratios, args.runs, args.idle,
+                            args.viewport)
+            profiled = (js_profile(browser, url, args.ratios[-1], args.viewport)
+                        if args.js_profile else None)
     finally:
         process.send_signal(signal.SIGTERM)
         process.wait(15)

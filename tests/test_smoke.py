@@ -44,7 +44,7 @@ BENCHMARKS: dict[str, list[str]] = {
     "validate.py": ["--repeat", "1"],  # the whole EPA validation once (~10 s)
     "fleet.py": ["--repeat", "1"],  # the whole fleet study once (~30 s)
     "suite_cpu.py": ["--quick"],  # profiles one test module
-    "page_cpu.py": ["--quick"],  # one page, 2 s idle
+    "page_cpu.py": ["--quick"],  # one page, 2 s idle, and one profiled load
 }
 # benchmarks added after the smoke test was written, listed with why they are not run yet
 # (each has been run by hand; wiring their short runs in is open work, issue 20's item 3)
