@@ -120,6 +120,12 @@ def chromium_browser(chromium: str):
             browser.close()
 
 
+def _load(page, url: str, ratio: float) -> None:
+    """Open the dashboard at 3D pixel ratio ``ratio`` and wait until it is drawn."""
+    page.goto(f"{url}/?fixedDpr={ratio:g}")
+    page.wait_for_function(LOADED_JS, timeout=120_000)
+
+
 def measure(browser, url: str, server_pid: int, ratios: list[float], runs: int,
             idle_s: float, viewport: tuple[int, int]) -> dict[float, list[dict]]:
     """Per ratio, one ``{"load": {kind: s}, "idle": {kind: s}}`` per run."""
@@ -131,8 +137,7 @@ def measure(browser, url: str, server_pid: int, ratios: list[float], runs: int,
                 viewport={"width": viewport[0], "height": viewport[1]})
             start = cpu_by_process(me, server_pid)
             page = context.new_page()
-            page.goto(f"{url}/?fixedDpr={ratio:g}")
-            page.wait_for_function(LOADED_JS, timeout=120_000)
+            _load(page, url, ratio)
             loaded = cpu_by_process(me, server_pid)
             page.wait_for_timeout(idle_s * 1e3)
             done = cpu_by_process(me, server_pid)  # (before the renderer is gone)
@@ -174,8 +179,7 @@ def js_profile(browser, url: str, ratio: float, viewport: tuple[int, int]
     cdp.send("Profiler.enable")
     cdp.send("Profiler.setSamplingInterval", {"interval": 250})
     cdp.send("Profiler.start")
-    page.goto(f"{url}/?fixedDpr={ratio:g}")
-    page.wait_for_function(LOADED_JS, timeout=120_000)
+    _load(page, url, ratio)
     profile = cdp.send("Profiler.stop")["profile"]
     names = {}
     for script_id, (length, address) in scripts.items():
@@ -187,11 +191,12 @@ def js_profile(browser, url: str, ratio: float, viewport: tuple[int, int]
     spent: dict[str, float] = {}
     for sample, delta_us in zip(profile["samples"], profile["timeDeltas"], strict=True):
         frame = frames[sample]
+        if frame["functionName"] == "(idle)":
+            continue
         name = names.get(frame.get("scriptId", "0"))
         if name is None:  # no script: a native entry, or a built-in called from one
             name = NATIVE.get(frame["functionName"], "other native")
-        if frame["functionName"] != "(idle)":
-            spent[name] = spent.get(name, 0.0) + delta_us * 1e-6
+        spent[name] = spent.get(name, 0.0) + delta_us * 1e-6
     span = (profile["endTime"] - profile["startTime"]) * 1e-6
     return span, spent
 
